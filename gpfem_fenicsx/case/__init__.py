@@ -1,0 +1,25 @@
+"""Case description: schema, loading, overrides and validation."""
+
+from .convert import apply_overrides, from_dict, to_dict
+from .errors import CaseError
+from .loader import LoadedCase, list_cases, load_case
+from .schema import (
+    Case,
+    ContactSpec,
+    Dirichlet,
+    Hencky,
+    HydraulicsSpec,
+    Loading,
+    MeshSpec,
+    OutputSpec,
+    Pressure,
+    Rectangle,
+    RemeshingSpec,
+    SolverSpec,
+)
+
+__all__ = [
+    "Case", "CaseError", "ContactSpec", "Dirichlet", "Hencky", "HydraulicsSpec", "LoadedCase",
+    "Loading", "MeshSpec", "OutputSpec", "Pressure", "Rectangle", "RemeshingSpec", "SolverSpec",
+    "apply_overrides", "from_dict", "list_cases", "load_case", "to_dict",
+]  # fmt: skip

@@ -1,0 +1,117 @@
+"""Find and load case scripts (``cases/**/*.py``) or resolved case files (``case.toml``).
+
+A case script defines ``case() -> Case`` and may define ``reference(case, history) -> dict``
+returning ``{"quantity", "computed", "reference", "relative_error"}`` (plus any extra keys),
+which the driver writes to ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import sys
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Callable
+
+from .convert import apply_overrides, from_dict, to_dict
+from .errors import CaseError
+from .schema import Case
+
+
+@dataclass(frozen=True)
+class LoadedCase:
+    """A validated case and the script it came from (if any)."""
+
+    case: Case
+    source: Path
+    reference: Callable | None = None
+
+
+def case_directories() -> list[Path]:
+    """Where case names are looked up: $GPFEM_CASES, ./cases, and the checkout's cases/."""
+    dirs = []
+    if os.environ.get("GPFEM_CASES"):
+        dirs += [Path(p) for p in os.environ["GPFEM_CASES"].split(os.pathsep)]
+    dirs.append(Path.cwd() / "cases")
+    dirs.append(Path(__file__).resolve().parents[2] / "cases")
+    seen, out = set(), []
+    for d in dirs:
+        r = d.resolve()
+        if r.is_dir() and r not in seen:
+            seen.add(r)
+            out.append(r)
+    return out
+
+
+def list_cases() -> dict[str, Path]:
+    """Case name (path under cases/ without .py) -> script path."""
+    found: dict[str, Path] = {}
+    for root in case_directories():
+        for path in sorted(root.rglob("*.py")):
+            if path.name.startswith("_"):
+                continue
+            name = path.relative_to(root).with_suffix("").as_posix()
+            found.setdefault(name, path)
+    return found
+
+
+def resolve(spec: str) -> Path:
+    """A case script or TOML path, or a case name (full, or its last part if unique)."""
+    path = Path(spec)
+    if path.is_file():
+        return path.resolve()
+    cases = list_cases()
+    name = spec[:-3] if spec.endswith(".py") else spec
+    if name in cases:
+        return cases[name]
+    short = [p for n, p in cases.items() if n.split("/")[-1] == name]
+    if len(short) == 1:
+        return short[0]
+    known = ", ".join(cases) or "none found"
+    raise CaseError("CASE", f"no case script or name {spec!r} (known: {known})")
+
+
+def _import_script(path: Path) -> ModuleType:
+    module_name = f"gpfem_case_{abs(hash(str(path)))}"
+    spec = importlib.util.spec_from_file_location(module_name, path)
+    if spec is None or spec.loader is None:
+        raise CaseError("CASE", f"{path} is not a Python case script")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[module_name] = module
+    try:
+        spec.loader.exec_module(module)
+    except CaseError:
+        raise
+    except Exception as err:  # noqa: BLE001 - a broken script is bad input
+        raise CaseError("CASE", f"{path.name} failed to load: {type(err).__name__}: {err}") from None
+    return module
+
+
+def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
+    """Load, override and validate a case; raise :class:`CaseError` on any bad input."""
+    path = resolve(spec)
+    reference = None
+    if path.suffix == ".toml":
+        try:
+            data = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as err:
+            raise CaseError("CASE", f"{path.name} is not valid TOML: {err}") from None
+    else:
+        module = _import_script(path)
+        if not callable(getattr(module, "case", None)):
+            raise CaseError("CASE", f"{path.name} defines no function case()")
+        try:
+            built = module.case()
+        except CaseError:
+            raise
+        except Exception as err:  # noqa: BLE001
+            raise CaseError("CASE", f"{path.name}: case() failed: {type(err).__name__}: {err}") from None
+        if not isinstance(built, Case):
+            raise CaseError("CASE", f"{path.name}: case() must return a Case")
+        data = to_dict(built)
+        reference = getattr(module, "reference", None)
+    data = apply_overrides(data, list(overrides or []))
+    return LoadedCase(case=from_dict(data), source=path, reference=reference)

@@ -1,0 +1,349 @@
+"""Typed, frozen description of a simulation case.
+
+Units are SI throughout (m, Pa = N/m^2, s) unless a field says otherwise; in plane strain
+forces are per unit thickness (N/m), in axisymmetry per radian (multiply by 2 pi for the whole
+ring).  Stress is tension-positive in the solver; geotechnical outputs state their sign.
+
+Every section validates itself (``validate``) and raises :class:`CaseError` naming the dotted
+key and the reason.  Sections that later issues fill (contact, remeshing, hydraulics) exist
+as empty slots so that case files and ``--set`` keys are stable.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+from .errors import CaseError
+
+#: Formulations implemented by :mod:`gpfem_fenicsx.formulations` (checked by a unit test).
+FORMULATION_NAMES: tuple[str, ...] = ("u",)
+#: Analysis types.
+ANALYSES: tuple[str, ...] = ("plane_strain", "axisymmetric")
+
+
+def _positive(key: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise CaseError(key, f"must be > 0, got {value}")
+
+
+def _non_negative(key: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise CaseError(key, f"must be >= 0, got {value}")
+
+
+def _one_of(key: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise CaseError(key, f"must be one of {', '.join(allowed)}; got {value!r}")
+
+
+# --------------------------------------------------------------------------- geometry
+@dataclass(frozen=True)
+class Rectangle:
+    """Rectangle [x0, x0 + width] x [y0, y0 + height] (m).
+
+    Boundaries: ``left``, ``right``, ``bottom``, ``top``.  In axisymmetry x is the radius
+    R >= 0 and y the axial coordinate z: a thick cylinder wall is a rectangle with x0 > 0.
+    """
+
+    family: ClassVar[str] = "rectangle"
+    boundaries: ClassVar[tuple[str, ...]] = ("left", "right", "bottom", "top")
+    width: float = 1.0
+    height: float = 1.0
+    x0: float = 0.0
+    y0: float = 0.0
+
+    def validate(self, prefix: str = "geometry") -> None:
+        """Check sizes."""
+        _positive(f"{prefix}.width", self.width)
+        _positive(f"{prefix}.height", self.height)
+        for name in ("x0", "y0"):
+            if not math.isfinite(getattr(self, name)):
+                raise CaseError(f"{prefix}.{name}", "must be finite")
+
+    @property
+    def characteristic_length(self) -> float:
+        """Length used to scale tolerances (m)."""
+        return max(self.width, self.height)
+
+
+GEOMETRIES = {cls.family: cls for cls in (Rectangle,)}
+
+
+# --------------------------------------------------------------------------- mesh
+@dataclass(frozen=True)
+class MeshSpec:
+    """Triangulation of the geometry.
+
+    Attributes:
+        size: target element size h (m).
+        generator: ``structured`` (dolfinx rectangle, exact node rows) or ``gmsh``
+            (unstructured frontal-Delaunay).
+        diagonal: diagonal pattern of the structured mesh: ``right``, ``left``, ``crossed``.
+    """
+
+    size: float = 0.1
+    generator: str = "structured"
+    diagonal: str = "right"
+
+    def validate(self, geometry: Rectangle, prefix: str = "mesh") -> None:
+        """Check the size against the geometry."""
+        _positive(f"{prefix}.size", self.size)
+        _one_of(f"{prefix}.generator", self.generator, ("structured", "gmsh"))
+        _one_of(f"{prefix}.diagonal", self.diagonal, ("right", "left", "crossed"))
+        if self.size > geometry.characteristic_length:
+            raise CaseError(
+                f"{prefix}.size",
+                f"{self.size} is larger than the geometry ({geometry.characteristic_length})",
+            )
+        cells = (geometry.width / self.size) * (geometry.height / self.size)
+        if cells > 5e6:
+            raise CaseError(f"{prefix}.size", f"{self.size} would give about {cells:.3g} cells")
+
+
+# --------------------------------------------------------------------------- materials
+@dataclass(frozen=True)
+class Hencky:
+    """Isotropic Hencky (logarithmic-strain) hyperelasticity.
+
+    tau = K tr(eps) 1 + 2 G dev(eps), eps = 1/2 ln b (Kirchhoff stress, Pa).
+
+    Attributes:
+        E: Young's modulus (Pa), > 0.
+        nu: Poisson's ratio, in (-1, 0.5).
+    """
+
+    model: ClassVar[str] = "hencky"
+    E: float = 1.0e4
+    nu: float = 0.3
+
+    def validate(self, prefix: str = "material") -> None:
+        """Check the elastic constants."""
+        _positive(f"{prefix}.E", self.E)
+        if not (isinstance(self.nu, (int, float)) and -1.0 < self.nu < 0.5):
+            raise CaseError(f"{prefix}.nu", f"must be in (-1, 0.5), got {self.nu}")
+
+    @property
+    def shear_modulus(self) -> float:
+        """G = E / (2 (1 + nu)) (Pa)."""
+        return self.E / (2.0 * (1.0 + self.nu))
+
+    @property
+    def bulk_modulus(self) -> float:
+        """K = E / (3 (1 - 2 nu)) (Pa)."""
+        return self.E / (3.0 * (1.0 - 2.0 * self.nu))
+
+
+MATERIALS = {cls.model: cls for cls in (Hencky,)}
+
+
+# --------------------------------------------------------------------------- loading
+@dataclass(frozen=True)
+class Dirichlet:
+    """Prescribed displacement of one component on a named boundary.
+
+    ``value`` is an expression of the original coordinates ``x``, ``y`` (m), the load
+    factor ``t`` in [0, 1], the case parameters and the geometry fields; the functions
+    sqrt, exp, log, sin, cos, tan, arctan2, abs, minimum, maximum and the constant pi are
+    available.  The total displacement of a node is value(x, y, t).
+    """
+
+    boundary: str
+    component: int
+    value: str = "0"
+
+
+@dataclass(frozen=True)
+class Pressure:
+    """Uniform follower pressure (Pa, positive pushes into the body) on a named boundary.
+
+    ``value`` is an expression of ``t`` and the case parameters.
+    """
+
+    boundary: str
+    value: str
+
+
+@dataclass(frozen=True)
+class Loading:
+    """Load stepping over the load factor t in [0, 1].
+
+    Attributes:
+        steps: number of equal load increments a run starts with.
+        max_cuts: the solver gives up (exit 3) after this many consecutive halvings.
+        growth: factor by which a cut step grows again after two converged steps.
+        dirichlet: prescribed displacements.
+        pressure: follower pressures.
+    """
+
+    steps: int = 10
+    max_cuts: int = 8
+    growth: float = 2.0
+    dirichlet: tuple[Dirichlet, ...] = ()
+    pressure: tuple[Pressure, ...] = ()
+
+    def validate(self, boundaries: tuple[str, ...], prefix: str = "loading") -> None:
+        """Check counts and boundary names."""
+        if not (isinstance(self.steps, int) and self.steps > 0):
+            raise CaseError(f"{prefix}.steps", f"must be a positive integer, got {self.steps}")
+        if not (isinstance(self.max_cuts, int) and self.max_cuts >= 0):
+            raise CaseError(f"{prefix}.max_cuts", f"must be an integer >= 0, got {self.max_cuts}")
+        if not self.growth >= 1.0:
+            raise CaseError(f"{prefix}.growth", f"must be >= 1, got {self.growth}")
+        for i, bc in enumerate(self.dirichlet):
+            _one_of(f"{prefix}.dirichlet.{i}.boundary", bc.boundary, boundaries)
+            if bc.component not in (0, 1):
+                raise CaseError(f"{prefix}.dirichlet.{i}.component", "must be 0 or 1")
+        for i, load in enumerate(self.pressure):
+            _one_of(f"{prefix}.pressure.{i}.boundary", load.boundary, boundaries)
+
+
+# --------------------------------------------------------------------------- solver
+@dataclass(frozen=True)
+class SolverSpec:
+    """Newton (PETSc SNES) settings for each load step.
+
+    Attributes:
+        rtol: residual norm reduction relative to the first residual of the step.
+        atol: absolute residual norm in units of ``E * L^(d-1)`` (a force scale from the
+            material stiffness and the geometry), so one value suits every case.
+        max_iterations: Newton iterations before a step counts as failed.
+        line_search: SNES line search, ``basic`` (full Newton step) or ``bt``.
+        linear_solver: ``mumps`` or ``superlu_dist`` (direct LU).
+    """
+
+    rtol: float = 1.0e-9
+    atol: float = 1.0e-11
+    max_iterations: int = 25
+    line_search: str = "basic"
+    linear_solver: str = "mumps"
+
+    def validate(self, prefix: str = "solver") -> None:
+        """Check tolerances and names."""
+        _positive(f"{prefix}.rtol", self.rtol)
+        _non_negative(f"{prefix}.atol", self.atol)
+        if not (isinstance(self.max_iterations, int) and self.max_iterations > 0):
+            raise CaseError(f"{prefix}.max_iterations", "must be a positive integer")
+        _one_of(f"{prefix}.line_search", self.line_search, ("basic", "bt", "l2", "cp"))
+        _one_of(f"{prefix}.linear_solver", self.linear_solver, ("mumps", "superlu_dist"))
+
+
+# --------------------------------------------------------------------------- output
+@dataclass(frozen=True)
+class OutputSpec:
+    """What is written to the output directory.
+
+    Attributes:
+        fields_every: write ParaView fields every N converged steps (0: only the last).
+        reactions: boundaries whose reaction force is written to history.csv.
+        probes: boundaries whose mean displacement is written to history.csv.
+        plots: write PNG plots of the history at the end.
+    """
+
+    fields_every: int = 1
+    reactions: tuple[str, ...] = ()
+    probes: tuple[str, ...] = ()
+    plots: bool = True
+
+    def validate(self, boundaries: tuple[str, ...], prefix: str = "output") -> None:
+        """Check names and counts."""
+        if not (isinstance(self.fields_every, int) and self.fields_every >= 0):
+            raise CaseError(f"{prefix}.fields_every", "must be an integer >= 0")
+        for i, name in enumerate(self.reactions):
+            _one_of(f"{prefix}.reactions.{i}", name, boundaries)
+        for i, name in enumerate(self.probes):
+            _one_of(f"{prefix}.probes.{i}", name, boundaries)
+
+
+# --------------------------------------------------------------------------- later issues
+@dataclass(frozen=True)
+class ContactSpec:
+    """Rigid bodies in contact with the soil (filled by the contact issue)."""
+
+    bodies: tuple = ()
+
+    def validate(self, prefix: str = "contact") -> None:
+        """No rigid body is supported yet."""
+        if self.bodies:
+            raise CaseError(f"{prefix}.bodies", "rigid-body contact is not available yet")
+
+
+@dataclass(frozen=True)
+class RemeshingSpec:
+    """PFEM remeshing of the particle cloud (filled by the particle-manager issue)."""
+
+    enabled: bool = False
+
+    def validate(self, prefix: str = "remeshing") -> None:
+        """Remeshing is not available yet."""
+        if self.enabled:
+            raise CaseError(f"{prefix}.enabled", "remeshing is not available yet")
+
+
+@dataclass(frozen=True)
+class HydraulicsSpec:
+    """Pore-water flow (filled by the hydro-mechanical issue)."""
+
+    enabled: bool = False
+
+    def validate(self, prefix: str = "hydraulics") -> None:
+        """Hydro-mechanics is not available yet."""
+        if self.enabled:
+            raise CaseError(f"{prefix}.enabled", "hydro-mechanical analysis is not available yet")
+
+
+# --------------------------------------------------------------------------- case
+@dataclass(frozen=True)
+class Case:
+    """One simulation: what is solved and how.
+
+    Attributes:
+        name: short name, used for output folders and plots.
+        description: one line for ``gpfem list``.
+        analysis: ``plane_strain`` or ``axisymmetric`` (x = R, y = z).
+        formulation: weak form by name (see ``gpfem list``).
+        parameters: named scalars used by the loading expressions and by the case's
+            reference solution (``--set parameters.<name>=...``).
+    """
+
+    name: str
+    geometry: Rectangle
+    material: Hencky
+    loading: Loading
+    description: str = ""
+    analysis: str = "plane_strain"
+    formulation: str = "u"
+    mesh: MeshSpec = field(default_factory=MeshSpec)
+    solver: SolverSpec = field(default_factory=SolverSpec)
+    output: OutputSpec = field(default_factory=OutputSpec)
+    contact: ContactSpec = field(default_factory=ContactSpec)
+    remeshing: RemeshingSpec = field(default_factory=RemeshingSpec)
+    hydraulics: HydraulicsSpec = field(default_factory=HydraulicsSpec)
+    parameters: dict[str, float] = field(default_factory=dict)
+
+    def validate(self) -> Case:
+        """Validate every section; return self so calls chain."""
+        if not self.name or not isinstance(self.name, str):
+            raise CaseError("name", "must be a non-empty string")
+        _one_of("analysis", self.analysis, ANALYSES)
+        _one_of("formulation", self.formulation, FORMULATION_NAMES)
+        self.geometry.validate()
+        if self.analysis == "axisymmetric" and self.geometry.x0 < 0:
+            raise CaseError("geometry.x0", "the radius must be >= 0 in axisymmetry")
+        self.mesh.validate(self.geometry)
+        self.material.validate()
+        boundaries = self.geometry.boundaries
+        self.loading.validate(boundaries)
+        self.solver.validate()
+        self.output.validate(boundaries)
+        self.contact.validate()
+        self.remeshing.validate()
+        self.hydraulics.validate()
+        for key, value in self.parameters.items():
+            if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise CaseError(f"parameters.{key}", f"must be a finite number, got {value!r}")
+        from .expressions import check_expressions
+
+        check_expressions(self)
+        return self

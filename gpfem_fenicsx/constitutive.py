@@ -1,0 +1,73 @@
+"""The constitutive bridge: Gauss-point kinematics -> material kernel -> quadrature Functions.
+
+Called inside the SNES residual callback (see dolfinx-external-operator's ``petsc.py`` and
+dolfinx_materials' ``NonlinearMaterialProblem``): it evaluates the formulation's kinematic
+input f at every Gauss point of the owned and ghost cells (so no scatter is needed), runs the
+batched kernel from the *converged* history, and writes
+
+    stress  = tau / J_n          (Kirchhoff stress relative to the last converged state)
+    tangent = (d tau / d f) / J_n
+
+The trial history is kept apart; :meth:`commit` makes it the converged state after a
+converged step (J_{n+1} = J_n det f), and a failed step simply discards it.
+"""
+
+from __future__ import annotations
+
+from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
+
+import numpy as np
+from dolfinx import fem
+
+
+class ConstitutiveBridge:
+    """Evaluate the kernel at the Gauss points of a scene."""
+
+    def __init__(self, scene, material, parameters: np.ndarray, kinematic_input, volume_increment):
+        self.scene = scene
+        self.material = material
+        self.parameters = np.ascontiguousarray(parameters, dtype=np.float64)
+        points = scene.quadrature_points
+        self._cells = np.arange(scene.num_cells, dtype=np.int32)
+        npts = points.shape[0]
+        self._kinematics = fem.Expression(kinematic_input, points)
+        self._volume = fem.Expression(volume_increment, points)
+        self._f = np.zeros((scene.num_cells, npts, 5))
+        self._j = np.zeros((scene.num_cells, npts))
+        n = scene.num_gauss_points
+        self.kirchhoff_stress = np.zeros((n, 4))
+        self.tangent = np.zeros((n, 4, 5))
+        self.history_trial = np.zeros_like(scene.material_history)
+        self.failed_points = 0
+        self.evaluations = 0
+
+    @property
+    def deformation_increment(self) -> np.ndarray:
+        """(n, 5) incremental deformation gradient of the last evaluation."""
+        return self._f.reshape(-1, 5)
+
+    def update(self) -> bool:
+        """Kinematics -> kernel -> stress and tangent Functions.  False if any point failed."""
+        scene = self.scene
+        self._kinematics.eval(scene.mesh, self._cells, self._f)
+        f = self._f.reshape(-1, 5)
+        self.failed_points = self.material.kernel(
+            f, scene.material_history, self.parameters, self.kirchhoff_stress, self.tangent,
+            self.history_trial,
+        )  # fmt: skip
+        inv_Jn = 1.0 / scene.history["volume_ratio"][:, 0]
+        scene.quadrature["stress"].x.array[:] = (self.kirchhoff_stress * inv_Jn[:, None]).ravel()
+        scene.quadrature["tangent"].x.array[:] = (self.tangent * inv_Jn[:, None, None]).ravel()
+        self.evaluations += 1
+        return self.failed_points == 0
+
+    def commit(self) -> None:
+        """Accept the trial state of the last evaluation as converged."""
+        scene = self.scene
+        self._volume.eval(scene.mesh, self._cells, self._j)
+        scene.material_history[:] = self.history_trial
+        scene.history["volume_ratio"][:, 0] *= self._j.ravel()
+
+    def cauchy_stress(self) -> np.ndarray:
+        """(n, 4) Cauchy stress sigma = tau / J of the last evaluation (after commit)."""
+        return self.kirchhoff_stress / self.scene.history["volume_ratio"]

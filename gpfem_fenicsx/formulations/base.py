@@ -1,0 +1,32 @@
+"""What a formulation declares, and the constitutive split of its residual."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """An unknown field: name, value shape and Lagrange degree."""
+
+    name: str
+    shape: tuple[int, ...]
+    degree: int = 1
+
+
+@dataclass(frozen=True)
+class KinematicHistory:
+    """Per-Gauss-point kinematic state a formulation keeps besides the material's."""
+
+    name: str
+    size: int
+    initial: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Requirements:
+    """Fields and history a formulation needs; the scene allocates exactly these."""
+
+    unknowns: tuple[FieldSpec, ...]
+    kinematic_history: tuple[KinematicHistory, ...]
+    quadrature_degree: int = 1

@@ -1,0 +1,1 @@
+"""Writers (history, summary, fields), plots, progress and rank-0 logging."""

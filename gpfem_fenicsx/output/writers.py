@@ -1,0 +1,71 @@
+"""history.csv, summary.json and case.toml, written by rank 0."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+from gpfem_fenicsx.case.convert import to_dict
+from gpfem_fenicsx.case.toml_io import dumps
+
+
+class HistoryWriter:
+    """One CSV row per converged step, flushed at once so a crash keeps what was done."""
+
+    def __init__(self, path: Path, rank: int):
+        self.path = path
+        self.rank = rank
+        self.rows: list[dict] = []
+        self._file = None
+        self._writer = None
+
+    def write(self, row: dict) -> None:
+        """Append a row (every rank keeps it in memory; rank 0 writes it)."""
+        self.rows.append(dict(row))
+        if self.rank != 0:
+            return
+        if self._writer is None:
+            self._file = open(self.path, "w", newline="")  # noqa: SIM115 - kept open for appends
+            self._writer = csv.DictWriter(self._file, fieldnames=list(row))
+            self._writer.writeheader()
+        self._writer.writerow({k: _fmt(v) for k, v in row.items()})
+        self._file.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+def _fmt(value):
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, bool):
+        return int(value)
+    return value
+
+
+def _clean(obj):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def write_summary(path: Path, summary: dict, rank: int) -> None:
+    """summary.json (non-finite numbers as null)."""
+    if rank == 0:
+        path.write_text(json.dumps(_clean(summary), indent=2) + "\n")
+
+
+def write_case(path: Path, case, source: Path | None, rank: int) -> None:
+    """The resolved case as TOML (rerunnable with ``gpfem run DIR/case.toml``)."""
+    if rank == 0:
+        header = f"# resolved case, from {source}\n" if source else ""
+        path.write_text(header + dumps(to_dict(case)) + "\n")

@@ -1,0 +1,205 @@
+"""One mesh epoch: mesh, tags, spaces, fields, measures, history and boundary conditions.
+
+A scene allocates exactly what the formulation and the material declare: the unknown fields
+of the formulation, the stress and tangent quadrature Functions the constitutive bridge
+fills, the material's history variables and the formulation's kinematic history.  Nothing
+else (no pore pressure in a total-stress case, no contact data without a body).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
+
+import basix.ufl
+import numpy as np
+import ufl
+from dolfinx import default_scalar_type, fem
+
+from gpfem_fenicsx.case.expressions import CompiledExpression, namespace
+from gpfem_fenicsx.case.schema import Case
+from gpfem_fenicsx.formulations.base import Requirements
+from gpfem_fenicsx.materials import MaterialModel
+
+#: Quadrature Functions written by the constitutive bridge: (name, value shape).
+CONSTITUTIVE_FIELDS = (("stress", (4,)), ("tangent", (4, 5)))
+
+
+@dataclass
+class DirichletData:
+    """The prescribed-displacement dofs of one condition and its value expression."""
+
+    component: int
+    dofs: np.ndarray  # local dofs (owned and ghost) of the collapsed component space
+    coordinates: np.ndarray  # (n, 2) original coordinates of those dofs
+    expression: CompiledExpression
+
+
+class Scene:
+    """Spaces, fields, measures, history and BCs of one mesh epoch."""
+
+    def __init__(self, tagged_mesh, case: Case, requirements: Requirements, material: MaterialModel):
+        self.case = case
+        self.mesh = tagged_mesh.mesh
+        self.facet_tags = tagged_mesh.facet_tags
+        self.boundary_ids = tagged_mesh.boundary_ids
+        self.comm = self.mesh.comm
+        self.axisymmetric = case.analysis == "axisymmetric"
+        self.requirements = requirements
+        x = ufl.SpatialCoordinate(self.mesh)
+        #: R in axisymmetry (UFL), None in plane strain.
+        self.radius = x[0] if self.axisymmetric else None
+        #: measure weight: R in axisymmetry (per radian), 1 in plane strain (per unit thickness).
+        self.volume_weight = x[0] if self.axisymmetric else 1.0
+
+        q = requirements.quadrature_degree
+        self.quadrature_degree = q
+        self.dx = ufl.Measure(
+            "dx", domain=self.mesh, metadata={"quadrature_degree": q, "quadrature_scheme": "default"}
+        )
+        self.ds = ufl.Measure(
+            "ds", domain=self.mesh, subdomain_data=self.facet_tags, metadata={"quadrature_degree": 2}
+        )
+
+        # unknown fields, exactly those the formulation names
+        self.spaces: dict[str, fem.FunctionSpace] = {}
+        self.fields: dict[str, fem.Function] = {}
+        for spec in requirements.unknowns:
+            V = fem.functionspace(self.mesh, ("Lagrange", spec.degree, spec.shape))
+            self.spaces[spec.name] = V
+            self.fields[spec.name] = fem.Function(V, name=spec.name)
+
+        # constitutive quadrature Functions
+        cell = self.mesh.basix_cell()
+        self.quadrature: dict[str, fem.Function] = {}
+        for name, shape in CONSTITUTIVE_FIELDS:
+            element = basix.ufl.quadrature_element(cell, value_shape=shape, scheme="default", degree=q)
+            self.quadrature[name] = fem.Function(fem.functionspace(self.mesh, element), name=name)
+        stress_space = self.quadrature["stress"].function_space
+        self.quadrature_points = stress_space.element.interpolation_points
+        cmap = self.mesh.topology.index_map(self.mesh.topology.dim)
+        self.num_cells = cmap.size_local + cmap.num_ghosts
+        self.num_owned_cells = cmap.size_local
+        self.num_gauss_points = self.num_cells * self.quadrature_points.shape[0]
+
+        # history: the material's variables in one block (the kernel's layout) + kinematics
+        self.material_history = material.initial_history(self.num_gauss_points)
+        self.history: dict[str, np.ndarray] = {
+            name: self.material_history[:, sl] for name, sl in material.history_slices().items()
+        }
+        for h in requirements.kinematic_history:
+            self.history[h.name] = np.tile(np.asarray(h.initial, float), (self.num_gauss_points, 1))
+
+        self._build_loading()
+
+    # ------------------------------------------------------------------ loading
+    def _build_loading(self) -> None:
+        case = self.case
+        names = namespace(case)
+        V = self.spaces["displacement"]
+        fdim = self.mesh.topology.dim - 1
+        coords0 = V.tabulate_dof_coordinates()[:, :2].copy()
+        # one DirichletBC per component, on the collapsed component space
+        self._component_spaces = [V.sub(c).collapse() for c in (0, 1)]
+        self.dirichlet: list[DirichletData] = []
+        self._component_values = []
+        self.bcs = []
+        per_component: dict[int, list] = {0: [], 1: []}
+        for i, bc in enumerate(case.loading.dirichlet):
+            Vc, _ = self._component_spaces[bc.component]
+            facets = self.facet_tags.find(self.boundary_ids[bc.boundary])
+            parent, collapsed = fem.locate_dofs_topological((V.sub(bc.component), Vc), fdim, facets)
+            expr = CompiledExpression(f"loading.dirichlet.{i}.value", bc.value, names, ("x", "y", "t"))
+            node = np.asarray(parent) // 2
+            self.dirichlet.append(DirichletData(bc.component, np.asarray(collapsed), coords0[node], expr))
+            per_component[bc.component].append((np.asarray(parent), np.asarray(collapsed)))
+        self.dirichlet_increment = []
+        for c in (0, 1):
+            Vc, _ = self._component_spaces[c]
+            g = fem.Function(Vc, name=f"dirichlet_increment_{c}")
+            self.dirichlet_increment.append(g)
+            if per_component[c]:
+                pairs = np.unique(
+                    np.concatenate([np.stack([p, q], 1) for p, q in per_component[c]]), axis=0
+                )
+                dofs = [pairs[:, 0].astype(np.int32), pairs[:, 1].astype(np.int32)]
+                self.bcs.append(fem.dirichletbc(g, dofs, V.sub(c)))
+        self.pressures: dict[str, fem.Constant] = {}
+        self._pressure_expr = {}
+        for i, load in enumerate(case.loading.pressure):
+            self.pressures[load.boundary] = fem.Constant(self.mesh, default_scalar_type(0.0))
+            self._pressure_expr[load.boundary] = CompiledExpression(
+                f"loading.pressure.{i}.value", load.value, names, ("t",)
+            )
+
+    def prescribed_displacement(self, t: float) -> list[np.ndarray]:
+        """Total prescribed displacement of each Dirichlet condition at load factor t."""
+        return [
+            np.broadcast_to(d.expression(x=d.coordinates[:, 0], y=d.coordinates[:, 1], t=t), d.dofs.shape)
+            for d in self.dirichlet
+        ]
+
+    def set_load_step(self, t_old: float, t_new: float) -> None:
+        """Set the Dirichlet increments and the pressures for the step t_old -> t_new."""
+        for g in self.dirichlet_increment:
+            g.x.array[:] = 0.0
+        for d, new, old in zip(self.dirichlet, self.prescribed_displacement(t_new),
+                               self.prescribed_displacement(t_old)):  # fmt: skip
+            self.dirichlet_increment[d.component].x.array[d.dofs] = new - old
+        for boundary, const in self.pressures.items():
+            const.value = float(self._pressure_expr[boundary](t=t_new))
+
+    def imposed_displacement(self, t: float) -> float:
+        """Mean prescribed value of the first non-zero Dirichlet condition (history column)."""
+        for d, value in zip(self.dirichlet, self.prescribed_displacement(t)):
+            if d.expression.text.strip() not in ("0", "0.0"):
+                owned = d.dofs < self._component_spaces[d.component][0].dofmap.index_map.size_local
+                total = self.comm.allreduce(float(np.sum(value[owned])))
+                count = self.comm.allreduce(int(np.sum(owned)))
+                return total / max(count, 1)
+        return 0.0
+
+    # ------------------------------------------------------------------ helpers
+    def boundary_dofs(self, boundary: str, component: int) -> np.ndarray:
+        """Owned dofs of ``component`` on a named boundary (for reactions and probes)."""
+        V = self.spaces["displacement"]
+        facets = self.facet_tags.find(self.boundary_ids[boundary])
+        dofs = np.asarray(fem.locate_dofs_topological(V.sub(component), self.mesh.topology.dim - 1, facets))
+        return dofs[dofs < V.dofmap.index_map.size_local * 2]
+
+    @property
+    def force_scale(self) -> float:
+        """E L (plane strain, N/m) or E L R (axisymmetric, N/rad): scales the residual tolerance."""
+        g = self.case.geometry
+        scale = self.case.material.E * g.characteristic_length
+        if self.axisymmetric:
+            scale *= max(g.x0 + g.width, g.characteristic_length)
+        return scale
+
+    @property
+    def stiffness_scale(self) -> float:
+        """Force per displacement used for the Dirichlet rows (same units as the residual)."""
+        return self.force_scale / self.case.geometry.characteristic_length
+
+    def num_dofs(self) -> int:
+        """Global number of unknowns."""
+        return sum(
+            V.dofmap.index_map.size_global * V.dofmap.index_map_bs for V in self.spaces.values()
+        )
+
+    def num_nodes(self) -> int:
+        """Global number of mesh nodes (particles)."""
+        return self.mesh.geometry.index_map().size_global
+
+    def num_global_cells(self) -> int:
+        """Global number of cells."""
+        return self.mesh.topology.index_map(self.mesh.topology.dim).size_global
+
+    def move_mesh(self, du: fem.Function) -> None:
+        """Updated Lagrangian: move the nodes by the converged increment du (P1, ghosts included)."""
+        V = du.function_space
+        geo_dofs = self.mesh.geometry.dofmaps[0].ravel()
+        node_to_block = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)
+        node_to_block[geo_dofs] = V.dofmap.list.ravel()
+        self.mesh.geometry.x[:, :2] += du.x.array.reshape(-1, 2)[node_to_block]

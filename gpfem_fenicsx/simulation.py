@@ -1,0 +1,265 @@
+"""The driver: the only module that sees every piece (case -> scene -> forms -> solver -> output).
+
+Per converged step of the Updated Lagrangian scheme: reactions from the converged internal
+forces, commit the trial history (b^e, J), move the mesh by the increment, accumulate the
+total displacement, write the history row (and fields), then start the next increment from a
+secant predictor (the last increment scaled to the new step size).  A failed solve discards
+the trial state (nothing was committed), halves the step and retries.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gpfem_fenicsx.compat import MPI, dolfinx
+
+import numpy as np
+from dolfinx import fem
+
+from gpfem_fenicsx.case.loader import LoadedCase
+from gpfem_fenicsx.constitutive import ConstitutiveBridge
+from gpfem_fenicsx.formulations import get_formulation
+from gpfem_fenicsx.geometry import build_mesh
+from gpfem_fenicsx.materials import get_model
+from gpfem_fenicsx.output.fields import FieldWriter
+from gpfem_fenicsx.output.log import get_logger
+from gpfem_fenicsx.output.plots import plot_history
+from gpfem_fenicsx.output.writers import HistoryWriter, write_case, write_summary
+from gpfem_fenicsx.scene import Scene
+from gpfem_fenicsx.solver import GaveUp, NonlinearSolver, StepController, petsc_options
+
+EXIT_OK, EXIT_INVALID, EXIT_GAVE_UP = 0, 2, 3
+
+
+@dataclass
+class RunResult:
+    """What a run produced."""
+
+    exit_code: int
+    summary: dict
+    history: list[dict] = field(default_factory=list)
+
+
+def build_problem(case, comm=MPI.COMM_WORLD):
+    """Scene, formulation and constitutive bridge for a validated case (no solver)."""
+    material = get_model(case.material.model)
+    formulation_cls = get_formulation(case.formulation)
+    scene = Scene(build_mesh(case.geometry, case.mesh, comm), case, formulation_cls.requirements, material)
+    formulation = formulation_cls(scene)
+    bridge = ConstitutiveBridge(
+        scene, material, material.parameters(case.material),
+        formulation.kinematic_input, formulation.volume_increment,
+    )  # fmt: skip
+    return scene, formulation, bridge
+
+
+class _Recorder:
+    """Reactions, probes and field output for the current scene."""
+
+    def __init__(self, scene: Scene, bridge: ConstitutiveBridge, out_dir: Path):
+        case = scene.case
+        self.scene = scene
+        self.bridge = bridge
+        self.labels = ("r", "z") if scene.axisymmetric else ("x", "y")
+        self.reaction_dofs = {
+            b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.reactions
+        }
+        self.probe_dofs = {b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.probes}
+        self.fields = FieldWriter(out_dir / "fields", scene.comm)
+
+    def reactions(self, solver: NonlinearSolver) -> dict[str, float]:
+        """Reaction force on each listed boundary (N/m in plane strain, N/rad in axisymmetry)."""
+        if not self.reaction_dofs:
+            return {}
+        vec = solver.internal_force()
+        local = vec.array_r
+        out = {}
+        for b, per_comp in self.reaction_dofs.items():
+            for label, dofs in zip(self.labels, per_comp):
+                out[f"reaction_{b}_{label}"] = self.scene.comm.allreduce(float(local[dofs].sum()))
+        vec.destroy()
+        return out
+
+    def probes(self, total: np.ndarray) -> dict[str, float]:
+        """Mean total displacement of each listed boundary (m)."""
+        comm, out = self.scene.comm, {}
+        for b, per_comp in self.probe_dofs.items():
+            for label, dofs in zip(self.labels, per_comp):
+                s = comm.allreduce(float(total[dofs].sum()))
+                n = comm.allreduce(int(dofs.size))
+                out[f"u_{b}_{label}"] = s / max(n, 1)
+        return out
+
+    def write_fields(self, t: float, total: np.ndarray) -> None:
+        """Displacement (P1), Cauchy stress, volume ratio, mean stress and von Mises (cells)."""
+        scene = self.scene
+        npts = scene.quadrature_points.shape[0]
+        sigma = self.bridge.cauchy_stress().reshape(scene.num_cells, npts, 4).mean(axis=1)
+        J = scene.history["volume_ratio"].reshape(scene.num_cells, npts).mean(axis=1)
+        tensor = np.zeros((scene.num_cells, 3, 3))
+        tensor[:, 0, 0], tensor[:, 1, 1], tensor[:, 2, 2] = sigma[:, 0], sigma[:, 1], sigma[:, 3]
+        tensor[:, 0, 1] = tensor[:, 1, 0] = sigma[:, 2]
+        mean = (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3.0
+        dev = tensor - mean[:, None, None] * np.eye(3)
+        von_mises = np.sqrt(1.5 * np.einsum("cij,cij->c", dev, dev))
+        self.fields.write(
+            scene.mesh, t,
+            nodal={"displacement": (total, (2,))},
+            cell={"cauchy_stress": tensor, "volume_ratio": J, "mean_stress": mean,
+                  "von_mises_stress": von_mises},
+        )  # fmt: skip
+
+
+def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResult:
+    """Run a validated case, writing everything to ``out_dir``; never raises on solver failure."""
+    log = get_logger()
+    case = loaded.case
+    rank = comm.rank
+    wall0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    if rank == 0:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "plots").mkdir(exist_ok=True)
+    comm.barrier()
+    write_case(out_dir / "case.toml", case, loaded.source, rank)
+
+    scene, formulation, bridge = build_problem(case, comm)
+    du = scene.fields["displacement"]
+    residual = fem.form(formulation.residual)
+    jacobian = fem.form(formulation.jacobian)
+    options = petsc_options(case.solver, atol=case.solver.atol * scene.force_scale)
+    solver = NonlinearSolver(
+        residual, jacobian, du, scene.bcs, bridge.update, options, scene.stiffness_scale
+    )
+    recorder = _Recorder(scene, bridge, out_dir)
+    history = HistoryWriter(out_dir / "history.csv", rank)
+    setup_time = time.perf_counter() - wall0
+    log.info(
+        f"{case.name}: {case.analysis}, formulation {case.formulation}, material {case.material.model}; "
+        f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, {scene.num_dofs()} dofs, "
+        f"{comm.size} rank(s); set-up {setup_time:.2f} s"
+    )
+
+    total = np.zeros_like(du.x.array)
+    previous_increment, previous_dt = None, None
+    stepping = StepController(case.loading.steps, case.loading.max_cuts, case.loading.growth)
+    every = case.output.fields_every
+    bridge.update()  # stress of the initial state (zero) for the t = 0 fields
+    recorder.write_fields(0.0, total)
+    step, iterations, solve_time, status, exit_code = 0, 0, 0.0, "completed", EXIT_OK
+    cuts_before = 0
+    message = ""
+    try:
+        while not stepping.done:
+            dt = stepping.next_increment()
+            t_old, t_new = stepping.t, stepping.t + dt
+            scene.set_load_step(t_old, t_new)
+            if previous_increment is not None:
+                du.x.array[:] = previous_increment * (dt / previous_dt)
+            else:
+                du.x.array[:] = 0.0
+            tic = time.perf_counter()
+            report = solver.solve()
+            elapsed = time.perf_counter() - tic
+            solve_time += elapsed
+            iterations += report.iterations
+            if not report.converged:
+                log.info(
+                    f"  step {step + 1}: t = {t_new:.5g} not converged ({report.reason_name} after "
+                    f"{report.iterations} iterations); cutting the step to {dt / 2:.3g}"
+                )
+                cuts_before += 1
+                stepping.reject()
+                continue
+            reactions = recorder.reactions(solver)
+            bridge.commit()
+            scene.move_mesh(du)
+            total += du.x.array
+            previous_increment, previous_dt = du.x.array.copy(), dt
+            stepping.accept(dt)
+            step += 1
+            row = {
+                "step": step,
+                "time": stepping.t,
+                "imposed_displacement": scene.imposed_displacement(stepping.t),
+                **reactions,
+                **recorder.probes(total),
+                "newton_iterations": report.iterations,
+                "residual_evaluations": report.residual_evaluations,
+                "cutbacks": cuts_before,
+                "step_wall_time": elapsed,
+                "nodes": scene.num_nodes(),
+                "cells": scene.num_global_cells(),
+                "remeshed": 0,
+            }
+            cuts_before = 0
+            history.write(row)
+            if (every and step % every == 0) or stepping.done:
+                recorder.write_fields(stepping.t, total)
+            log.info(
+                f"  step {step:4d}  t = {stepping.t:.4f}  dt = {dt:.3g}  newton {report.iterations:2d}"
+                f"  |R| = {report.residual_norm:.2e}  {elapsed:.2f} s"
+            )
+    except GaveUp as err:
+        status, exit_code, message = "gave_up", EXIT_GAVE_UP, str(err)
+        log.info(f"solver gave up: {err}; results up to t = {stepping.t:.5g} are kept in {out_dir}")
+        if step == 0 or (every and step % every != 0):
+            recorder.write_fields(stepping.t, total)
+    finally:
+        recorder.fields.close()
+        history.close()
+        solver.destroy()
+
+    wall = time.perf_counter() - wall0
+    summary = {
+        "case": case.name,
+        "status": status,
+        "exit_code": exit_code,
+        "message": message,
+        "analysis": case.analysis,
+        "formulation": case.formulation,
+        "material": case.material.model,
+        "final_time": stepping.t,
+        "steps": step,
+        "newton_iterations": iterations,
+        "newton_iterations_per_step": iterations / step if step else None,
+        "cutbacks": stepping.total_cuts,
+        "remeshes": 0,
+        "wall_time": wall,
+        "setup_time": setup_time,
+        "solve_time": solve_time,
+        "kernel_evaluations": bridge.evaluations,
+        "dofs": scene.num_dofs(),
+        "cells": scene.num_global_cells(),
+        "nodes": scene.num_nodes(),
+        "ranks": comm.size,
+        "dolfinx": dolfinx.__version__,
+    }
+    if history.rows:
+        summary["final"] = {k: v for k, v in history.rows[-1].items() if isinstance(v, float)}
+    if loaded.reference is not None and exit_code == EXIT_OK:
+        summary["reference"] = loaded.reference(case, history.rows)
+        ref = summary["reference"]
+        log.info(
+            f"{ref.get('quantity', 'result')}: computed {ref['computed']:.10g}, reference "
+            f"{ref['reference']:.10g}, relative error {ref['relative_error']:.3e}"
+        )
+    write_summary(out_dir / "summary.json", summary, rank)
+    if rank == 0 and case.output.plots and history.rows:
+        _plot(case, history.rows, out_dir)
+    log.info(
+        f"{status}: {step} steps, {iterations} Newton iterations, {stepping.total_cuts} cut-backs, "
+        f"{wall:.2f} s; results in {out_dir}"
+    )
+    return RunResult(exit_code, summary, history.rows)
+
+
+def _plot(case, rows, out_dir: Path) -> None:
+    reaction_cols = [k for k in rows[0] if k.startswith("reaction_")]
+    if reaction_cols:
+        plot_history(rows, "imposed_displacement", reaction_cols, out_dir / "plots" / "reactions.png",
+                     title=case.name)  # fmt: skip
+    plot_history(rows, "step", ["newton_iterations"], out_dir / "plots" / "newton_iterations.png",
+                 title=case.name)  # fmt: skip

@@ -1,0 +1,145 @@
+"""PETSc SNES wrapper: kernel inside the residual callback, convergence reason -> report.
+
+The residual callback runs the constitutive update before assembling, so the Jacobian
+(assembled after the residual by ``newtonls``, line search included) uses the tangent of the
+last residual evaluation.  Dirichlet rows are scaled by a stiffness ``k`` so that they have
+force units like the rest of the residual (rows k (x - g), diagonal k): the relative
+tolerance then compares like with like.  A kernel failure (inverted element) sets the
+residual to NaN: SNES stops with DIVERGED_FNORM_NAN (or backtracks under ``bt``) and the step
+controller cuts the step.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from gpfem_fenicsx.compat import PETSc
+
+import dolfinx.fem.petsc as fem_petsc
+import numpy as np
+from dolfinx import fem
+
+_prefix_counter = itertools.count()
+
+
+@dataclass
+class SolveReport:
+    """Outcome of one nonlinear solve."""
+
+    converged: bool
+    reason: int
+    iterations: int
+    residual_evaluations: int
+    residual_norm: float
+    reason_name: str
+
+
+def _reason_name(reason: int) -> str:
+    for name, value in vars(PETSc.SNES.ConvergedReason).items():
+        if isinstance(value, int) and value == reason and not name.startswith("_"):
+            return name
+    return str(reason)
+
+
+def petsc_options(spec, atol: float) -> dict:
+    """SNES/KSP options for a :class:`~gpfem_fenicsx.case.schema.SolverSpec`."""
+    return {
+        "snes_type": "newtonls",
+        "snes_linesearch_type": spec.line_search,
+        "snes_rtol": spec.rtol,
+        "snes_atol": atol,
+        "snes_stol": 1e-14,
+        "snes_max_it": spec.max_iterations,
+        "snes_divergence_tolerance": -1,
+        "ksp_type": "preonly",
+        "pc_type": "lu",
+        "pc_factor_mat_solver_type": spec.linear_solver,
+    }
+
+
+class NonlinearSolver:
+    """Newton's method on compiled residual/Jacobian forms with a pre-residual hook."""
+
+    def __init__(
+        self,
+        residual: fem.Form,
+        jacobian: fem.Form,
+        unknown: fem.Function,
+        bcs: list,
+        before_residual: Callable[[], bool],
+        options: dict,
+        dirichlet_stiffness: float = 1.0,
+    ):
+        self.residual = residual
+        self.jacobian = jacobian
+        self.u = unknown
+        self.bcs = bcs
+        self.before_residual = before_residual
+        self.k = float(dirichlet_stiffness)
+        V = unknown.function_space
+        self.A = fem_petsc.create_matrix(jacobian)
+        self.b = fem_petsc.create_vector(V)
+        self.x = fem_petsc.create_vector(V)
+        self.snes = PETSc.SNES().create(V.mesh.comm)
+        prefix = f"gpfem{next(_prefix_counter)}_"
+        self.snes.setOptionsPrefix(prefix)
+        opts = PETSc.Options()
+        for key, value in options.items():
+            opts[f"{prefix}{key}"] = value
+        self.snes.setFromOptions()
+        for key in options:
+            del opts[f"{prefix}{key}"]
+        self.snes.setFunction(self._residual, self.b)
+        self.snes.setJacobian(self._jacobian, self.A)
+        self._evaluations = 0
+
+    def _residual(self, _snes, x, b) -> None:
+        x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        fem_petsc.assign(x, self.u)
+        ok = self.before_residual()
+        self._evaluations += 1
+        with b.localForm() as local:
+            local.set(0.0)
+        fem_petsc.assemble_vector(b, self.residual)
+        fem_petsc.apply_lifting(b, [self.jacobian], bcs=[self.bcs], x0=[x], alpha=-1.0)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(b, self.bcs, x0=x, alpha=-self.k)
+        if not ok:
+            b.set(np.nan)
+        b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+
+    def _jacobian(self, _snes, x, A, _P) -> None:
+        A.zeroEntries()
+        fem_petsc.assemble_matrix(A, self.jacobian, self.bcs, diag=self.k)
+        A.assemble()
+
+    def solve(self) -> SolveReport:
+        """Newton from the current value of ``u``; ``u`` holds the last iterate afterwards."""
+        self._evaluations = 0
+        fem_petsc.assign(self.u, self.x)
+        self.snes.solve(None, self.x)
+        self.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        fem_petsc.assign(self.x, self.u)
+        reason = self.snes.getConvergedReason()
+        norm = self.snes.getFunctionNorm()
+        return SolveReport(
+            converged=reason > 0 and bool(np.isfinite(norm)),
+            reason=reason,
+            iterations=self.snes.getIterationNumber(),
+            residual_evaluations=self._evaluations,
+            residual_norm=float(norm),
+            reason_name=_reason_name(reason),
+        )
+
+    def internal_force(self) -> PETSc.Vec:
+        """Assembled residual without boundary conditions: nodal reactions on Dirichlet dofs."""
+        vec = fem_petsc.assemble_vector(self.residual)
+        vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        return vec
+
+    def destroy(self) -> None:
+        """Free the PETSc objects."""
+        for obj in (self.snes, self.A, self.b, self.x):
+            obj.destroy()

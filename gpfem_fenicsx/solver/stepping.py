@@ -1,0 +1,57 @@
+"""Load-factor stepping with automatic cut-back and regrowth."""
+
+from __future__ import annotations
+
+
+class GaveUp(RuntimeError):
+    """The step was cut ``max_cuts`` times in a row and still failed."""
+
+
+class StepController:
+    """March the load factor t from 0 to 1.
+
+    A failed step is halved and retried (the caller restores the converged state); after
+    ``max_cuts`` consecutive halvings :class:`GaveUp` is raised.  After two converged steps
+    in a row a reduced step grows by ``growth`` again, never beyond the nominal 1/steps
+    (halving forever doubles run times: dolfinx-0.11 notes).
+    """
+
+    def __init__(self, steps: int, max_cuts: int, growth: float):
+        self.nominal = 1.0 / steps
+        self.dt = self.nominal
+        self.t = 0.0
+        self.max_cuts = max_cuts
+        self.growth = growth
+        self.consecutive_cuts = 0
+        self.total_cuts = 0
+        self._streak = 0
+
+    @property
+    def done(self) -> bool:
+        """True when t has reached 1."""
+        return self.t >= 1.0 - 1e-12
+
+    def next_increment(self) -> float:
+        """Size of the next step, shortened to land exactly on t = 1."""
+        remaining = 1.0 - self.t
+        if self.dt >= remaining - 1e-9 * self.nominal:
+            return remaining
+        return self.dt
+
+    def accept(self, dt: float) -> None:
+        """Record a converged step of size dt."""
+        self.t = min(1.0, self.t + dt)
+        self.consecutive_cuts = 0
+        self._streak += 1
+        if self._streak >= 2 and self.dt < self.nominal:
+            self.dt = min(self.nominal, self.dt * self.growth)
+            self._streak = 0
+
+    def reject(self) -> None:
+        """Record a failed step: halve, or raise :class:`GaveUp`."""
+        self._streak = 0
+        self.consecutive_cuts += 1
+        self.total_cuts += 1
+        if self.consecutive_cuts > self.max_cuts:
+            raise GaveUp(f"step failed after {self.max_cuts} cut-backs at t = {self.t:.6g}")
+        self.dt = 0.5 * self.next_increment()
