@@ -24,9 +24,11 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="run a case")
     run.add_argument("case", help="case script path, case.toml, or name from `gpfem list`")
-    run.add_argument("--out", type=Path, default=None, help="output directory (default results/<name>)")
+    run.add_argument(
+        "--out", type=Path, default=None, help="output directory (default results/<name>)"
+    )
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                     help="override a case key, e.g. --set material.E=2e4 (repeatable)")  # fmt: skip
+                     help="override a case key, e.g. material.E=2e4 (repeatable)")  # fmt: skip
     run.add_argument("-v", "--verbose", action="store_true")
     val = sub.add_parser("validate", help="check a case without solving")
     val.add_argument("case")

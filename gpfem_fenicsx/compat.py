@@ -11,10 +11,10 @@ try:  # pragma: no cover - depends on the installation
 except ImportError:  # container, conda-forge or Spack dolfinx
     pass
 
-from mpi4py import MPI  # noqa: E402
-from petsc4py import PETSc  # noqa: E402
+from mpi4py import MPI
+from petsc4py import PETSc
 
-import dolfinx  # noqa: E402
+import dolfinx
 
 __all__ = ["MPI", "PETSc", "check_stack", "dolfinx"]
 

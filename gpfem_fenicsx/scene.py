@@ -39,7 +39,9 @@ class DirichletData:
 class Scene:
     """Spaces, fields, measures, history and BCs of one mesh epoch."""
 
-    def __init__(self, tagged_mesh, case: Case, requirements: Requirements, material: MaterialModel):
+    def __init__(
+        self, tagged_mesh, case: Case, requirements: Requirements, material: MaterialModel
+    ):
         self.case = case
         self.mesh = tagged_mesh.mesh
         self.facet_tags = tagged_mesh.facet_tags
@@ -56,10 +58,15 @@ class Scene:
         q = requirements.quadrature_degree
         self.quadrature_degree = q
         self.dx = ufl.Measure(
-            "dx", domain=self.mesh, metadata={"quadrature_degree": q, "quadrature_scheme": "default"}
+            "dx",
+            domain=self.mesh,
+            metadata={"quadrature_degree": q, "quadrature_scheme": "default"},
         )
         self.ds = ufl.Measure(
-            "ds", domain=self.mesh, subdomain_data=self.facet_tags, metadata={"quadrature_degree": 2}
+            "ds",
+            domain=self.mesh,
+            subdomain_data=self.facet_tags,
+            metadata={"quadrature_degree": 2},
         )
 
         # unknown fields, exactly those the formulation names
@@ -74,7 +81,9 @@ class Scene:
         cell = self.mesh.basix_cell()
         self.quadrature: dict[str, fem.Function] = {}
         for name, shape in CONSTITUTIVE_FIELDS:
-            element = basix.ufl.quadrature_element(cell, value_shape=shape, scheme="default", degree=q)
+            element = basix.ufl.quadrature_element(
+                cell, value_shape=shape, scheme="default", degree=q
+            )
             self.quadrature[name] = fem.Function(fem.functionspace(self.mesh, element), name=name)
         stress_space = self.quadrature["stress"].function_space
         self.quadrature_points = stress_space.element.interpolation_points
@@ -110,9 +119,13 @@ class Scene:
             Vc, _ = self._component_spaces[bc.component]
             facets = self.facet_tags.find(self.boundary_ids[bc.boundary])
             parent, collapsed = fem.locate_dofs_topological((V.sub(bc.component), Vc), fdim, facets)
-            expr = CompiledExpression(f"loading.dirichlet.{i}.value", bc.value, names, ("x", "y", "t"))
+            expr = CompiledExpression(
+                f"loading.dirichlet.{i}.value", bc.value, names, ("x", "y", "t")
+            )
             node = np.asarray(parent) // 2
-            self.dirichlet.append(DirichletData(bc.component, np.asarray(collapsed), coords0[node], expr))
+            self.dirichlet.append(
+                DirichletData(bc.component, np.asarray(collapsed), coords0[node], expr)
+            )
             per_component[bc.component].append((np.asarray(parent), np.asarray(collapsed)))
         self.dirichlet_increment = []
         for c in (0, 1):
@@ -136,7 +149,9 @@ class Scene:
     def prescribed_displacement(self, t: float) -> list[np.ndarray]:
         """Total prescribed displacement of each Dirichlet condition at load factor t."""
         return [
-            np.broadcast_to(d.expression(x=d.coordinates[:, 0], y=d.coordinates[:, 1], t=t), d.dofs.shape)
+            np.broadcast_to(
+                d.expression(x=d.coordinates[:, 0], y=d.coordinates[:, 1], t=t), d.dofs.shape
+            )
             for d in self.dirichlet
         ]
 
@@ -165,7 +180,9 @@ class Scene:
         """Owned dofs of ``component`` on a named boundary (for reactions and probes)."""
         V = self.spaces["displacement"]
         facets = self.facet_tags.find(self.boundary_ids[boundary])
-        dofs = np.asarray(fem.locate_dofs_topological(V.sub(component), self.mesh.topology.dim - 1, facets))
+        dofs = np.asarray(
+            fem.locate_dofs_topological(V.sub(component), self.mesh.topology.dim - 1, facets)
+        )
         return dofs[dofs < V.dofmap.index_map.size_local * 2]
 
     @property
@@ -197,7 +214,7 @@ class Scene:
         return self.mesh.topology.index_map(self.mesh.topology.dim).size_global
 
     def move_mesh(self, du: fem.Function) -> None:
-        """Updated Lagrangian: move the nodes by the converged increment du (P1, ghosts included)."""
+        """Updated Lagrangian: move the nodes by the converged increment du (ghosts included)."""
         V = du.function_space
         geo_dofs = self.mesh.geometry.dofmaps[0].ravel()
         node_to_block = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)

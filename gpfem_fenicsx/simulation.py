@@ -46,7 +46,9 @@ def build_problem(case, comm=MPI.COMM_WORLD):
     """Scene, formulation and constitutive bridge for a validated case (no solver)."""
     material = get_model(case.material.model)
     formulation_cls = get_formulation(case.formulation)
-    scene = Scene(build_mesh(case.geometry, case.mesh, comm), case, formulation_cls.requirements, material)
+    scene = Scene(
+        build_mesh(case.geometry, case.mesh, comm), case, formulation_cls.requirements, material
+    )
     formulation = formulation_cls(scene)
     bridge = ConstitutiveBridge(
         scene, material, material.parameters(case.material),
@@ -66,7 +68,9 @@ class _Recorder:
         self.reaction_dofs = {
             b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.reactions
         }
-        self.probe_dofs = {b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.probes}
+        self.probe_dofs = {
+            b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.probes
+        }
         self.fields = FieldWriter(out_dir / "fields", scene.comm)
 
     def reactions(self, solver: NonlinearSolver) -> dict[str, float]:
@@ -137,7 +141,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     history = HistoryWriter(out_dir / "history.csv", rank)
     setup_time = time.perf_counter() - wall0
     log.info(
-        f"{case.name}: {case.analysis}, formulation {case.formulation}, material {case.material.model}; "
+        f"{case.name}: {case.analysis}, formulation {case.formulation}, "
+        f"material {case.material.model}; "
         f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, {scene.num_dofs()} dofs, "
         f"{comm.size} rank(s); set-up {setup_time:.2f} s"
     )
@@ -199,7 +204,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             if (every and step % every == 0) or stepping.done:
                 recorder.write_fields(stepping.t, total)
             log.info(
-                f"  step {step:4d}  t = {stepping.t:.4f}  dt = {dt:.3g}  newton {report.iterations:2d}"
+                f"  step {step:4d}  t = {stepping.t:.4f}  dt = {dt:.3g}"
+                f"  newton {report.iterations:2d}"
                 f"  |R| = {report.residual_norm:.2e}  {elapsed:.2f} s"
             )
     except GaveUp as err:
@@ -259,7 +265,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
 def _plot(case, rows, out_dir: Path) -> None:
     reaction_cols = [k for k in rows[0] if k.startswith("reaction_")]
     if reaction_cols:
-        plot_history(rows, "imposed_displacement", reaction_cols, out_dir / "plots" / "reactions.png",
+        path = out_dir / "plots" / "reactions.png"
+        plot_history(rows, "imposed_displacement", reaction_cols, path,
                      title=case.name)  # fmt: skip
     plot_history(rows, "step", ["newton_iterations"], out_dir / "plots" / "newton_iterations.png",
                  title=case.name)  # fmt: skip

@@ -37,7 +37,9 @@ def reference(case: Case, history: list[dict]) -> dict:
     last = history[-1]
     width = case.geometry.width + last["u_right_x"]
     computed = last["reaction_top_y"] / width
-    exact = hencky_plane_strain_compression(case.material.E, case.material.nu, case.parameters["stretch"])
+    exact = hencky_plane_strain_compression(
+        case.material.E, case.material.nu, case.parameters["stretch"]
+    )
     lateral = 1.0 + last["u_right_x"] / case.geometry.width
     return {
         "quantity": "sigma_yy (Pa)",

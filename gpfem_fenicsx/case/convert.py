@@ -171,7 +171,11 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     for text in overrides:
         key, value = parse_override(text)
         parts = key.split(".")
-        if parts[0] == "parameters" and len(parts) == 2 and parts[1] not in out.get("parameters", {}):
+        if (
+            parts[0] == "parameters"
+            and len(parts) == 2
+            and parts[1] not in out.get("parameters", {})
+        ):
             known = ", ".join(out.get("parameters", {})) or "none"
             raise CaseError(key, f"unknown case parameter (this case has: {known})")
         node = out
@@ -199,7 +203,9 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     model = material.get("model")
     if model in schema.MATERIALS and model != data.get("material", {}).get("model"):
         valid = {f.name for f in dataclasses.fields(schema.MATERIALS[model])} | {"model"}
-        out["material"] = {k: v for k, v in material.items() if k in valid or k in explicit_material}
+        out["material"] = {
+            k: v for k, v in material.items() if k in valid or k in explicit_material
+        }
     return out
 
 

@@ -66,7 +66,7 @@ class CompiledExpression:
 
     def __call__(self, **variables) -> np.ndarray:
         """Evaluate with the given variables (scalars or arrays)."""
-        return eval(self._code, self._scope, variables)  # noqa: S307 - names checked above
+        return eval(self._code, self._scope, variables)
 
 
 def check_expressions(case: Case) -> None:
@@ -84,5 +84,5 @@ def _try(expr: CompiledExpression, **variables) -> None:
     try:
         with np.errstate(all="ignore"):
             expr(**variables)
-    except Exception as err:  # noqa: BLE001 - any evaluation error is bad input
+    except Exception as err:
         raise CaseError(expr.key, f"cannot evaluate {expr.text!r}: {err}") from None

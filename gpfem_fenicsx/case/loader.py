@@ -11,10 +11,10 @@ import importlib.util
 import os
 import sys
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import Callable
 
 from .convert import apply_overrides, from_dict, to_dict
 from .errors import CaseError
@@ -85,8 +85,10 @@ def _import_script(path: Path) -> ModuleType:
         spec.loader.exec_module(module)
     except CaseError:
         raise
-    except Exception as err:  # noqa: BLE001 - a broken script is bad input
-        raise CaseError("CASE", f"{path.name} failed to load: {type(err).__name__}: {err}") from None
+    except Exception as err:
+        raise CaseError(
+            "CASE", f"{path.name} failed to load: {type(err).__name__}: {err}"
+        ) from None
     return module
 
 
@@ -107,8 +109,10 @@ def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
             built = module.case()
         except CaseError:
             raise
-        except Exception as err:  # noqa: BLE001
-            raise CaseError("CASE", f"{path.name}: case() failed: {type(err).__name__}: {err}") from None
+        except Exception as err:
+            raise CaseError(
+                "CASE", f"{path.name}: case() failed: {type(err).__name__}: {err}"
+            ) from None
         if not isinstance(built, Case):
             raise CaseError("CASE", f"{path.name}: case() must return a Case")
         data = to_dict(built)

@@ -37,6 +37,8 @@ def sym_tensor(s):
 
 
 def tangent_action(tangent, dA):
-    """d tau = (d tau / d f) : dA for a (4, 5) tangent and a block 3x3 increment dA."""
+    """D tau = (d tau / d f) : dA for a (4, 5) tangent and a block 3x3 increment dA."""
     dvec = grad_components(dA)
-    return sym_tensor(ufl.as_vector([sum(tangent[i, k] * dvec[k] for k in range(5)) for i in range(4)]))
+    return sym_tensor(
+        ufl.as_vector([sum(tangent[i, k] * dvec[k] for k in range(5)) for i in range(4)])
+    )

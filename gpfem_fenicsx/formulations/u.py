@@ -56,9 +56,11 @@ class DisplacementFormulation:
             external += ufl.dot(traction, v3) * weight * scene.ds(scene.boundary_ids[boundary])
 
         self.residual = internal + external
-        material_part = ufl.inner(
-            tangent_action(scene.quadrature["tangent"], grad3(ddu, r)) * f_invT, gv
-        ) * weight * scene.dx
+        material_part = (
+            ufl.inner(tangent_action(scene.quadrature["tangent"], grad3(ddu, r)) * f_invT, gv)
+            * weight
+            * scene.dx
+        )
         self.jacobian = ufl.derivative(self.residual, du, ddu) + material_part
         #: UFL input of the material kernel: the 5 components of f.
         self.kinematic_input = grad_components(f)

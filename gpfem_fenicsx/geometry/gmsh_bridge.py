@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from gpfem_fenicsx.compat import MPI, dolfinx
+from gpfem_fenicsx.compat import MPI
 
 
 def gmsh_model_to_mesh(build, comm=MPI.COMM_WORLD):
@@ -11,7 +11,6 @@ def gmsh_model_to_mesh(build, comm=MPI.COMM_WORLD):
     ``build`` adds the geometry, one physical surface group and the size options.
     """
     import gmsh
-
     from dolfinx.io import gmsh as gmshio
 
     initialised = gmsh.isInitialized()

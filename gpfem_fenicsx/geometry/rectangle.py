@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from gpfem_fenicsx.compat import MPI, dolfinx
+
+import numpy as np
 
 from .gmsh_bridge import gmsh_model_to_mesh
 

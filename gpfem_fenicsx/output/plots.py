@@ -7,10 +7,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 
-def plot_history(rows: list[dict], x: str, ys: list[str], path: Path, title: str = "") -> Path | None:
+def plot_history(
+    rows: list[dict], x: str, ys: list[str], path: Path, title: str = ""
+) -> Path | None:
     """Plot columns ``ys`` of the history against column ``x``; None if nothing to plot."""
     ys = [y for y in ys if rows and y in rows[0]]
     if not rows or x not in rows[0] or not ys:

@@ -27,7 +27,7 @@ class HistoryWriter:
         if self.rank != 0:
             return
         if self._writer is None:
-            self._file = open(self.path, "w", newline="")  # noqa: SIM115 - kept open for appends
+            self._file = open(self.path, "w", newline="")
             self._writer = csv.DictWriter(self._file, fieldnames=list(row))
             self._writer.writeheader()
         self._writer.writerow({k: _fmt(v) for k, v in row.items()})

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 
-class GaveUp(RuntimeError):
+class GaveUp(RuntimeError):  # noqa: N818 - reads as the event it is
     """The step was cut ``max_cuts`` times in a row and still failed."""
 
 

@@ -1,0 +1,118 @@
+"""The CLI contract: listing, validation errors (exit 2, one line), runs, MPI = serial."""
+
+import csv
+import json
+
+import pytest
+
+from tests.conftest import gpfem
+
+VERIFICATION = [
+    "verification/hencky_compression",
+    "verification/hencky_simple_shear",
+    "verification/thick_cylinder_lame",
+    "verification/thick_cylinder_large",
+]
+
+
+def test_list_shows_every_case():
+    res = gpfem("list")
+    assert res.returncode == 0
+    for name in VERIFICATION:
+        assert name in res.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "start"),
+    [
+        (["validate", "hencky_compression", "--set", "material.nu=0.7"],
+         "error: material.nu: must be in (-1, 0.5), got 0.7"),
+        (["validate", "hencky_compression", "--set", "material.E=-1"], "error: material.E:"),
+        (["validate", "hencky_compression", "--set", "loading.steps=0"], "error: loading.steps:"),
+        (["validate", "hencky_compression", "--set", "mesh.size=-2"], "error: mesh.size:"),
+        (["validate", "hencky_compression", "--set", "bogus=1"], "error: bogus: unknown key"),
+        (["run", "hencky_compression", "--set", "material.E=soft"],
+         "error: material.E: expected a number"),
+        (["run", "no_such_case"], "error: CASE:"),
+        (["run"], "error:"),
+    ],
+)  # fmt: skip
+def test_bad_input_exits_2_with_one_line(args, start, tmp_path):
+    res = (
+        gpfem(*args, "--out", str(tmp_path / "o"))
+        if args[0] == "run" and len(args) > 1
+        else gpfem(*args)
+    )
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith(start)
+    assert "Traceback" not in res.stderr + res.stdout
+
+
+def test_malformed_case_file_exits_2(tmp_path):
+    bad = tmp_path / "bad_case.py"
+    bad.write_text(
+        "from gpfem_fenicsx.case import Case\n\ndef case():\n    return Case(name='x')\n"
+    )
+    res = gpfem("run", str(bad))
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert res.stderr.startswith("error: CASE: bad_case.py: case() failed: TypeError")
+
+
+def test_validate_ok():
+    res = gpfem("validate", "thick_cylinder_large", "--set", "parameters.expansion=1.5")
+    assert res.returncode == 0 and "valid" in res.stdout
+
+
+def test_run_prints_error_and_writes_outputs(tmp_path):
+    res = gpfem("run", "verification/hencky_simple_shear", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    assert "relative error" in res.stdout
+    for name in (
+        "case.toml",
+        "history.csv",
+        "summary.json",
+        "fields/solution.pvd",
+        "plots/reactions.png",
+    ):
+        assert (tmp_path / name).exists(), name
+    # the resolved case reruns as it is
+    res2 = gpfem("validate", str(tmp_path / "case.toml"))
+    assert res2.returncode == 0, res2.stderr
+
+
+def test_gave_up_exits_3(tmp_path):
+    res = gpfem("run", "hencky_compression", "--out", str(tmp_path),
+                "--set", "parameters.stretch=-0.5", "--set", "loading.max_cuts=2")  # fmt: skip
+    assert res.returncode == 3
+    assert "gave up" in res.stdout
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "gave_up"
+
+
+def _history(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize(
+    "name", ["verification/hencky_compression", "verification/thick_cylinder_large"]
+)
+def test_two_ranks_match_serial(name, tmp_path):
+    serial = gpfem("run", name, "--out", str(tmp_path / "np1"))
+    parallel = gpfem("run", name, "--out", str(tmp_path / "np2"), np=2)
+    assert serial.returncode == 0, serial.stderr
+    assert parallel.returncode == 0, parallel.stderr
+    assert parallel.stdout.count("completed:") == 1  # rank 0 logs only
+    h1, h2 = _history(tmp_path / "np1" / "history.csv"), _history(tmp_path / "np2" / "history.csv")
+    assert len(h1) == len(h2)
+    for r1, r2 in zip(h1, h2):
+        assert r1["newton_iterations"] == r2["newton_iterations"]
+        for key in r1:
+            if key.startswith(("reaction_", "u_")):
+                a, b = float(r1[key]), float(r2[key])
+                assert abs(a - b) <= 1e-9 * max(1.0, abs(a)), (key, a, b)
+    s2 = json.loads((tmp_path / "np2" / "summary.json").read_text())
+    assert s2["ranks"] == 2
+    assert s2["reference"]["relative_error"] <= 1e-3

@@ -1,0 +1,33 @@
+"""A scene holds exactly the fields and history its formulation and material declare."""
+
+import pytest
+
+from gpfem_fenicsx.case import load_case
+from gpfem_fenicsx.formulations import get_formulation
+from gpfem_fenicsx.materials import get_model
+from gpfem_fenicsx.scene import CONSTITUTIVE_FIELDS
+from gpfem_fenicsx.simulation import build_problem
+
+
+@pytest.mark.parametrize(
+    "name", ["verification/hencky_compression", "verification/thick_cylinder_lame"]
+)
+def test_scene_allocates_only_what_is_declared(name):
+    case = load_case(name).case
+    scene, _, bridge = build_problem(case)
+    req = get_formulation(case.formulation).requirements
+    material = get_model(case.material.model)
+    assert set(scene.fields) == {f.name for f in req.unknowns}
+    assert set(scene.spaces) == {f.name for f in req.unknowns}
+    assert set(scene.quadrature) == {name for name, _ in CONSTITUTIVE_FIELDS}
+    expected = {h.name: h.size for h in material.history} | {
+        h.name: h.size for h in req.kinematic_history
+    }
+    assert {k: v.shape[1] for k, v in scene.history.items()} == expected
+    assert scene.material_history.shape == (scene.num_gauss_points, material.history_size)
+    assert set(scene.pressures) == {p.boundary for p in case.loading.pressure}
+    assert (scene.radius is not None) == (case.analysis == "axisymmetric")
+    # one Gauss point per P1 triangle, stress and tangent sized accordingly
+    assert scene.num_gauss_points == scene.num_cells
+    assert scene.quadrature["tangent"].x.array.size == 20 * scene.num_gauss_points
+    assert bridge.update()

@@ -1,0 +1,107 @@
+import tomllib
+
+import pytest
+
+from gpfem_fenicsx.case import CaseError, from_dict, load_case, to_dict
+from gpfem_fenicsx.case.schema import FORMULATION_NAMES, MATERIALS
+from gpfem_fenicsx.case.toml_io import dumps
+
+
+def _case(overrides=()):
+    return load_case("verification/hencky_compression", list(overrides)).case
+
+
+def test_round_trip_through_dict_and_toml():
+    case = _case()
+    assert from_dict(to_dict(case)) == case
+    assert from_dict(tomllib.loads(dumps(to_dict(case)))) == case
+
+
+@pytest.mark.parametrize(
+    ("override", "path", "expected"),
+    [
+        ("material.E=2.5e4", ("material", "E"), 2.5e4),
+        ("material.nu=0.45", ("material", "nu"), 0.45),
+        ("mesh.size=0.125", ("mesh", "size"), 0.125),
+        ("loading.steps=7", ("loading", "steps"), 7),
+        ("geometry.width=2", ("geometry", "width"), 2.0),
+        ("formulation=u", ("formulation",), "u"),
+        ("material.model=hencky", ("material", "model"), "hencky"),
+        ("parameters.stretch=0.7", ("parameters",), {"stretch": 0.7}),
+        ("loading.dirichlet.2.value=-0.1*t", ("loading", "dirichlet"), None),
+        ("output.reactions=top,bottom", ("output", "reactions"), ("top", "bottom")),
+    ],
+)
+def test_overrides_are_typed(override, path, expected):
+    case = _case([override])
+    value = case
+    for part in path:
+        value = value.get(part) if isinstance(value, dict) else getattr(value, part, None)
+        if part == "model":
+            value = type(case.material).model
+    if expected is None:
+        assert case.loading.dirichlet[2].value == "-0.1*t"
+    else:
+        assert value == expected
+
+
+@pytest.mark.parametrize(
+    ("override", "key", "reason"),
+    [
+        ("material.E=0", "material.E", "must be > 0"),
+        ("material.E=-3", "material.E", "must be > 0"),
+        ("material.E=abc", "material.E", "expected a number"),
+        ("material.nu=0.5", "material.nu", "(-1, 0.5)"),
+        ("material.nu=-1", "material.nu", "(-1, 0.5)"),
+        ("mesh.size=-0.1", "mesh.size", "must be > 0"),
+        ("mesh.size=5", "mesh.size", "larger than the geometry"),
+        ("loading.steps=0", "loading.steps", "positive integer"),
+        ("loading.steps=2.5", "loading.steps", "expected an integer"),
+        ("geometry.width=-1", "geometry.width", "must be > 0"),
+        ("formulation=u-X", "formulation", "must be one of"),
+        ("material.model=rubber", "material.model", "must be one of"),
+        ("material.Su=3", "material.Su", "unknown key"),
+        ("mesh.colour=red", "mesh.colour", "unknown key"),
+        ("nonsense.key=1", "nonsense", "unknown key"),
+        ("parameters.gamma=1", "parameters.gamma", "unknown case parameter"),
+        ("loading.dirichlet.9.value=0", "loading.dirichlet.9", "out of range"),
+        ("loading.dirichlet.2.value=foo*t", "loading.dirichlet.2.value", "unknown name 'foo'"),
+        ("loading.dirichlet.2.value=__import__('os')", "loading.dirichlet.2.value", "unknown name"),
+        ("loading.dirichlet.2.value=(t", "loading.dirichlet.2.value", "cannot parse"),
+        ("loading.dirichlet.0.boundary=middle", "loading.dirichlet.0.boundary", "must be one of"),
+        ("remeshing.enabled=true", "remeshing.enabled", "not available yet"),
+        ("solver.linear_solver=cg", "solver.linear_solver", "must be one of"),
+        ("material.E", "material.E", "key=value"),
+    ],
+)
+def test_bad_input_names_key_and_reason(override, key, reason):
+    with pytest.raises(CaseError) as err:
+        _case([override])
+    assert err.value.key == key
+    assert reason in err.value.reason
+
+
+def test_registries_match_schema():
+    from gpfem_fenicsx.formulations import FORMULATIONS
+    from gpfem_fenicsx.materials import MODELS
+
+    assert set(FORMULATIONS) == set(FORMULATION_NAMES)
+    assert set(MODELS) == set(MATERIALS)
+
+
+def test_unknown_case_name():
+    with pytest.raises(CaseError, match="no case script"):
+        load_case("no_such_case")
+
+
+def test_broken_script_is_bad_input(tmp_path):
+    script = tmp_path / "broken.py"
+    script.write_text("def case():\n    return 1 / 0\n")
+    with pytest.raises(CaseError, match="ZeroDivisionError"):
+        load_case(str(script))
+    (tmp_path / "none.py").write_text("x = 1\n")
+    with pytest.raises(CaseError, match="defines no function case"):
+        load_case(str(tmp_path / "none.py"))
+    (tmp_path / "bad.toml").write_text("name = \n")
+    with pytest.raises(CaseError, match="not valid TOML"):
+        load_case(str(tmp_path / "bad.toml"))

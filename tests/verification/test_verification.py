@@ -1,0 +1,82 @@
+"""Each verification case against its closed form or 1-D reference, with stated tolerances."""
+
+import json
+
+import numpy as np
+import pytest
+
+from gpfem_fenicsx.analytical import hencky_cylinder_expansion, lame_thick_cylinder
+from tests.conftest import run_case
+
+TOLERANCES = {
+    # homogeneous deformations: exact for P1, limited by the Newton tolerance
+    "verification/hencky_compression": 1e-8,
+    "verification/hencky_simple_shear": 1e-8,
+    # P1 at h = wall/20, small strain: the issue asks <= 1 %
+    "verification/thick_cylinder_lame": 1e-2,
+    # P1 at h = wall/20, a/a0 = 2 (observed 1.2e-5): 1e-3
+    "verification/thick_cylinder_large": 1e-3,
+}
+
+
+@pytest.mark.parametrize("name", sorted(TOLERANCES))
+def test_case_against_reference(name, tmp_path):
+    result = run_case(name, tmp_path)
+    assert result.exit_code == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    ref = summary["reference"]
+    assert ref["relative_error"] <= TOLERANCES[name], ref
+    assert summary["steps"] == len(result.history)
+    assert (tmp_path / "history.csv").read_text().count("\n") == summary["steps"] + 1
+    assert (tmp_path / "fields" / "solution.pvd").exists()
+    assert (tmp_path / "case.toml").exists()
+
+
+def test_large_cylinder_outer_radius(tmp_path):
+    result = run_case("verification/thick_cylinder_large", tmp_path)
+    ref = result.summary["reference"]
+    assert ref["outer_radius_relative_error"] <= 1e-4
+
+
+def test_simple_shear_normal_stress(tmp_path):
+    """Poynting effect: the normal stress of simple shear (sigma_yy = G (ln b)_22 != 0)."""
+    ref = run_case("verification/hencky_simple_shear", tmp_path).summary["reference"]
+    assert ref["normal_force_top"] == pytest.approx(ref["normal_force_top_reference"], rel=1e-8)
+    assert abs(ref["normal_force_top_reference"]) > 100.0  # a real second-order effect
+
+
+def test_shooting_reference_matches_lame_at_small_expansion():
+    """The 1-D shooting solver reduces to Lamé as a/a0 -> 1 (relative 1e-3 at u/a = 1e-4)."""
+    E, nu, a0, b0 = 1.0e4, 0.3, 1.0, 2.0
+    ref = hencky_cylinder_expansion(a0, b0, a0 * (1 + 1e-4), E, nu)
+    lame = lame_thick_cylinder(a0, b0, ref["inner_pressure"], E, nu, [a0, b0])
+    assert lame["u_r"][0] == pytest.approx(1e-4, rel=1e-3)
+    assert ref["outer_radius"] - b0 == pytest.approx(lame["u_r"][1], rel=1e-3)
+    assert ref["sigma_r"][-1] == pytest.approx(0.0, abs=1e-9 * E)
+    assert np.all(np.diff(ref["sigma_r"]) > 0)  # compression decays outward
+
+
+def test_step_cut_back_restores_state(tmp_path):
+    """A step that fails (2 Newton iterations allowed) is cut and retried; answer still exact."""
+    result = run_case(
+        "verification/hencky_compression",
+        tmp_path,
+        ["loading.steps=1", "solver.max_iterations=3", "parameters.stretch=0.3"],
+    )
+    assert result.exit_code == 0
+    assert result.summary["cutbacks"] >= 1
+    assert result.summary["reference"]["relative_error"] <= 1e-8
+
+
+def test_gives_up_with_exit_3_and_keeps_results(tmp_path):
+    """Compressing past zero height must fail; converged steps stay in history.csv."""
+    result = run_case(
+        "verification/hencky_compression",
+        tmp_path,
+        ["parameters.stretch=-0.5", "loading.max_cuts=3", "loading.steps=5"],
+    )
+    assert result.exit_code == 3
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "gave_up" and 0 < summary["final_time"] < 2 / 3
+    rows = (tmp_path / "history.csv").read_text().strip().splitlines()
+    assert len(rows) - 1 == summary["steps"] >= 1
