@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
+from gpfem_fenicsx.compat import MPI
 
 import basix.ufl
 import numpy as np
@@ -92,13 +92,27 @@ class Scene:
         self.num_owned_cells = cmap.size_local
         self.num_gauss_points = self.num_cells * self.quadrature_points.shape[0]
 
-        # history: the material's variables in one block (the kernel's layout) + kinematics
-        self.material_history = material.initial_history(self.num_gauss_points)
+        # converged history as quadrature Functions: the material's variables in one block
+        # (the kernel's layout), then each kinematic variable; numpy views for the kernels
+        self.history_functions: dict[str, fem.Function] = {}
+        blocks = [("material_history", material.history_size, material.initial_history(1)[0])]
+        blocks += [
+            (h.name, h.size, np.asarray(h.initial, float)) for h in requirements.kinematic_history
+        ]
+        views = {}
+        for name, size, initial in blocks:
+            element = basix.ufl.quadrature_element(
+                cell, value_shape=(size,), scheme="default", degree=q
+            )
+            fn = fem.Function(fem.functionspace(self.mesh, element), name=name)
+            views[name] = fn.x.array.reshape(-1, size)
+            views[name][:] = initial
+            self.history_functions[name] = fn
+        self.material_history = views.pop("material_history")
         self.history: dict[str, np.ndarray] = {
             name: self.material_history[:, sl] for name, sl in material.history_slices().items()
         }
-        for h in requirements.kinematic_history:
-            self.history[h.name] = np.tile(np.asarray(h.initial, float), (self.num_gauss_points, 1))
+        self.history.update(views)
 
         self._build_loading()
 
@@ -127,6 +141,11 @@ class Scene:
                 DirichletData(bc.component, np.asarray(collapsed), coords0[node], expr)
             )
             per_component[bc.component].append((np.asarray(parent), np.asarray(collapsed)))
+        self._loaded_condition = None
+        for i, final in enumerate(self.prescribed_displacement(1.0)):
+            if self.comm.allreduce(float(np.max(np.abs(final), initial=0.0)), op=MPI.MAX) > 0:
+                self._loaded_condition = i
+                break
         self.dirichlet_increment = []
         for c in (0, 1):
             Vc, _ = self._component_spaces[c]
@@ -165,15 +184,17 @@ class Scene:
         for boundary, const in self.pressures.items():
             const.value = float(self._pressure_expr[boundary](t=t_new))
 
+    def _owned_mean(self, d: DirichletData, values: np.ndarray) -> float:
+        owned = d.dofs < self._component_spaces[d.component][0].dofmap.index_map.size_local
+        total = self.comm.allreduce(float(np.sum(values[owned])))
+        return total / max(self.comm.allreduce(int(np.sum(owned))), 1)
+
     def imposed_displacement(self, t: float) -> float:
-        """Mean prescribed value of the first non-zero Dirichlet condition (history column)."""
-        for d, value in zip(self.dirichlet, self.prescribed_displacement(t)):
-            if d.expression.text.strip() not in ("0", "0.0"):
-                owned = d.dofs < self._component_spaces[d.component][0].dofmap.index_map.size_local
-                total = self.comm.allreduce(float(np.sum(value[owned])))
-                count = self.comm.allreduce(int(np.sum(owned)))
-                return total / max(count, 1)
-        return 0.0
+        """Mean prescribed value of the first Dirichlet condition that is not zero at t = 1."""
+        if self._loaded_condition is None:
+            return 0.0
+        d = self.dirichlet[self._loaded_condition]
+        return self._owned_mean(d, self.prescribed_displacement(t)[self._loaded_condition])
 
     # ------------------------------------------------------------------ helpers
     def boundary_dofs(self, boundary: str, component: int) -> np.ndarray:

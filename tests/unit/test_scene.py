@@ -25,6 +25,11 @@ def test_scene_allocates_only_what_is_declared(name):
     }
     assert {k: v.shape[1] for k, v in scene.history.items()} == expected
     assert scene.material_history.shape == (scene.num_gauss_points, material.history_size)
+    # history lives in quadrature Functions: material block + each kinematic variable
+    assert set(scene.history_functions) == {"material_history"} | {
+        h.name for h in req.kinematic_history
+    }
+    assert scene.history_functions["material_history"].x.array.size == scene.material_history.size
     assert set(scene.pressures) == {p.boundary for p in case.loading.pressure}
     assert (scene.radius is not None) == (case.analysis == "axisymmetric")
     # one Gauss point per P1 triangle, stress and tangent sized accordingly
