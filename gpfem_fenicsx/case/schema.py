@@ -135,7 +135,68 @@ class Hencky:
         return self.E / (3.0 * (1.0 - 2.0 * self.nu))
 
 
-MATERIALS = {cls.model: cls for cls in (Hencky,)}
+@dataclass(frozen=True)
+class _PerfectlyPlastic(Hencky):
+    """Hencky elasticity with a pressure-independent yield surface (total stress).
+
+    Attributes:
+        Su: undrained shear strength (Pa), > 0.
+        H: linear hardening dSu/dkappa (Pa), kappa the accumulated plastic multiplier; >= 0.
+        integration: ``explicit`` (Sloan et al 2001 substepping).
+        tolerance: relative local error of the substepping (STOL), in (0, 0.1].
+        yield_tolerance: |f| / Su accepted after drift correction (FTOL).
+    """
+
+    Su: float = 1.0
+    H: float = 0.0
+    integration: str = "explicit"
+    tolerance: float = 1.0e-6
+    yield_tolerance: float = 1.0e-9
+
+    def validate(self, prefix: str = "material") -> None:
+        """Check the elastic constants, strength and integration settings."""
+        super().validate(prefix)
+        _positive(f"{prefix}.Su", self.Su)
+        _non_negative(f"{prefix}.H", self.H)
+        _one_of(f"{prefix}.integration", self.integration, ("explicit",))
+        if not 0 < self.tolerance <= 0.1:
+            raise CaseError(f"{prefix}.tolerance", f"must be in (0, 0.1], got {self.tolerance}")
+        if not 0 < self.yield_tolerance <= 1e-3:
+            raise CaseError(f"{prefix}.yield_tolerance", "must be in (0, 1e-3]")
+
+    @property
+    def rigidity_index(self) -> float:
+        """Ir = G / Su."""
+        return self.shear_modulus / self.Su
+
+
+@dataclass(frozen=True)
+class VonMises(_PerfectlyPlastic):
+    """Von Mises (J2): sqrt(3 J2) = sqrt(3) (Su + H kappa), Hencky elasticity."""
+
+    model: ClassVar[str] = "von_mises"
+
+
+@dataclass(frozen=True)
+class Tresca(_PerfectlyPlastic):
+    """Tresca: sqrt(J2) cos(theta) = Su + H kappa, corners rounded beyond ``lode_rounding``.
+
+    Attributes:
+        lode_rounding: Lode angle theta_T (degrees, in [20, 29.99]) beyond which the corner
+            is replaced by a C1 fit (Sloan & Booker 1986).
+    """
+
+    model: ClassVar[str] = "tresca"
+    lode_rounding: float = 29.8
+
+    def validate(self, prefix: str = "material") -> None:
+        """Also check the rounding angle."""
+        super().validate(prefix)
+        if not 20.0 <= self.lode_rounding <= 29.99:
+            raise CaseError(f"{prefix}.lode_rounding", "must be in [20, 29.99] degrees")
+
+
+MATERIALS = {cls.model: cls for cls in (Hencky, VonMises, Tresca)}
 
 
 # --------------------------------------------------------------------------- loading

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import hencky
+from . import elastoplastic, hencky
 from .tensors import IDENTITY_SYM
+from .yield_surfaces import TRESCA, VON_MISES
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,18 @@ class MaterialModel:
 
 
 ELASTIC_LEFT_CAUCHY_GREEN = HistoryVariable("elastic_left_cauchy_green", 4, tuple(IDENTITY_SYM))
+PLASTIC_MULTIPLIER = HistoryVariable("accumulated_plastic_multiplier", 1, (0.0,))
+
+
+def _plastic_parameters(model_id: int):
+    def parameters(spec) -> np.ndarray:
+        theta = getattr(spec, "lode_rounding", 29.8)
+        values = [model_id, spec.E, spec.nu, spec.Su, spec.H, theta, spec.tolerance,
+                  spec.yield_tolerance]  # fmt: skip
+        return np.array(values, dtype=np.float64)
+
+    return parameters
+
 
 MODELS: dict[str, MaterialModel] = {
     "hencky": MaterialModel(
@@ -63,6 +76,18 @@ MODELS: dict[str, MaterialModel] = {
         history=(ELASTIC_LEFT_CAUCHY_GREEN,),
         kernel=hencky.hencky_update,
         parameters=lambda spec: np.array([spec.E, spec.nu], dtype=np.float64),
+    ),
+    "von_mises": MaterialModel(
+        name="von_mises",
+        history=(ELASTIC_LEFT_CAUCHY_GREEN, PLASTIC_MULTIPLIER),
+        kernel=elastoplastic.elastoplastic_update,
+        parameters=_plastic_parameters(VON_MISES),
+    ),
+    "tresca": MaterialModel(
+        name="tresca",
+        history=(ELASTIC_LEFT_CAUCHY_GREEN, PLASTIC_MULTIPLIER),
+        kernel=elastoplastic.elastoplastic_update,
+        parameters=_plastic_parameters(TRESCA),
     ),
 }
 

@@ -105,3 +105,13 @@ def test_broken_script_is_bad_input(tmp_path):
     (tmp_path / "bad.toml").write_text("name = \n")
     with pytest.raises(CaseError, match="not valid TOML"):
         load_case(str(tmp_path / "bad.toml"))
+
+
+def test_switching_material_model_keeps_shared_parameters():
+    case = _case(["material.model=tresca", "material.Su=2.5"])
+    assert case.material.model == "tresca"
+    assert (case.material.E, case.material.nu, case.material.Su) == (1.0e4, 0.3, 2.5)
+    with pytest.raises(CaseError, match=r"material\.Su"):
+        _case(["material.model=tresca", "material.Su=-1"])
+    with pytest.raises(CaseError, match=r"material\.tolerance"):
+        _case(["material.model=von_mises", "material.tolerance=0.5"])

@@ -80,3 +80,22 @@ def test_gives_up_with_exit_3_and_keeps_results(tmp_path):
     assert summary["status"] == "gave_up" and 0 < summary["final_time"] < 2 / 3
     rows = (tmp_path / "history.csv").read_text().strip().splitlines()
     assert len(rows) - 1 == summary["steps"] >= 1
+
+
+@pytest.mark.parametrize("model", ["tresca", "von_mises"])
+@pytest.mark.parametrize("analysis", ["plane_strain", "axisymmetric"])
+def test_plastic_block_reaches_the_limit_stress(model, analysis, tmp_path):
+    """Kernels inside the solver: limit stress within 1e-3 (Cauchy vs Kirchhoff, J - 1 ~ 1e-4)."""
+    result = run_case(
+        "verification/plastic_block",
+        tmp_path,
+        [f"material.model={model}", f"analysis={analysis}", "output.fields_every=0"],
+    )
+    assert result.exit_code == 0
+    assert result.summary["reference"]["relative_error"] <= 1e-3
+    # plane strain: consistent tangent, 2-3 iterations a step.  Axisymmetric triaxial path:
+    # the adaptive substep count jumps between neighbouring states on a proportional path,
+    # so the replayed finite-difference tangent is only approximately consistent (4.5 and
+    # 11.6 iterations a step measured); bound it so that a regression shows.
+    limit = 4 if analysis == "plane_strain" else 15
+    assert result.summary["newton_iterations_per_step"] <= limit
