@@ -25,7 +25,17 @@ Sloan, Abbo & Sheng (2001):
 Tangent (numerical, consistent): d tau / d f by central differences of the whole update with
 the base run's substep sequence and drift-correction counts replayed (no error control in the
 perturbed runs), so the differentiated map is smooth; step 1e-7 in f.  Elastic points use the
-analytic Hencky tangent.  Newton therefore converges quadratically on the discrete update.
+analytic Hencky tangent.  Newton therefore converges quadratically on the discrete update
+(plane-strain block: 2 iterations a step).
+
+Known limitations (open in the material issue):
+* eps_start keeps only the diagonal of ln(b^e_n)/2 in the trial axes: the rotation of the
+  principal axes within one step is dropped from the *path* (the elastic part, eps_tr, is
+  exact).  Exact for fixed principal axes; first order in the axis rotation of a step
+  otherwise.  The remedy is to split f itself into substeps (trial frame per substep).
+* On a proportional path the error estimate is zero, so the adaptive substep count jumps
+  between neighbouring inputs; the replayed tangent is then the derivative of one branch
+  (axisymmetric triaxial block: 4.5 (Tresca) and 11.6 (von Mises) iterations a step).
 """
 
 import math
