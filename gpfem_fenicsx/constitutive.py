@@ -41,11 +41,6 @@ class ConstitutiveBridge:
         self.failed_points = 0
         self.evaluations = 0
 
-    @property
-    def deformation_increment(self) -> np.ndarray:
-        """(n, 5) incremental deformation gradient of the last evaluation."""
-        return self._f.reshape(-1, 5)
-
     def update(self) -> bool:
         """Kinematics -> kernel -> stress and tangent Functions.  False if any point failed."""
         scene = self.scene

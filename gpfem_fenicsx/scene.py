@@ -89,7 +89,6 @@ class Scene:
         self.quadrature_points = stress_space.element.interpolation_points
         cmap = self.mesh.topology.index_map(self.mesh.topology.dim)
         self.num_cells = cmap.size_local + cmap.num_ghosts
-        self.num_owned_cells = cmap.size_local
         self.num_gauss_points = self.num_cells * self.quadrature_points.shape[0]
 
         # converged history as quadrature Functions: the material's variables in one block

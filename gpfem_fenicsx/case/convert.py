@@ -11,7 +11,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import types
 import typing
 from functools import cache
 from typing import Any
@@ -102,8 +101,6 @@ def _coerce(key: str, value: Any, tp: Any) -> Any:
         return tuple(value) if isinstance(value, list) else value
     if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         return _build(key, tp, value)
-    if isinstance(tp, types.UnionType) or origin is typing.Union:
-        raise CaseError(key, "ambiguous type in schema")  # not used by the schema
     raise CaseError(key, f"unsupported schema type {tp!r}")
 
 
@@ -180,13 +177,13 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
             raise CaseError(key, f"unknown case parameter (this case has: {known})")
         node = out
         for depth, part in enumerate(parts[:-1]):
-            sub = key_path = ".".join(parts[: depth + 1])
+            key_path = ".".join(parts[: depth + 1])
             if isinstance(node, list):
-                node = _list_item(node, part, key_path)
+                node = node[_index(node, part, key_path)]
             elif isinstance(node, dict) and part in node:
                 node = node[part]
             else:
-                raise CaseError(sub, "unknown key")
+                raise CaseError(key_path, "unknown key")
         last = parts[-1]
         if isinstance(node, list):
             index = _index(node, last, key)
@@ -217,7 +214,3 @@ def _index(node: list, part: str, key: str) -> int:
     if not 0 <= index < len(node):
         raise CaseError(key, f"index {index} out of range (the list has {len(node)} entries)")
     return index
-
-
-def _list_item(node: list, part: str, key: str) -> Any:
-    return node[_index(node, part, key)]

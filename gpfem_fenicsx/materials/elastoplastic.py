@@ -55,16 +55,9 @@ LTOL = 1.0e-6
 
 
 @numba.njit(cache=True)
-def _surface_params(params):
-    out = np.empty(5)
-    out[2], out[3], out[4] = params[P_SU], params[P_H], params[P_THETA]
-    return out
-
-
-@numba.njit(cache=True)
 def _f_at(model, eps, kappa, lam, G, sp, tau, grad):
     hencky_principal_stress(eps, lam, G, tau)
-    return yield_function(model, tau, kappa, sp, grad)
+    return yield_function(model, tau, kappa, sp[P_SU], sp[P_H], sp[P_THETA], grad)
 
 
 @numba.njit(cache=True)
@@ -150,7 +143,7 @@ def integrate_path(model, eps_start, eps_tr, kappa, params, replay, sub_dt, sub_
     E, nu = params[P_E], params[P_NU]
     G = E / (2.0 * (1.0 + nu))
     lam = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
-    sp = _surface_params(params)
+    sp = params
     stol = params[P_STOL]
     ftol = params[P_FTOL] * params[P_SU]
     tau = np.empty(3)
@@ -324,7 +317,7 @@ def elastoplastic_update(f, history_n, params, stress, tangent, history_trial):
     sm = np.empty(4)
     hp = np.empty(5)
     fp = np.empty(5)
-    lam_dummy = np.empty((4, 5))
+    elastic_tangent = np.empty((4, 5))
     E, nu = params[P_E], params[P_NU]
     G = E / (2.0 * (1.0 + nu))
     lam = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu))
@@ -349,9 +342,9 @@ def elastoplastic_update(f, history_n, params, stress, tangent, history_trial):
             fp[k] -= 2.0 * FD_STEP
             okm, _, _ = _point(fp, history_n[i], params, True, sub_dt, sub_drift, nsub, sm, hp)
             if not (okp and okm):
-                hencky_point(f[i], history_n[i, :4], lam, G, sp, lam_dummy, hp[:4])
+                hencky_point(f[i], history_n[i, :4], lam, G, sp, elastic_tangent, hp[:4])
                 for r in range(4):
-                    tangent[i, r, k] = lam_dummy[r, k]
+                    tangent[i, r, k] = elastic_tangent[r, k]
                 continue
             for r in range(4):
                 tangent[i, r, k] = (sp[r] - sm[r]) / (2.0 * FD_STEP)

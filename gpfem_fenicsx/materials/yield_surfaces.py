@@ -24,7 +24,6 @@ H = dSu/dkappa (linear hardening, 0 for perfect plasticity).  Associated flow m 
 import math
 
 import numba
-import numpy as np
 
 VON_MISES = 1
 TRESCA = 2
@@ -62,9 +61,8 @@ def lode_factor(s3, theta_t_deg):
 
 
 @numba.njit(cache=True)
-def yield_function(model, tau, kappa, params, grad):
+def yield_function(model, tau, kappa, Su, H, theta_t, grad):
     """f(tau, kappa); writes df/dtau into ``grad``; returns (f, -df/dkappa)."""
-    Su, H, theta_t = params[2], params[3], params[4]
     p = (tau[0] + tau[1] + tau[2]) / 3.0
     s0, s1, s2 = tau[0] - p, tau[1] - p, tau[2] - p
     J2 = 0.5 * (s0 * s0 + s1 * s1 + s2 * s2)
@@ -97,8 +95,3 @@ def yield_function(model, tau, kappa, params, grad):
     grad[1] = K * s1 / (2.0 * q) + q * dK * c1 * (dJ3_1 - c2 * s1)
     grad[2] = K * s2 / (2.0 * q) + q * dK * c1 * (dJ3_2 - c2 * s2)
     return f, H
-
-
-def yield_scale(params: np.ndarray) -> float:
-    """Stress scale of the surface (Su), for tolerances."""
-    return float(params[2])
