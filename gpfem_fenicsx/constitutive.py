@@ -19,14 +19,16 @@ from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
 import numpy as np
 from dolfinx import fem
 
+from gpfem_fenicsx.materials.layout import P_DT
+
 
 class ConstitutiveBridge:
     """Evaluate the kernel at the Gauss points of a scene."""
 
-    def __init__(self, scene, material, parameters: np.ndarray, kinematic_input, volume_increment):
+    def __init__(self, scene, material, kinematic_input, volume_increment):
         self.scene = scene
         self.material = material
-        self.parameters = np.ascontiguousarray(parameters, dtype=np.float64)
+        self.parameters = np.array(material.parameters, dtype=np.float64)
         points = scene.quadrature_points
         self._cells = np.arange(scene.num_cells, dtype=np.int32)
         npts = points.shape[0]
@@ -40,6 +42,10 @@ class ConstitutiveBridge:
         self.history_trial = np.zeros_like(scene.material_history)
         self.failed_points = 0
         self.evaluations = 0
+
+    def set_time_increment(self, dt: float) -> None:
+        """Time (load-factor) increment of the step being solved (IMPLEX extrapolation)."""
+        self.parameters[P_DT] = dt
 
     def update(self) -> bool:
         """Kinematics -> kernel -> stress and tangent Functions.  False if any point failed."""

@@ -20,7 +20,7 @@ from dolfinx import default_scalar_type, fem
 from gpfem_fenicsx.case.expressions import CompiledExpression, namespace
 from gpfem_fenicsx.case.schema import Case
 from gpfem_fenicsx.formulations.base import Requirements
-from gpfem_fenicsx.materials import MaterialModel
+from gpfem_fenicsx.materials import Material
 
 #: Quadrature Functions written by the constitutive bridge: (name, value shape).
 CONSTITUTIVE_FIELDS = (("stress", (4,)), ("tangent", (4, 5)))
@@ -39,9 +39,7 @@ class DirichletData:
 class Scene:
     """Spaces, fields, measures, history and BCs of one mesh epoch."""
 
-    def __init__(
-        self, tagged_mesh, case: Case, requirements: Requirements, material: MaterialModel
-    ):
+    def __init__(self, tagged_mesh, case: Case, requirements: Requirements, material: Material):
         self.case = case
         self.mesh = tagged_mesh.mesh
         self.facet_tags = tagged_mesh.facet_tags
@@ -209,7 +207,7 @@ class Scene:
     def force_scale(self) -> float:
         """E L (plane strain, N/m) or E L R (axisymmetric, N/rad): scales the residual tolerance."""
         g = self.case.geometry
-        scale = self.case.material.E * g.characteristic_length
+        scale = self.case.material.reference_modulus * g.characteristic_length
         if self.axisymmetric:
             scale *= max(g.x0 + g.width, g.characteristic_length)
         return scale

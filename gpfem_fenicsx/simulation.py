@@ -22,7 +22,7 @@ from gpfem_fenicsx.case.loader import LoadedCase
 from gpfem_fenicsx.constitutive import ConstitutiveBridge
 from gpfem_fenicsx.formulations import get_formulation
 from gpfem_fenicsx.geometry import build_mesh
-from gpfem_fenicsx.materials import get_model
+from gpfem_fenicsx.materials import bind
 from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.log import get_logger
 from gpfem_fenicsx.output.plots import plot_history
@@ -44,16 +44,15 @@ class RunResult:
 
 def build_problem(case, comm=MPI.COMM_WORLD):
     """Scene, formulation and constitutive bridge for a validated case (no solver)."""
-    material = get_model(case.material.model)
+    material = bind(case.material)
     formulation_cls = get_formulation(case.formulation)
     scene = Scene(
         build_mesh(case.geometry, case.mesh, comm), case, formulation_cls.requirements, material
     )
     formulation = formulation_cls(scene)
     bridge = ConstitutiveBridge(
-        scene, material, material.parameters(case.material),
-        formulation.kinematic_input, formulation.volume_increment,
-    )  # fmt: skip
+        scene, material, formulation.kinematic_input, formulation.volume_increment
+    )
     return scene, formulation, bridge
 
 
@@ -161,6 +160,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             dt = stepping.next_increment()
             t_old, t_new = stepping.t, stepping.t + dt
             scene.set_load_step(t_old, t_new)
+            bridge.set_time_increment(dt)
             if previous_increment is not None:
                 du.x.array[:] = previous_increment * (dt / previous_dt)
             else:

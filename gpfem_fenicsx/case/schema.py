@@ -103,8 +103,48 @@ class MeshSpec:
 
 
 # --------------------------------------------------------------------------- materials
+INTEGRATIONS: tuple[str, ...] = ("explicit", "implex")
+
+
 @dataclass(frozen=True)
-class Hencky:
+class _InitialStress:
+    """Uniform initial (effective) stress, compression positive (Pa).
+
+    Attributes:
+        sigma_v0: vertical stress (along y / z), >= 0.
+        sigma_h0: horizontal stress (x / R and the out-of-plane or hoop direction), >= 0.
+        K0: if > 0, sigma_h0 = K0 sigma_v0 (then sigma_h0 must be left at 0).
+
+    The initial elastic strains are the inverse of the elastic law at this stress, so the
+    material starts stressed in the undeformed mesh; boundary tractions that balance it are
+    the case's business.
+    """
+
+    sigma_v0: float = 0.0
+    sigma_h0: float = 0.0
+    K0: float = 0.0
+
+    def _validate_initial_stress(self, prefix: str) -> None:
+        _non_negative(f"{prefix}.sigma_v0", self.sigma_v0)
+        _non_negative(f"{prefix}.sigma_h0", self.sigma_h0)
+        _non_negative(f"{prefix}.K0", self.K0)
+        if self.K0 > 0 and self.sigma_h0 > 0:
+            raise CaseError(f"{prefix}.K0", "give sigma_h0 or K0, not both")
+
+    @property
+    def horizontal_stress(self) -> float:
+        """sigma_h0 (Pa, compression positive), from K0 when given."""
+        return self.K0 * self.sigma_v0 if self.K0 > 0 else self.sigma_h0
+
+    @property
+    def initial_principal_stress(self) -> tuple[float, float, float]:
+        """Initial Kirchhoff stress (11, 22, 33), tension positive (Pa)."""
+        h = self.horizontal_stress
+        return (-h, -self.sigma_v0, -h)
+
+
+@dataclass(frozen=True)
+class Hencky(_InitialStress):
     """Isotropic Hencky (logarithmic-strain) hyperelasticity.
 
     tau = K tr(eps) 1 + 2 G dev(eps), eps = 1/2 ln b (Kirchhoff stress, Pa).
@@ -123,6 +163,7 @@ class Hencky:
         _positive(f"{prefix}.E", self.E)
         if not (isinstance(self.nu, (int, float)) and -1.0 < self.nu < 0.5):
             raise CaseError(f"{prefix}.nu", f"must be in (-1, 0.5), got {self.nu}")
+        self._validate_initial_stress(prefix)
 
     @property
     def shear_modulus(self) -> float:
@@ -134,6 +175,19 @@ class Hencky:
         """K = E / (3 (1 - 2 nu)) (Pa)."""
         return self.E / (3.0 * (1.0 - 2.0 * self.nu))
 
+    @property
+    def reference_modulus(self) -> float:
+        """Stiffness used to scale forces and tolerances (Pa): E."""
+        return self.E
+
+
+def _validate_integration(m, prefix: str) -> None:
+    _one_of(f"{prefix}.integration", m.integration, INTEGRATIONS)
+    if not 0 < m.tolerance <= 0.1:
+        raise CaseError(f"{prefix}.tolerance", f"must be in (0, 0.1], got {m.tolerance}")
+    if not 0 < m.yield_tolerance <= 1e-3:
+        raise CaseError(f"{prefix}.yield_tolerance", "must be in (0, 1e-3]")
+
 
 @dataclass(frozen=True)
 class _PerfectlyPlastic(Hencky):
@@ -142,7 +196,8 @@ class _PerfectlyPlastic(Hencky):
     Attributes:
         Su: undrained shear strength (Pa), > 0.
         H: linear hardening dSu/dkappa (Pa), kappa the accumulated plastic multiplier; >= 0.
-        integration: ``explicit`` (Sloan et al 2001 substepping).
+        integration: ``explicit`` (Sloan et al 2001 substepping) or ``implex`` (Oliver et al
+            2008: the step's stress uses the extrapolated plastic multiplier).
         tolerance: relative local error of the substepping (STOL), in (0, 0.1].
         yield_tolerance: |f| / Su accepted after drift correction (FTOL).
     """
@@ -158,11 +213,7 @@ class _PerfectlyPlastic(Hencky):
         super().validate(prefix)
         _positive(f"{prefix}.Su", self.Su)
         _non_negative(f"{prefix}.H", self.H)
-        _one_of(f"{prefix}.integration", self.integration, ("explicit",))
-        if not 0 < self.tolerance <= 0.1:
-            raise CaseError(f"{prefix}.tolerance", f"must be in (0, 0.1], got {self.tolerance}")
-        if not 0 < self.yield_tolerance <= 1e-3:
-            raise CaseError(f"{prefix}.yield_tolerance", "must be in (0, 1e-3]")
+        _validate_integration(self, prefix)
 
     @property
     def rigidity_index(self) -> float:
@@ -196,7 +247,117 @@ class Tresca(_PerfectlyPlastic):
             raise CaseError(f"{prefix}.lode_rounding", "must be in [20, 29.99] degrees")
 
 
-MATERIALS = {cls.model: cls for cls in (Hencky, VonMises, Tresca)}
+@dataclass(frozen=True)
+class CamClay(_InitialStress):
+    """Hyperelastic Modified Cam clay (Houlsby 1985 elasticity; effective stress).
+
+    Elasticity (free energy psi = kappa* w + (G0 + alpha w) |e|^2, w = p0 exp(-eps_v^e/kappa*)):
+    p' = w (1 + alpha |e|^2 / kappa*), G = G0 + alpha w.  Yield f = (q/M)^2 + p'(p' - pc),
+    pc = pc0 exp(-eps_v^p / (lambda* - kappa*)), associated flow.
+
+    Attributes:
+        kappa_star: modified swelling index kappa* (slope of ln J against ln p'), > 0.
+        lambda_star: modified compression index lambda* > kappa*.
+        alpha: pressure-shear coupling (dimensionless), >= 0.
+        G0: constant part of the shear modulus (Pa), >= 0.
+        p0: reference pressure of the elastic law (Pa), > 0.
+        M: critical-state stress ratio q/p' in triaxial compression, > 0.
+        lode: ``constant`` M, or ``sheng`` (M(theta) of Sheng, Sloan & Yu 2000: Mohr-Coulomb
+            ratio between compression and extension).
+        pc0: initial preconsolidation pressure (Pa); 0 means pc0 = OCR p_y, with p_y the
+            isotropic preconsolidation of the yield surface through the initial stress
+            (p_y = p'_0 + q_0^2 / (M^2 p'_0)).  When pc0 > 0 it is used and OCR is ignored.
+        OCR: overconsolidation ratio pc0 / p_y used when pc0 = 0, >= 1.
+        integration, tolerance, yield_tolerance: as for Tresca (FTOL scaled by pc^2).
+    """
+
+    model: ClassVar[str] = "cam_clay"
+    kappa_star: float = 0.016
+    lambda_star: float = 0.1
+    alpha: float = 0.0
+    G0: float = 1.0e6
+    p0: float = 1.0e5
+    M: float = 1.0
+    lode: str = "constant"
+    pc0: float = 0.0
+    OCR: float = 1.0
+    integration: str = "explicit"
+    tolerance: float = 1.0e-6
+    yield_tolerance: float = 1.0e-9
+
+    def validate(self, prefix: str = "material") -> None:
+        """Check the parameters and that the initial state is inside the yield surface."""
+        _positive(f"{prefix}.kappa_star", self.kappa_star)
+        _positive(f"{prefix}.lambda_star", self.lambda_star)
+        if self.lambda_star <= self.kappa_star:
+            raise CaseError(
+                f"{prefix}.lambda_star",
+                f"must exceed kappa_star ({self.kappa_star}), got {self.lambda_star}",
+            )
+        _non_negative(f"{prefix}.alpha", self.alpha)
+        _non_negative(f"{prefix}.G0", self.G0)
+        _positive(f"{prefix}.p0", self.p0)
+        _positive(f"{prefix}.M", self.M)
+        _one_of(f"{prefix}.lode", self.lode, ("constant", "sheng"))
+        _non_negative(f"{prefix}.pc0", self.pc0)
+        if not (math.isfinite(self.OCR) and self.OCR >= 1.0):
+            raise CaseError(f"{prefix}.OCR", f"must be >= 1, got {self.OCR}")
+        if self.G0 == 0 and math.sqrt(1.5 * self.alpha * self.kappa_star) <= self.M:
+            raise CaseError(
+                f"{prefix}.G0",
+                "must be > 0: with G0 = 0 the largest elastic stress ratio "
+                f"sqrt(1.5 alpha kappa*) = {math.sqrt(1.5 * self.alpha * self.kappa_star):.3g}"
+                f" does not reach M = {self.M}",
+            )
+        _validate_integration(self, prefix)
+        self._validate_initial_stress(prefix)
+        if self.mean_initial_stress <= 0:
+            raise CaseError(f"{prefix}.sigma_v0", "Cam clay needs a compressive initial stress")
+        if self.preconsolidation_pressure < self.yield_pressure * (1 - 1e-12):
+            raise CaseError(
+                f"{prefix}.pc0",
+                f"{self.pc0} puts the initial stress outside the yield surface "
+                f"(needs >= {self.yield_pressure:.6g})",
+            )
+
+    @property
+    def mean_initial_stress(self) -> float:
+        """p'_0 (Pa, compression positive)."""
+        return (self.sigma_v0 + 2.0 * self.horizontal_stress) / 3.0
+
+    @property
+    def initial_lode_ratio(self) -> float:
+        """M(theta_0) / M at the initial stress (1 for constant M or an isotropic state)."""
+        if self.lode == "constant" or self.sigma_v0 == self.horizontal_stress:
+            return 1.0
+        if self.sigma_v0 > self.horizontal_stress:  # triaxial compression, theta = +30 deg
+            return 1.0
+        sin_phi = 3.0 * self.M / (6.0 + self.M)
+        return (3.0 - sin_phi) / (3.0 + sin_phi)
+
+    @property
+    def yield_pressure(self) -> float:
+        """p_y = p'_0 + q_0^2 / (M(theta_0)^2 p'_0): the surface through the initial stress."""
+        p = self.mean_initial_stress
+        q = abs(self.sigma_v0 - self.horizontal_stress)
+        m = self.M * self.initial_lode_ratio
+        return p + q * q / (m * m * p) if p > 0 else 0.0
+
+    @property
+    def preconsolidation_pressure(self) -> float:
+        """pc0 if given, else OCR p_y (Pa)."""
+        return self.pc0 if self.pc0 > 0 else self.OCR * self.yield_pressure
+
+    @property
+    def reference_modulus(self) -> float:
+        """Young's modulus of the initial elastic state (Pa), for force and tolerance scales."""
+        p = max(self.mean_initial_stress, self.p0)
+        K = p / self.kappa_star
+        G = self.G0 + self.alpha * p
+        return 9.0 * K * G / (3.0 * K + G)
+
+
+MATERIALS = {cls.model: cls for cls in (Hencky, VonMises, Tresca, CamClay)}
 
 
 # --------------------------------------------------------------------------- loading

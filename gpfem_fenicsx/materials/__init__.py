@@ -4,7 +4,9 @@ The contract (after bleyerj/dolfinx_materials' ``generic.py``): a material decla
 kinematic input (the incremental deformation gradient f, 5 components), its flux (the
 Kirchhoff stress tau, 4 components), its internal state (named history variables with sizes
 and initial values) and a batched ``update(f, history_n, params, stress, tangent,
-history_trial) -> n_failed`` that never touches the converged state.
+history_trial) -> n_failed`` that never touches the converged state.  :func:`bind` turns a
+validated material spec into a :class:`Material` with exactly the history its model and
+integration need.
 """
 
 from __future__ import annotations
@@ -14,9 +16,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import elastoplastic, hencky
-from .tensors import IDENTITY_SYM
-from .yield_surfaces import TRESCA, VON_MISES
+from . import elastoplastic, hencky, implex
+from .elasticity import HENCKY, HOULSBY, invert_elastic_stress
+from .layout import (
+    EXPLICIT,
+    IMPLEX,
+    N_PARAMS,
+    P_DT,
+    P_ELASTIC,
+    P_FTOL,
+    P_INTEGRATION,
+    P_MODEL,
+    P_STOL,
+    P_YIELD,
+)  # fmt: skip
+from .yield_surfaces import CAM_CLAY, TRESCA, VON_MISES
 
 
 @dataclass(frozen=True)
@@ -25,17 +39,17 @@ class HistoryVariable:
 
     name: str
     size: int
-    initial: tuple[float, ...]
 
 
 @dataclass(frozen=True)
-class MaterialModel:
-    """What the constitutive bridge needs to know about a material."""
+class Material:
+    """A material model bound to its parameters: what the constitutive bridge needs."""
 
     name: str
     history: tuple[HistoryVariable, ...]
     kernel: Callable
-    parameters: Callable  # spec dataclass -> float64 parameter vector
+    parameters: np.ndarray
+    initial_row: np.ndarray
 
     @property
     def history_size(self) -> int:
@@ -44,8 +58,7 @@ class MaterialModel:
 
     def initial_history(self, n: int) -> np.ndarray:
         """(n, history_size) array holding every variable's initial value."""
-        row = np.concatenate([np.asarray(h.initial, float) for h in self.history])
-        return np.tile(row, (n, 1))
+        return np.tile(self.initial_row, (n, 1))
 
     def history_slices(self) -> dict[str, slice]:
         """Column range of each history variable."""
@@ -56,45 +69,62 @@ class MaterialModel:
         return out
 
 
-ELASTIC_LEFT_CAUCHY_GREEN = HistoryVariable("elastic_left_cauchy_green", 4, tuple(IDENTITY_SYM))
-PLASTIC_MULTIPLIER = HistoryVariable("accumulated_plastic_multiplier", 1, (0.0,))
+ELASTIC_LEFT_CAUCHY_GREEN = HistoryVariable("elastic_left_cauchy_green", 4)
+PLASTIC_MULTIPLIER = HistoryVariable("accumulated_plastic_multiplier", 1)
+PLASTIC_VOLUMETRIC_STRAIN = HistoryVariable("plastic_volumetric_strain", 1)
+MULTIPLIER_RATE = HistoryVariable("plastic_multiplier_rate", 1)
+
+MODEL_IDS = {"hencky": 0, "von_mises": VON_MISES, "tresca": TRESCA, "cam_clay": CAM_CLAY}
+MODELS: tuple[str, ...] = tuple(MODEL_IDS)
 
 
-def _plastic_parameters(model_id: int):
-    def parameters(spec) -> np.ndarray:
-        theta = getattr(spec, "lode_rounding", 29.8)
-        values = [model_id, spec.E, spec.nu, spec.Su, spec.H, theta, spec.tolerance,
-                  spec.yield_tolerance]  # fmt: skip
-        return np.array(values, dtype=np.float64)
-
-    return parameters
-
-
-MODELS: dict[str, MaterialModel] = {
-    "hencky": MaterialModel(
-        name="hencky",
-        history=(ELASTIC_LEFT_CAUCHY_GREEN,),
-        kernel=hencky.hencky_update,
-        parameters=lambda spec: np.array([spec.E, spec.nu], dtype=np.float64),
-    ),
-    "von_mises": MaterialModel(
-        name="von_mises",
-        history=(ELASTIC_LEFT_CAUCHY_GREEN, PLASTIC_MULTIPLIER),
-        kernel=elastoplastic.elastoplastic_update,
-        parameters=_plastic_parameters(VON_MISES),
-    ),
-    "tresca": MaterialModel(
-        name="tresca",
-        history=(ELASTIC_LEFT_CAUCHY_GREEN, PLASTIC_MULTIPLIER),
-        kernel=elastoplastic.elastoplastic_update,
-        parameters=_plastic_parameters(TRESCA),
-    ),
-}
+def parameter_vector(spec) -> np.ndarray:
+    """The kernel parameter vector of a material spec (layout in ``layout``)."""
+    p = np.zeros(N_PARAMS)
+    p[P_MODEL] = MODEL_IDS[spec.model]
+    p[P_DT] = 1.0
+    if spec.model == "cam_clay":
+        p[P_ELASTIC : P_ELASTIC + 4] = (spec.kappa_star, spec.alpha, spec.G0, spec.p0)
+        p[P_YIELD : P_YIELD + 4] = (
+            spec.M, spec.lambda_star, spec.preconsolidation_pressure,
+            1.0 if spec.lode == "sheng" else 0.0,
+        )  # fmt: skip
+    else:
+        G = spec.E / (2.0 * (1.0 + spec.nu))
+        p[P_ELASTIC : P_ELASTIC + 2] = (spec.E * spec.nu / ((1 + spec.nu) * (1 - 2 * spec.nu)), G)
+        if spec.model != "hencky":
+            p[P_YIELD : P_YIELD + 3] = (spec.Su, spec.H, getattr(spec, "lode_rounding", 29.8))
+    if spec.model != "hencky":
+        p[P_STOL] = spec.tolerance
+        p[P_FTOL] = spec.yield_tolerance
+        p[P_INTEGRATION] = IMPLEX if spec.integration == "implex" else EXPLICIT
+    return p
 
 
-def get_model(name: str) -> MaterialModel:
-    """The registered model ``name``; KeyError lists the valid names."""
-    try:
-        return MODELS[name]
-    except KeyError:
-        raise KeyError(f"unknown material model {name!r}; valid: {', '.join(MODELS)}") from None
+def initial_elastic_strain(spec, params: np.ndarray) -> np.ndarray:
+    """Principal elastic log strains (11, 22, 33) whose stress is the initial stress."""
+    tau0 = np.asarray(spec.initial_principal_stress, dtype=float)
+    law = HOULSBY if spec.model == "cam_clay" else HENCKY
+    eps = np.zeros(3)
+    if np.any(tau0 != 0.0) or law == HOULSBY:
+        if not invert_elastic_stress(law, tau0, params, eps):
+            raise ValueError(f"cannot invert the elastic law at the initial stress {tau0}")
+    return eps
+
+
+def bind(spec) -> Material:
+    """The material of a validated spec: kernel, parameters, history and its initial row."""
+    params = parameter_vector(spec)
+    eps0 = initial_elastic_strain(spec, params)
+    be0 = np.array([np.exp(2 * eps0[0]), np.exp(2 * eps0[1]), 0.0, np.exp(2 * eps0[2])])
+    if spec.model == "hencky":
+        return Material("hencky", (ELASTIC_LEFT_CAUCHY_GREEN,), hencky.hencky_update, params, be0)
+    internal = PLASTIC_VOLUMETRIC_STRAIN if spec.model == "cam_clay" else PLASTIC_MULTIPLIER
+    history = (ELASTIC_LEFT_CAUCHY_GREEN, internal)
+    kernel = elastoplastic.elastoplastic_update
+    row = np.concatenate([be0, [0.0]])
+    if spec.integration == "implex":
+        history += (MULTIPLIER_RATE,)
+        kernel = implex.implex_update
+        row = np.concatenate([row, [0.0]])
+    return Material(spec.model, history, kernel, params, row)

@@ -1,49 +1,46 @@
-"""Hencky elasticity in principal log strains and the J2 / Tresca yield surfaces (numba).
+"""Yield surfaces, flow directions and hardening in principal Kirchhoff stresses (numba).
 
-Principal form, written once: elastic log strains eps_i (i = 1..3), Kirchhoff principal
-stresses tau_i = lambda (eps_1 + eps_2 + eps_3) + 2 G eps_i, elastic modulus
-D_ij = d tau_i / d eps_j = lambda + 2 G delta_ij.
+Invariants (tension positive): mean m = tr(tau)/3, s = tau - m, J2 = s.s/2, J3 = s1 s2 s3,
+Lode angle sin(3 theta) = -(3 sqrt(3)/2) J3 / J2^(3/2), so theta = +30 deg in triaxial
+compression (one principal stress more compressive than the other two) and -30 in extension.
+Associated flow, m = df/dtau, everywhere.  Each model has one scalar internal variable q with
+dq = h dlambda; ``yield_function`` returns f, writes df/dtau and returns the plastic modulus
+Hmod = -(df/dq) h and h, so that the consistency condition reads
+dlambda = a.D.deps / (a.D.a + Hmod) for every model.
 
-Invariants (tension positive): p = tr(tau)/3, s = tau - p, J2 = s.s/2, J3 = s1 s2 s3,
-Lode angle sin(3 theta) = -(3 sqrt(3)/2) J3 / J2^(3/2), theta in [-30, 30] degrees.
-
-* von Mises: f = sqrt(3 J2) - sqrt(3) (Su + H kappa).
-* Tresca: f = sqrt(J2) K(theta) - (Su + H kappa) with K = cos(theta) (then sqrt(J2) cos(theta)
+* von Mises: f = sqrt(3 J2) - sqrt(3) (Su + H kappa); q = kappa (accumulated multiplier), h = 1.
+* Tresca: f = sqrt(J2) K(theta) - (Su + H kappa), K = cos(theta) (then sqrt(J2) cos(theta)
   = (tau_max - tau_min)/2).  The corners at theta = +-30 deg are rounded as in Sloan & Booker
-  (1986) / Abbo & Sloan (1995): for |theta| > theta_T, K = A - B sin(3 theta), with A, B such
-  that K and dK/dtheta are continuous at theta_T (B = sign(theta) sin(theta_T)/(3 cos(3 theta_T)),
-  A = cos(theta_T) + B sin(3 theta_T)).  The surface is then C1 everywhere and the gradient
-  never divides by cos(3 theta).  In plane-strain plastic flow theta = 0 and the rounding has
-  no effect; at the triaxial corners the strength changes by (cos 30 / K(30) - 1), 0.03 % for
-  the default theta_T = 29.8 deg.
+  (1986) / Abbo & Sloan (1995): for |theta| > theta_T, K = A - B sin(3 theta) with A, B such
+  that K and dK/dtheta are continuous at theta_T, so the surface is C1 and the gradient never
+  divides by cos(3 theta).  In plane-strain flow theta = 0 and the rounding has no effect; at
+  the triaxial corners the strength changes by cos 30 / K(30) - 1 (0.03 % for 29.8 deg).
+* Modified Cam clay (Roscoe & Burland 1968), p' = -m > 0 in compression, q_s = sqrt(3 J2):
 
-kappa is the accumulated plastic multiplier (for von Mises the equivalent plastic strain),
-H = dSu/dkappa (linear hardening, 0 for perfect plasticity).  Associated flow m = df/dtau.
+      f = (q_s / M(theta))^2 + p' (p' - pc),   pc = pc0 exp(-eps_v^p / (lambda* - kappa*)),
+
+  q = eps_v^p (plastic volumetric log strain, tension positive), h = tr(df/dtau) = -(2 p' - pc),
+  Hmod = p' pc (2 p' - pc) / (lambda* - kappa*) (positive on the wet side, negative on the dry
+  side: softening).  M is constant, or Lode dependent (flag 1) with the smooth fit of Sheng,
+  Sloan & Yu (2000) matching Mohr-Coulomb in triaxial compression and extension:
+
+      M(theta) = Mc (2 a^4 / (1 + a^4 - (1 - a^4) sin 3 theta))^(1/4),
+      a = (3 - sin phi)/(3 + sin phi),  sin phi = 3 Mc / (6 + Mc).
+
+  f has units of stress^2; its tolerance is scaled by pc^2 (``yield_scale``).
 """
 
 import math
 
 import numba
+import numpy as np
+
+from .layout import P_ELASTIC, P_YIELD
 
 VON_MISES = 1
 TRESCA = 2
+CAM_CLAY = 3
 SQRT3 = math.sqrt(3.0)
-
-
-@numba.njit(cache=True, inline="always")
-def hencky_principal_stress(eps, lam, G, tau):
-    """tau_i = lam (eps_1 + eps_2 + eps_3) + 2 G eps_i."""
-    tr = eps[0] + eps[1] + eps[2]
-    for i in range(3):
-        tau[i] = lam * tr + 2.0 * G * eps[i]
-
-
-@numba.njit(cache=True, inline="always")
-def hencky_apply_modulus(lam, G, v, out):
-    """Write out = D v with D_ij = lam + 2 G delta_ij."""
-    tr = v[0] + v[1] + v[2]
-    for i in range(3):
-        out[i] = lam * tr + 2.0 * G * v[i]
 
 
 @numba.njit(cache=True)
@@ -61,37 +58,91 @@ def lode_factor(s3, theta_t_deg):
 
 
 @numba.njit(cache=True)
-def yield_function(model, tau, kappa, Su, H, theta_t, grad):
-    """f(tau, kappa); writes df/dtau into ``grad``; returns (f, -df/dkappa)."""
-    p = (tau[0] + tau[1] + tau[2]) / 3.0
-    s0, s1, s2 = tau[0] - p, tau[1] - p, tau[2] - p
+def sheng_lode_factor(s3, Mc):
+    """M(sin 3 theta) / Mc of Sheng et al (2000) and its derivative d(M/Mc)/d(sin 3 theta)."""
+    sin_phi = 3.0 * Mc / (6.0 + Mc)
+    a4 = ((3.0 - sin_phi) / (3.0 + sin_phi)) ** 4
+    den = 1.0 + a4 - (1.0 - a4) * s3
+    g = (2.0 * a4 / den) ** 0.25
+    return g, 0.25 * g * (1.0 - a4) / den
+
+
+@numba.njit(cache=True, inline="always")
+def _lode_sin3(s0, s1, s2, J2, grad3):
+    """Return sin 3 theta and its gradient d(sin 3 theta)/d tau (into grad3); needs J2 > 0."""
+    q = math.sqrt(J2)
+    J3 = s0 * s1 * s2
+    s3 = -1.5 * SQRT3 * J3 / (J2 * q)
+    # dJ3/dtau_i = s_j s_k - (2/3) J2 = s_i^2 - (2/3) J2 (deviatoric part of s^2); dJ2 = s
+    c1 = -1.5 * SQRT3 / (J2 * q)
+    c2 = 1.5 * J3 / J2
+    grad3[0] = c1 * (s0 * s0 - 2.0 * J2 / 3.0 - c2 * s0)
+    grad3[1] = c1 * (s1 * s1 - 2.0 * J2 / 3.0 - c2 * s1)
+    grad3[2] = c1 * (s2 * s2 - 2.0 * J2 / 3.0 - c2 * s2)
+    return min(1.0, max(-1.0, s3))
+
+
+@numba.njit(cache=True)
+def preconsolidation(internal, params):
+    """Cam clay pc = pc0 exp(-eps_v^p / (lambda* - kappa*))."""
+    lam_star = params[P_YIELD + 1]
+    kap_star = params[P_ELASTIC]  # Houlsby kappa*
+    return params[P_YIELD + 2] * math.exp(-internal / (lam_star - kap_star))
+
+
+@numba.njit(cache=True)
+def yield_scale(model, internal, params):
+    """Scale of f for its tolerance: Su (J2, Tresca) or pc^2 (Cam clay)."""
+    if model == CAM_CLAY:
+        pc = preconsolidation(internal, params)
+        return pc * pc
+    return params[P_YIELD]
+
+
+@numba.njit(cache=True)
+def yield_function(model, tau, internal, params, grad):
+    """f(tau, q); writes df/dtau into ``grad``; returns (f, Hmod, h) (see module docstring)."""
+    mean = (tau[0] + tau[1] + tau[2]) / 3.0
+    s0, s1, s2 = tau[0] - mean, tau[1] - mean, tau[2] - mean
     J2 = 0.5 * (s0 * s0 + s1 * s1 + s2 * s2)
+    grad3 = np.zeros(3)
+    if model == CAM_CLAY:
+        Mc, lam_star, flag = params[P_YIELD], params[P_YIELD + 1], params[P_YIELD + 3]
+        kap_star = params[P_ELASTIC]
+        pc = preconsolidation(internal, params)
+        p = -mean
+        M, dM = Mc, 0.0
+        if flag > 0.5 and J2 > 0.0:
+            s3 = _lode_sin3(s0, s1, s2, J2, grad3)
+            g, dg = sheng_lode_factor(s3, Mc)
+            M, dM = Mc * g, Mc * dg
+        q2 = 3.0 * J2
+        f = q2 / (M * M) + p * (p - pc)
+        dp = -(2.0 * p - pc) / 3.0
+        lode = -2.0 * q2 / (M * M * M) * dM
+        grad[0] = 3.0 * s0 / (M * M) + dp + lode * grad3[0]
+        grad[1] = 3.0 * s1 / (M * M) + dp + lode * grad3[1]
+        grad[2] = 3.0 * s2 / (M * M) + dp + lode * grad3[2]
+        h = -(2.0 * p - pc)
+        return f, p * pc * (2.0 * p - pc) / (lam_star - kap_star), h
+    Su, H = params[P_YIELD], params[P_YIELD + 1]
     q = math.sqrt(J2)
     if model == VON_MISES:
-        f = SQRT3 * q - SQRT3 * (Su + H * kappa)
+        f = SQRT3 * q - SQRT3 * (Su + H * internal)
         if q > 0.0:
             c = SQRT3 / (2.0 * q)
             grad[0], grad[1], grad[2] = c * s0, c * s1, c * s2
         else:
             grad[0], grad[1], grad[2] = 0.0, 0.0, 0.0
-        return f, SQRT3 * H
+        return f, SQRT3 * H, 1.0
     # Tresca, rounded corners
     if q <= 0.0:
         grad[0], grad[1], grad[2] = 0.0, 0.0, 0.0
-        return -(Su + H * kappa), H
-    J3 = s0 * s1 * s2
-    s3 = -1.5 * SQRT3 * J3 / (J2 * q)
-    s3 = min(1.0, max(-1.0, s3))
-    K, dK = lode_factor(s3, theta_t)
-    f = q * K - (Su + H * kappa)
-    # d sqrt(J2)/d tau_i = s_i/(2q); dJ3/dtau_i = s_j s_k - (2/3) J2 (deviatoric part of s^2)
-    dJ3_0 = s0 * s0 - 2.0 * J2 / 3.0
-    dJ3_1 = s1 * s1 - 2.0 * J2 / 3.0
-    dJ3_2 = s2 * s2 - 2.0 * J2 / 3.0
-    # d s3/d tau = -(3 sqrt3/2) [dJ3 / J2^(3/2) - (3/2) J3 J2^(-5/2) dJ2], dJ2 = s
-    c1 = -1.5 * SQRT3 / (J2 * q)
-    c2 = 1.5 * J3 / J2
-    grad[0] = K * s0 / (2.0 * q) + q * dK * c1 * (dJ3_0 - c2 * s0)
-    grad[1] = K * s1 / (2.0 * q) + q * dK * c1 * (dJ3_1 - c2 * s1)
-    grad[2] = K * s2 / (2.0 * q) + q * dK * c1 * (dJ3_2 - c2 * s2)
-    return f, H
+        return -(Su + H * internal), H, 1.0
+    s3 = _lode_sin3(s0, s1, s2, J2, grad3)
+    K, dK = lode_factor(s3, params[P_YIELD + 2])
+    f = q * K - (Su + H * internal)
+    grad[0] = K * s0 / (2.0 * q) + q * dK * grad3[0]
+    grad[1] = K * s1 / (2.0 * q) + q * dK * grad3[1]
+    grad[2] = K * s2 / (2.0 * q) + q * dK * grad3[2]
+    return f, H, 1.0

@@ -4,13 +4,14 @@ import numpy as np
 import pytest
 from scipy.linalg import logm
 
-from gpfem_fenicsx.materials import get_model
+from gpfem_fenicsx.case.schema import Hencky
+from gpfem_fenicsx.materials import bind
 
 E, NU = 1.0e4, 0.3
 G = E / (2 * (1 + NU))
 LAM = E * NU / ((1 + NU) * (1 - 2 * NU))
-MODEL = get_model("hencky")
-PARAMS = np.array([E, NU])
+MODEL = bind(Hencky(E=E, nu=NU))
+PARAMS = MODEL.parameters
 
 
 def _random_state(n, seed=0, scale=0.3):

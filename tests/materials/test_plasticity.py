@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gpfem_fenicsx.case.schema import Tresca, VonMises
-from gpfem_fenicsx.materials import get_model
+from gpfem_fenicsx.materials import bind
 
 SU = 10.0
 SPECS = {
@@ -20,8 +20,8 @@ def _kernel(name, **changes):
     spec = SPECS[name]
     if changes:
         spec = type(spec)(**{**spec.__dict__, **changes})
-    model = get_model(name)
-    return model, model.parameters(spec)
+    model = bind(spec)
+    return model, model.parameters
 
 
 def _update(model, params, f, h):

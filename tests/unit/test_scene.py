@@ -4,7 +4,7 @@ import pytest
 
 from gpfem_fenicsx.case import load_case
 from gpfem_fenicsx.formulations import get_formulation
-from gpfem_fenicsx.materials import get_model
+from gpfem_fenicsx.materials import bind
 from gpfem_fenicsx.scene import CONSTITUTIVE_FIELDS
 from gpfem_fenicsx.simulation import build_problem
 
@@ -16,7 +16,7 @@ def test_scene_allocates_only_what_is_declared(name):
     case = load_case(name).case
     scene, _, bridge = build_problem(case)
     req = get_formulation(case.formulation).requirements
-    material = get_model(case.material.model)
+    material = bind(case.material)
     assert set(scene.fields) == {f.name for f in req.unknowns}
     assert set(scene.spaces) == {f.name for f in req.unknowns}
     assert set(scene.quadrature) == {name for name, _ in CONSTITUTIVE_FIELDS}
