@@ -214,3 +214,14 @@ def _index(node: list, part: str, key: str) -> int:
     if not 0 <= index < len(node):
         raise CaseError(key, f"index {index} out of range (the list has {len(node)} entries)")
     return index
+
+
+def material_from_overrides(model: str, overrides: list[str]):
+    """A validated material spec of ``model`` with ``material.<key>=value`` overrides."""
+    data = apply_overrides({"material": {"model": model}}, list(overrides))
+    extra = [k for k in data if k != "material"]
+    if extra:
+        raise CaseError(extra[0], "only material.<key> overrides apply to a material test")
+    spec = _build_discriminated("material", data["material"])
+    spec.validate()
+    return spec

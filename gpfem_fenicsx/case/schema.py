@@ -234,11 +234,15 @@ class Tresca(_PerfectlyPlastic):
 
     Attributes:
         lode_rounding: Lode angle theta_T (degrees, in [20, 29.99]) beyond which the corner
-            is replaced by a C1 fit (Sloan & Booker 1986).
+            is replaced by a C1 fit (Sloan & Booker 1986).  The default 28 makes the
+            triaxial corners 1.0 % weaker than Tresca (cos 30 / K(30) = 0.990); values above
+            about 28.5 make the corner so sharply curved that the explicit integration (and
+            Newton, in axisymmetry) degrades: 29.5 took 12.6 iterations a step on the
+            triaxial block against 1.15 at 28.
     """
 
     model: ClassVar[str] = "tresca"
-    lode_rounding: float = 29.8
+    lode_rounding: float = 28.0
 
     def validate(self, prefix: str = "material") -> None:
         """Also check the rounding angle."""

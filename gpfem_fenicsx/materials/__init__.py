@@ -93,7 +93,7 @@ def parameter_vector(spec) -> np.ndarray:
         G = spec.E / (2.0 * (1.0 + spec.nu))
         p[P_ELASTIC : P_ELASTIC + 2] = (spec.E * spec.nu / ((1 + spec.nu) * (1 - 2 * spec.nu)), G)
         if spec.model != "hencky":
-            p[P_YIELD : P_YIELD + 3] = (spec.Su, spec.H, getattr(spec, "lode_rounding", 29.8))
+            p[P_YIELD : P_YIELD + 3] = (spec.Su, spec.H, getattr(spec, "lode_rounding", 0.0))
     if spec.model != "hencky":
         p[P_STOL] = spec.tolerance
         p[P_FTOL] = spec.yield_tolerance

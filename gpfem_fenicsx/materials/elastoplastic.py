@@ -51,12 +51,13 @@ from .layout import P_FTOL, P_MODEL, P_STOL, P_YIELD
 from .tensors import eig_sym2, from_principal, polar_rotation, push_forward, rotate_sym
 from .yield_surfaces import CAM_CLAY, preconsolidation, yield_function, yield_scale
 
-MAX_SUBSTEPS = 5000
+MAX_SUBSTEPS = 20000
 MAX_SUBINCREMENTS = 32
 ROTATION_STEP = 0.1  # rad, largest principal-axis rotation per sub-increment
 FD_STEP = 1.0e-7
 LTOL = 1.0e-6
 DRIFT_ITERATIONS = 10
+SUBSTEP_STRESS = 0.1
 
 
 @numba.njit(cache=True, inline="always")
@@ -227,7 +228,14 @@ def integrate_path(model, eps_start, eps_tr, internal, params, replay, plan_dt, 
     for i in range(3):
         eps[i] += alpha * deps[i]
         deps[i] *= 1.0 - alpha
-    T, dT = 0.0, 1.0
+    # largest substep: elastic stress increment <= SUBSTEP_STRESS x strength (see module doc)
+    D = np.empty((3, 3))
+    elastic_modulus(law, eps, params, D)
+    Dd = D @ deps
+    stress_increment = math.sqrt(Dd[0] ** 2 + Dd[1] ** 2 + Dd[2] ** 2)
+    dT_max = min(1.0, SUBSTEP_STRESS * abs(strength(model, internal, params))
+                 / max(stress_increment, 1e-300))  # fmt: skip
+    T, dT = 0.0, dT_max
     nsub = 0
     d1 = np.empty(3)
     d2 = np.empty(3)
@@ -287,7 +295,7 @@ def integrate_path(model, eps_start, eps_tr, internal, params, replay, plan_dt, 
             if failed_before:
                 q = min(q, 1.0)
                 failed_before = False
-            dT = min(max(q * dT, 1e-6), 1.0 - T)
+            dT = min(max(q * dT, 1e-6), dT_max, 1.0 - T)
     return eps, internal, nsub, dlam_total, True
 
 

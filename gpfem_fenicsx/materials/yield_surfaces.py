@@ -14,7 +14,8 @@ dlambda = a.D.deps / (a.D.a + Hmod) for every model.
   (1986) / Abbo & Sloan (1995): for |theta| > theta_T, K = A - B sin(3 theta) with A, B such
   that K and dK/dtheta are continuous at theta_T, so the surface is C1 and the gradient never
   divides by cos(3 theta).  In plane-strain flow theta = 0 and the rounding has no effect; at
-  the triaxial corners the strength changes by cos 30 / K(30) - 1 (0.03 % for 29.8 deg).
+  the triaxial corners the strength changes by cos 30 / K(30) - 1 (-1.0 % for the default
+  theta_T = 28 deg, -0.1 % for 29.8).
 * Modified Cam clay (Roscoe & Burland 1968), p' = -m > 0 in compression, q_s = sqrt(3 J2):
 
       f = (q_s / M(theta))^2 + p' (p' - pc),   pc = pc0 exp(-eps_v^p / (lambda* - kappa*)),

@@ -1,6 +1,7 @@
 """Each verification case against its closed form or 1-D reference, with stated tolerances."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -93,9 +94,37 @@ def test_plastic_block_reaches_the_limit_stress(model, analysis, tmp_path):
     )
     assert result.exit_code == 0
     assert result.summary["reference"]["relative_error"] <= 1e-3
-    # plane strain: consistent tangent, 2-3 iterations a step.  Axisymmetric triaxial path:
-    # the adaptive substep count jumps between neighbouring states on a proportional path,
-    # so the replayed finite-difference tangent is only approximately consistent (4.5 and
-    # 11.6 iterations a step measured); bound it so that a regression shows.
-    limit = 4 if analysis == "plane_strain" else 15
-    assert result.summary["newton_iterations_per_step"] <= limit
+    # consistent tangent: 1.2-2.1 iterations a step measured (the substep cap keeps the
+    # replayed finite-difference tangent consistent on the proportional triaxial path)
+    assert result.summary["newton_iterations_per_step"] <= 3
+
+
+@pytest.mark.parametrize(
+    "analysis, overrides",
+    [("axisymmetric", []), ("plane_strain", ["parameters.stretch=0.5", "loading.steps=60"])],
+)
+def test_cam_clay_block_reaches_the_critical_state(analysis, overrides, tmp_path):
+    """Drained compression at constant cell pressure: sigma_v at the critical state (1e-4).
+
+    The homogeneous block is also the Gauss-point drained triaxial path: in axisymmetry the
+    vertical stress of every step equals the material-test driver's, driven through the
+    same axial strains one step each, to 1e-7 (Newton tolerance).
+    """
+    from gpfem_fenicsx.case import load_case
+    from gpfem_fenicsx.material_test import run_material_test
+
+    sets = [f"analysis={analysis}", "output.fields_every=0", *overrides]
+    result = run_case("verification/cam_clay_block", tmp_path, sets)
+    assert result.exit_code == 0
+    assert result.summary["reference"]["relative_error"] <= 1e-4
+    assert result.summary["newton_iterations_per_step"] <= 4.5
+    if analysis != "axisymmetric":
+        return
+    case = load_case("verification/cam_clay_block", sets).case
+    eps_a = -math.log(case.parameters["stretch"])
+    rows = result.history
+    solver = np.array([-r["reaction_top_z"] / (0.5 * (1.0 + r["u_right_r"]) ** 2) for r in rows])
+    strain = [-math.log(1.0 + r["imposed_displacement"]) for r in rows]
+    assert strain[-1] == pytest.approx(eps_a)
+    driver = -run_material_test(case.material, "drained_triaxial", strain, 1)["sigma_yy"][1:]
+    assert np.allclose(solver, driver, rtol=1e-7), np.max(np.abs(solver / driver - 1))
