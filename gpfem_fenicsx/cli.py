@@ -1,4 +1,4 @@
-"""Command line: ``gpfem run | validate | list``.  Parses, logs, reports; no physics here.
+"""Command line: ``gpfem run | validate | list | material-test``.  Parses, logs, reports.
 
 Exit codes: 0 done, 2 invalid input (one line ``error: <key>: <reason>`` on stderr),
 3 the solver gave up after its step cut-backs (results so far are kept).
@@ -34,6 +34,21 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("case")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     sub.add_parser("list", help="list the case scripts")
+    mt = sub.add_parser("material-test", help="drive one material point along a lab path")
+    mt.add_argument("case", nargs="?", default=None,
+                    help="take the material from this case (else --model, defaults)")  # fmt: skip
+    mt.add_argument("--model", default=None, help="material model (hencky, tresca, cam_clay, ...)")
+    mt.add_argument("--path", required=True,
+                    help="isotropic | oedometer | undrained_triaxial | drained_triaxial | "
+                         "simple_shear")  # fmt: skip
+    mt.add_argument("--to", dest="targets", required=True, metavar="X[,X...]",
+                    help="successive targets of the control strain (eps_v, eps_a or gamma), "
+                         "e.g. 0.2 or 0.1,0.05 (load, then unload)")  # fmt: skip
+    mt.add_argument("--steps", type=int, default=100, help="steps per segment (default 100)")
+    mt.add_argument("--out", type=Path, default=None,
+                    help="output directory (default results/material_test/MODEL_PATH)")  # fmt: skip
+    mt.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a material key, e.g. material.OCR=2 (repeatable)")  # fmt: skip
     return p
 
 
@@ -59,6 +74,8 @@ def main(argv: list[str] | None = None) -> int:
             for name, path in list_cases().items():
                 print(f"{name:40s} {_describe(path)}")
             return 0
+        if args.command == "material-test":
+            return _material_test(args)
         loaded = load_case(args.case, args.overrides)
         if args.command == "validate":
             print(f"{loaded.case.name}: valid ({loaded.source})")
@@ -73,6 +90,55 @@ def main(argv: list[str] | None = None) -> int:
         return _error(str(err))
     except KeyboardInterrupt:
         return _error("interrupted", 130)
+
+
+def _material_test(args) -> int:
+    """``gpfem material-test``: CSV + PNG of one material point along a path."""
+    from gpfem_fenicsx.case.convert import material_from_overrides
+    from gpfem_fenicsx.material_test import CONTROL, PATHS, MaterialTestError, run_material_test
+    from gpfem_fenicsx.output.plots import plot_material_test
+    from gpfem_fenicsx.output.writers import write_columns
+
+    if args.path not in PATHS:
+        raise CaseError("--path", f"must be one of {', '.join(PATHS)}; got {args.path!r}")
+    try:
+        targets = [float(v) for v in args.targets.split(",") if v.strip()]
+    except ValueError:
+        raise CaseError("--to", f"expected comma-separated numbers, got {args.targets!r}") from None
+    if not targets:
+        raise CaseError("--to", "give at least one target")
+    if args.steps < 1:
+        raise CaseError("--steps", f"must be >= 1, got {args.steps}")
+    if args.case is not None:
+        if args.model is not None:
+            raise CaseError("--model", "give a case or --model, not both")
+        spec = load_case(args.case, args.overrides).case.material
+    else:
+        if args.model is None:
+            raise CaseError("--model", "give a case or --model")
+        from gpfem_fenicsx.case.schema import MATERIALS
+
+        if args.model not in MATERIALS:
+            raise CaseError("--model", f"must be one of {', '.join(MATERIALS)}; got {args.model!r}")
+        spec = material_from_overrides(args.model, args.overrides)
+    out = args.out or Path("results") / "material_test" / f"{spec.model}_{args.path}"
+    code, message = 0, ""
+    try:
+        columns = run_material_test(spec, args.path, targets, args.steps)
+    except MaterialTestError as err:
+        columns, code, message = err.partial, 3, str(err)
+    if columns:
+        write_columns(out / "material_test.csv", columns)
+        plot_material_test(columns, CONTROL[args.path], out / "material_test.png",
+                           title=f"{spec.model}: {args.path.replace('_', ' ')}",
+                           critical_slope=getattr(spec, "M", None))  # fmt: skip
+        last = {k: float(v[-1]) for k, v in columns.items()}
+        print(f"{spec.model} {args.path}: {len(columns['p']) - 1} steps; final p' = "
+              f"{last['p']:.6g} Pa, q = {last['q']:.6g} Pa, eps_v = {last['eps_v']:.4g}, "
+              f"eps_q = {last['eps_q']:.4g}; results in {out}")  # fmt: skip
+    if code:
+        return _error(f"material test stopped: {message}", code)
+    return 0
 
 
 def _describe(path: Path) -> str:

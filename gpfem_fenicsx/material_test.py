@@ -48,7 +48,14 @@ CONTROL = {
 
 
 class MaterialTestError(ValueError):
-    """The point could not follow the path (kernel failure or mixed control diverged)."""
+    """The point could not follow the path (kernel failure or mixed control diverged).
+
+    ``partial`` holds the columns of the steps completed before the failure.
+    """
+
+    def __init__(self, message: str, partial: dict[str, np.ndarray] | None = None):
+        super().__init__(message)
+        self.partial = partial or {}
 
 
 def _increment(path: str, d: float, lateral: float = 1.0) -> np.ndarray:
@@ -162,22 +169,30 @@ def run_material_test(spec, path: str, targets: list[float], steps: int) -> dict
             row["pc"] = float(preconsolidation(point.history[0, 4], params))
         rows.append(row)
 
+    def table() -> dict[str, np.ndarray]:
+        return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+
     record(0.0)
     control = 0.0
     for target in targets:
         d = (target - control) / steps
         params[P_DT] = 1.0 / steps
         for _ in range(steps):
-            lateral = 1.0
-            if path == "drained_triaxial":
-                lateral = _lateral_stretch(point, F, d, lateral_target)
-            f = _increment(path, d, lateral)
-            point.evaluate(f)
+            try:
+                lateral = 1.0
+                if path == "drained_triaxial":
+                    lateral = _lateral_stretch(point, F, d, lateral_target)
+                f = _increment(path, d, lateral)
+                point.evaluate(f)
+            except MaterialTestError as err:
+                raise MaterialTestError(
+                    f"{err} at {CONTROL[path]} = {control:.6g}", table()
+                ) from None
             F = _compose(f, F)
             point.history[:] = point.trial
             control += d
             record(control)
-    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+    return table()
 
 
 def _lateral_stretch(point: _Point, F: np.ndarray, d: float, tau_target_n: float) -> float:

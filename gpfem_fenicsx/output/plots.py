@@ -31,3 +31,51 @@ def plot_history(
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_material_test(columns: dict, control: str, path: Path, title: str = "",
+                       critical_slope: float | None = None) -> Path:  # fmt: skip
+    """Four panels of a material-point test: q-eps_q, p'-q, eps_v-ln p', control-p'/q.
+
+    Stresses in kPa (input in Pa), compression positive; the critical-state line q = M p'
+    is drawn when ``critical_slope`` is given.
+    """
+    import numpy as np
+
+    p, q = columns["p"] / 1e3, columns["q"] / 1e3
+    fig, axes = plt.subplots(2, 2, figsize=(9, 7))
+    ax = axes[0, 0]
+    ax.plot(columns["eps_q"], q, ".-")
+    ax.set_xlabel("deviatoric strain eps_q")
+    ax.set_ylabel("q (kPa)")
+    ax = axes[0, 1]
+    ax.plot(p, q, ".-", label="stress path")
+    if critical_slope is not None:
+        top = max(float(np.max(p)), 1e-12)
+        ax.plot([0, top], [0, critical_slope * top], "k--", label=f"q = {critical_slope:g} p'")
+        ax.legend()
+    ax.set_xlabel("p' (kPa)")
+    ax.set_ylabel("q (kPa)")
+    ax = axes[1, 0]
+    positive = p > 0
+    ax.semilogx(p[positive], columns["eps_v"][positive], ".-")
+    ax.set_xlabel("p' (kPa, log scale)")
+    ax.set_ylabel("volumetric strain eps_v = -ln J")
+    ax.invert_yaxis()
+    ax = axes[1, 1]
+    ax.plot(columns[control], p, ".-", label="p'")
+    ax.plot(columns[control], q, ".-", label="q")
+    if "pc" in columns:
+        ax.plot(columns[control], columns["pc"] / 1e3, ".-", label="pc")
+    ax.set_xlabel(control)
+    ax.set_ylabel("kPa")
+    ax.legend()
+    for a in axes.flat:
+        a.grid(True, alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

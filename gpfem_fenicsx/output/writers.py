@@ -69,3 +69,15 @@ def write_case(path: Path, case, source: Path | None, rank: int) -> None:
     if rank == 0:
         header = f"# resolved case, from {source}\n" if source else ""
         path.write_text(header + dumps(to_dict(case)) + "\n")
+
+
+def write_columns(path: Path, columns: dict) -> Path:
+    """CSV of equal-length columns (header = names), full precision."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = list(columns)
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(names)
+        for i in range(len(columns[names[0]]) if names else 0):
+            writer.writerow([_fmt(float(columns[n][i])) for n in names])
+    return path

@@ -35,6 +35,16 @@ def test_list_shows_every_case():
          "error: material.E: expected a number"),
         (["run", "no_such_case"], "error: CASE:"),
         (["run"], "error:"),
+        (["material-test", "--model", "cam_clay", "--path", "undrained_triaxial", "--to", "0.1"],
+         "error: material.sigma_v0: Cam clay needs a compressive initial stress"),
+        (["material-test", "--model", "tresca", "--path", "bogus", "--to", "0.1"],
+         "error: --path: must be one of"),
+        (["material-test", "--model", "tresca", "--path", "simple_shear", "--to", "a,b"],
+         "error: --to: expected comma-separated numbers"),
+        (["material-test", "--model", "clay", "--path", "simple_shear", "--to", "0.1"],
+         "error: --model: must be one of"),
+        (["material-test", "--model", "tresca", "--path", "simple_shear", "--to", "0.1",
+          "--set", "material.Su=-1"], "error: material.Su: must be > 0"),
     ],
 )  # fmt: skip
 def test_bad_input_exits_2_with_one_line(args, start, tmp_path):
@@ -95,11 +105,42 @@ def _history(path):
         return list(csv.DictReader(fh))
 
 
+def test_material_test_writes_csv_and_plot(tmp_path):
+    """``gpfem material-test`` on the seed's CPT clay: CSV columns and the PNG exist."""
+    res = gpfem(
+        "material-test", "--model", "cam_clay", "--path", "undrained_triaxial", "--to", "0.2",
+        "--steps", "50", "--out", str(tmp_path),
+        "--set", "material.sigma_v0=57.5e3", "--set", "material.sigma_h0=28.9e3",
+        "--set", "material.kappa_star=0.016", "--set", "material.lambda_star=0.1",
+        "--set", "material.alpha=23.5", "--set", "material.G0=400e3", "--set", "material.p0=10e3",
+        "--set", "material.pc0=70e3",
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    rows = _history(tmp_path / "material_test.csv")
+    assert len(rows) == 51
+    assert {"eps_a", "p", "q", "eps_v", "eps_q", "pc", "yield_ratio"} <= set(rows[0])
+    assert abs(float(rows[-1]["eps_v"])) < 1e-12  # undrained
+    assert (tmp_path / "material_test.png").stat().st_size > 10_000
+
+
 @pytest.mark.mpi
 @pytest.mark.parametrize(
-    "name", ["verification/hencky_compression", "verification/thick_cylinder_large"]
+    ("name", "rtol"),
+    [
+        ("verification/hencky_compression", {"reaction_": 1e-9, "u_": 1e-9}),
+        ("verification/thick_cylinder_large", {"reaction_": 1e-9, "u_": 1e-9}),
+        ("verification/plastic_block", {"reaction_": 1e-6, "u_": 1e-4}),
+        ("verification/cam_clay_block", {"reaction_": 1e-6, "u_": 1e-6}),
+    ],
 )
-def test_two_ranks_match_serial(name, tmp_path):
+def test_two_ranks_match_serial(name, rtol, tmp_path):
+    """Same Newton iterations, reactions and displacements as serial.
+
+    Tolerance relative to the largest value of the same family (reactions, displacements) in
+    the row: 1e-9 for elastic cases.  A perfectly plastic block at collapse has a unique
+    limit load but not a unique incremental flow field (any compatible isochoric field is a
+    mechanism), so there displacements agree to 1e-4 (4.5e-5 measured) and loads to 1e-6.
+    """
     serial = gpfem("run", name, "--out", str(tmp_path / "np1"))
     parallel = gpfem("run", name, "--out", str(tmp_path / "np2"), np=2)
     assert serial.returncode == 0, serial.stderr
@@ -109,10 +150,12 @@ def test_two_ranks_match_serial(name, tmp_path):
     assert len(h1) == len(h2)
     for r1, r2 in zip(h1, h2):
         assert r1["newton_iterations"] == r2["newton_iterations"]
-        for key in r1:
-            if key.startswith(("reaction_", "u_")):
+        for family in ("reaction_", "u_"):
+            keys = [k for k in r1 if k.startswith(family)]
+            scale = max(abs(float(r1[k])) for k in keys)
+            for key in keys:
                 a, b = float(r1[key]), float(r2[key])
-                assert abs(a - b) <= 1e-9 * max(1.0, abs(a)), (key, a, b)
+                assert abs(a - b) <= rtol[family] * scale, (key, a, b)
     s2 = json.loads((tmp_path / "np2" / "summary.json").read_text())
     assert s2["ranks"] == 2
     assert s2["reference"]["relative_error"] <= 1e-3
