@@ -110,8 +110,10 @@ def error_vs_steps(steps_list) -> list[dict]:
                              "final_error": abs(r["q"][-1] - ref_q[-1]) / scale,
                              "max_error": float(np.max(np.abs(r["q"] - q_ref))) / scale,
                              "wall_time_s": wall})  # fmt: skip
-                print(f"  {label:28s} {integration:8s} {n:5d} final {rows[-1]['final_error']:.3e}"
-                      f" max {rows[-1]['max_error']:.3e}  {wall:.3g} s")
+                print(
+                    f"  {label:28s} {integration:8s} {n:5d} final {rows[-1]['final_error']:.3e}"
+                    f" max {rows[-1]['max_error']:.3e}  {wall:.3g} s"
+                )
     return rows
 
 

@@ -71,20 +71,16 @@ def elastic_modulus(law, eps, params, D):
     kap, alpha, G0, p0 = (params[P_ELASTIC], params[P_ELASTIC + 1], params[P_ELASTIC + 2],
                           params[P_ELASTIC + 3])  # fmt: skip
     ev = eps[0] + eps[1] + eps[2]
-    e = np.empty(3)
-    S = 0.0
-    for i in range(3):
-        e[i] = eps[i] - ev / 3.0
-        S += e[i] * e[i]
+    third = ev / 3.0
+    S = (eps[0] - third) ** 2 + (eps[1] - third) ** 2 + (eps[2] - third) ** 2
     w = p0 * math.exp(-ev / kap)
     G = G0 + alpha * w
     bulk = (w / kap) * (1.0 + alpha * S / kap)
     coupling = 2.0 * alpha * w / kap
     for i in range(3):
         for j in range(3):
-            D[i, j] = (
-                bulk - coupling * (e[i] + e[j]) + 2.0 * G * ((1.0 if i == j else 0.0) - 1.0 / 3.0)
-            )
+            e_ij = eps[i] + eps[j] - 2.0 * third  # e_i + e_j
+            D[i, j] = bulk - coupling * e_ij + 2.0 * G * ((1.0 if i == j else 0.0) - 1.0 / 3.0)
 
 
 @numba.njit(cache=True)

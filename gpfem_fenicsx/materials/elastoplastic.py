@@ -31,13 +31,20 @@ path the modified-Euler scheme with error control of Sloan, Abbo & Sheng (2001) 
 
 The elastic laws (Hencky, Houlsby) are those of ``elasticity``; the surfaces, flow and
 hardening those of ``yield_surfaces``.  Tangent (numerical, consistent): d tau / d f by
-central differences of the whole update with the base run's sub-increment count, substep
+forward differences of the whole update with the base run's sub-increment count, substep
 sequence and drift-correction counts replayed (no error control in the perturbed runs), so the
-differentiated map is smooth; step FD_STEP in f.  Elastic points use the analytic tangent.
+differentiated map is smooth; step FD_STEP in f (relative error ~ FD_STEP / yield strain).
+Elastic points use the analytic tangent.  Substeps are also capped so that the elastic
+stress increment of one is at most SUBSTEP_STRESS x the strength: on a proportional path the
+error estimate vanishes, but the derivative of the map (the perturbed, non-proportional
+paths) needs the flow direction resolved; without the cap Newton lost quadratic convergence
+in the axisymmetric triaxial block (12.5 against 1.15 iterations a step).
 
-Known limitation: on a proportional path the error estimate is tiny and the adaptive substep
-count can change between neighbouring inputs; the replayed tangent is then the derivative of
-one branch and Newton converges linearly to the STOL level (axisymmetric triaxial block).
+All scratch memory comes from one workspace allocated per batch (``_Workspace`` rows), so
+the inner loops allocate nothing.
+
+Known limitation: the adaptive substep sizes differ between neighbouring inputs, so the map
+is smooth only up to a noise of about STOL |tau|; Newton converges quadratically down to it.
 """
 
 import math
@@ -54,10 +61,20 @@ from .yield_surfaces import CAM_CLAY, preconsolidation, yield_function, yield_sc
 MAX_SUBSTEPS = 20000
 MAX_SUBINCREMENTS = 32
 ROTATION_STEP = 0.1  # rad, largest principal-axis rotation per sub-increment
-FD_STEP = 1.0e-7
+FD_STEP = 1.0e-9
 LTOL = 1.0e-6
 DRIFT_ITERATIONS = 10
 SUBSTEP_STRESS = 0.1
+
+# rows of the (N_ROWS, 3) vector workspace, one set per function so nested calls never alias
+(R_TAU, R_A, R_DEPS, R_EPS, R_D1, R_D2, R_E1, R_DSUB, R_TAUB,
+ R_RATE_TAU, R_RATE_A, R_DRIFT_TAU, R_DRIFT_A, R_PEG_TAU, R_PEG_G, R_PEG_E,
+ R_FRAC_TAU, R_FRAC_A, R_FRAC_E, R_PT_TR, R_PT_START, R_PT_TAU,
+ R_EL_EPS, R_EL_TAU, R_EL_A) = range(25)  # fmt: skip
+N_ROWS = 25
+# rows of the (N_ROWS4, 5) workspace: reduced tensors and deformation gradients
+W_BT, W_UK, W_B, W_LOCAL, W_FK, W_FP, W_SUB = range(7)
+N_ROWS5 = 7
 
 
 @numba.njit(cache=True, inline="always")
@@ -82,11 +99,9 @@ def _f_at(model, eps, internal, params, tau, grad):
 
 
 @numba.njit(cache=True)
-def _plastic_rate(model, eps, internal, deps, params, out_deps_e):
+def _plastic_rate(model, eps, internal, deps, params, out_deps_e, W, D):
     """Elastoplastic split of a strain increment at eps: returns (dlambda, d internal)."""
-    tau = np.empty(3)
-    a = np.empty(3)
-    D = np.empty((3, 3))
+    tau, a = W[R_RATE_TAU], W[R_RATE_A]
     elastic_stress(elastic_law(model), eps, params, tau)
     elastic_modulus(elastic_law(model), eps, params, D)
     _, Hmod, h = yield_function(model, tau, internal, params, a)
@@ -103,16 +118,14 @@ def _plastic_rate(model, eps, internal, deps, params, out_deps_e):
 
 
 @numba.njit(cache=True)
-def _drift_correct(model, eps, internal, params, ftol, max_iter):
+def _drift_correct(model, eps, internal, params, ftol, max_iter, W, D):
     """Consistent correction back to f = 0; returns (internal, dlambda, iterations used).
 
     At least one correction is made, so that the map (and its finite-difference tangent) is
     the projected one whatever the size of the drift; with ftol < 0 exactly ``max_iter``
     corrections are made (replay of a recorded count).
     """
-    tau = np.empty(3)
-    a = np.empty(3)
-    D = np.empty((3, 3))
+    tau, a = W[R_DRIFT_TAU], W[R_DRIFT_A]
     used = 0
     dlam = 0.0
     for _ in range(max_iter):
@@ -136,11 +149,9 @@ def _drift_correct(model, eps, internal, params, ftol, max_iter):
 
 
 @numba.njit(cache=True)
-def _pegasus(model, eps0, deps, internal, params, a0, a1, ftol):
+def _pegasus(model, eps0, deps, internal, params, a0, a1, ftol, W):
     """Find alpha in [a0, a1] with f(eps0 + alpha deps) = 0 (f(a0) < 0 < f(a1))."""
-    tau = np.empty(3)
-    g = np.empty(3)
-    e = np.empty(3)
+    tau, g, e = W[R_PEG_TAU], W[R_PEG_G], W[R_PEG_E]
     tol = ftol * yield_scale(model, internal, params)
     for i in range(3):
         e[i] = eps0[i] + a0 * deps[i]
@@ -165,24 +176,24 @@ def _pegasus(model, eps0, deps, internal, params, a0, a1, ftol):
 
 
 @numba.njit(cache=True)
-def _elastic_fraction(model, eps, deps, internal, params, ftol):
+def _elastic_fraction(model, eps, deps, internal, params, ftol, W, D):
     """Fraction alpha of the path eps -> eps + deps that is elastic (Sloan et al 2001)."""
-    tau = np.empty(3)
-    a = np.empty(3)
-    D = np.empty((3, 3))
+    tau, a, e = W[R_FRAC_TAU], W[R_FRAC_A], W[R_FRAC_E]
     tol = ftol * yield_scale(model, internal, params)
     f0 = _f_at(model, eps, internal, params, tau, a)
     if f0 < -tol:
-        return _pegasus(model, eps, deps, internal, params, 0.0, 1.0, ftol)
+        return _pegasus(model, eps, deps, internal, params, 0.0, 1.0, ftol, W)
     elastic_modulus(elastic_law(model), eps, params, D)
-    Dd = D @ deps
-    na = math.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
-    nd = math.sqrt(Dd[0] ** 2 + Dd[1] ** 2 + Dd[2] ** 2)
-    cosang = (a[0] * Dd[0] + a[1] * Dd[1] + a[2] * Dd[2]) / max(na * nd, 1e-300)
+    na2, nd2, dot = 0.0, 0.0, 0.0
+    for i in range(3):
+        Dd_i = D[i, 0] * deps[0] + D[i, 1] * deps[1] + D[i, 2] * deps[2]
+        na2 += a[i] * a[i]
+        nd2 += Dd_i * Dd_i
+        dot += a[i] * Dd_i
+    cosang = dot / max(math.sqrt(na2 * nd2), 1e-300)
     if cosang >= -LTOL:
         return 0.0
     # elastic unloading, then plastic reloading within the path: scan for the re-crossing
-    e = np.empty(3)
     prev = 0.0
     nscan = 10
     for k in range(1, nscan + 1):
@@ -190,58 +201,56 @@ def _elastic_fraction(model, eps, deps, internal, params, ftol):
         for i in range(3):
             e[i] = eps[i] + s * deps[i]
         if _f_at(model, e, internal, params, tau, a) > tol:
-            return _pegasus(model, eps, deps, internal, params, prev, s, ftol)
+            return _pegasus(model, eps, deps, internal, params, prev, s, ftol, W)
         prev = s
     return 1.0
 
 
 @numba.njit(cache=True)
 def integrate_path(model, eps_start, eps_tr, internal, params, replay, plan_dt, plan_drift,
-                   offset, nsub_in):  # fmt: skip
+                   offset, nsub_in, W, D):  # fmt: skip
     """Integrate the principal elastic log strains along eps_start -> eps_tr.
 
-    In the base run (replay False) the accepted substep sizes and drift-correction counts are
-    written to plan_dt / plan_drift from ``offset``; with replay True ``nsub_in`` of them are
-    read back (no error control).  Returns (eps, internal, substeps, dlambda, ok).
+    The result is written to ``W[R_EPS]``.  In the base run (replay False) the accepted
+    substep sizes and drift-correction counts are written to plan_dt / plan_drift from
+    ``offset``; with replay True ``nsub_in`` of them are read back (no error control).
+    Returns (internal, substeps, dlambda, ok).
     """
     stol = params[P_STOL]
     ftol = params[P_FTOL]
     law = elastic_law(model)
-    tau = np.empty(3)
-    a = np.empty(3)
-    deps = np.empty(3)
-    eps = eps_tr.copy()
-    f_tr = _f_at(model, eps, internal, params, tau, a)
-    if f_tr <= ftol * yield_scale(model, internal, params) and not replay:
-        return eps, internal, 0, 0.0, True
+    tau, a, deps, eps = W[R_TAU], W[R_A], W[R_DEPS], W[R_EPS]
+    d1, d2, e1, dsub, tau_b = W[R_D1], W[R_D2], W[R_E1], W[R_DSUB], W[R_TAUB]
+    for i in range(3):
+        eps[i] = eps_tr[i]
     if replay and nsub_in == 0:
-        return eps, internal, 0, 0.0, True
+        return internal, 0, 0.0, True
+    if not replay:
+        f_tr = _f_at(model, eps, internal, params, tau, a)
+        if f_tr <= ftol * yield_scale(model, internal, params):
+            return internal, 0, 0.0, True
     for i in range(3):
         deps[i] = eps_tr[i] - eps_start[i]
         eps[i] = eps_start[i]
     dlam_total = 0.0
     if _f_at(model, eps, internal, params, tau, a) > ftol * yield_scale(model, internal, params):
         # start outside (e.g. after a history transfer): correct it first
-        internal, dl, _ = _drift_correct(model, eps, internal, params, ftol, DRIFT_ITERATIONS)
+        internal, dl, _ = _drift_correct(model, eps, internal, params, ftol, DRIFT_ITERATIONS,
+                                         W, D)  # fmt: skip
         dlam_total += dl
-    alpha = _elastic_fraction(model, eps, deps, internal, params, ftol)
+    alpha = _elastic_fraction(model, eps, deps, internal, params, ftol, W, D)
     for i in range(3):
         eps[i] += alpha * deps[i]
         deps[i] *= 1.0 - alpha
-    # largest substep: elastic stress increment <= SUBSTEP_STRESS x strength (see module doc)
-    D = np.empty((3, 3))
+    # largest substep: elastic stress increment <= SUBSTEP_STRESS x strength (module doc)
     elastic_modulus(law, eps, params, D)
-    Dd = D @ deps
-    stress_increment = math.sqrt(Dd[0] ** 2 + Dd[1] ** 2 + Dd[2] ** 2)
+    inc2 = 0.0
+    for i in range(3):
+        inc2 += (D[i, 0] * deps[0] + D[i, 1] * deps[1] + D[i, 2] * deps[2]) ** 2
     dT_max = min(1.0, SUBSTEP_STRESS * abs(strength(model, internal, params))
-                 / max(stress_increment, 1e-300))  # fmt: skip
+                 / max(math.sqrt(inc2), 1e-300))  # fmt: skip
     T, dT = 0.0, dT_max
     nsub = 0
-    d1 = np.empty(3)
-    d2 = np.empty(3)
-    e1 = np.empty(3)
-    dsub = np.empty(3)
-    tau_b = np.empty(3)
     failed_before = False
     R = 0.0
     while T < 1.0 - 1e-14:
@@ -251,10 +260,10 @@ def integrate_path(model, eps_start, eps_tr, internal, params, replay, plan_dt, 
             dT = plan_dt[offset + nsub]
         for i in range(3):
             dsub[i] = dT * deps[i]
-        dl1, dk1 = _plastic_rate(model, eps, internal, dsub, params, d1)
+        dl1, dk1 = _plastic_rate(model, eps, internal, dsub, params, d1, W, D)
         for i in range(3):
             e1[i] = eps[i] + d1[i]
-        dl2, dk2 = _plastic_rate(model, e1, internal + dk1, dsub, params, d2)
+        dl2, dk2 = _plastic_rate(model, e1, internal + dk1, dsub, params, d2, W, D)
         if not replay:
             elastic_stress(law, e1, params, tau)  # estimate A (forward Euler)
             for i in range(3):
@@ -276,15 +285,13 @@ def integrate_path(model, eps_start, eps_tr, internal, params, replay, plan_dt, 
         internal += 0.5 * (dk1 + dk2)
         dlam_total += 0.5 * (dl1 + dl2)
         if replay:
-            internal, dl, _ = _drift_correct(
-                model, eps, internal, params, -1.0, plan_drift[offset + nsub]
-            )
+            internal, dl, _ = _drift_correct(model, eps, internal, params, -1.0,
+                                             plan_drift[offset + nsub], W, D)  # fmt: skip
         else:
-            internal, dl, used = _drift_correct(
-                model, eps, internal, params, ftol, DRIFT_ITERATIONS
-            )
+            internal, dl, used = _drift_correct(model, eps, internal, params, ftol,
+                                                DRIFT_ITERATIONS, W, D)  # fmt: skip
             if offset + nsub >= MAX_SUBSTEPS:
-                return eps, internal, nsub, dlam_total, False
+                return internal, nsub, dlam_total, False
             plan_dt[offset + nsub] = dT
             plan_drift[offset + nsub] = used
         dlam_total += dl
@@ -296,20 +303,12 @@ def integrate_path(model, eps_start, eps_tr, internal, params, replay, plan_dt, 
                 q = min(q, 1.0)
                 failed_before = False
             dT = min(max(q * dT, 1e-6), dT_max, 1.0 - T)
-    return eps, internal, nsub, dlam_total, True
-
-
-@numba.njit(cache=True, inline="always")
-def _principal_log(b):
-    """(ln x1 / 2, ln x2 / 2, c, s) of the in-plane block of b."""
-    y1, y2, c0, s0 = eig_sym2(b[0], b[1], b[2])
-    return 0.5 * math.log(y1), 0.5 * math.log(y2), c0, s0
+    return internal, nsub, dlam_total, True
 
 
 @numba.njit(cache=True)
-def _subincrements(u, be_n):
+def _subincrements(u, be_n, bt):
     """Sub-increment count keeping the principal-axis rotation below ROTATION_STEP."""
-    bt = np.empty(4)
     push_forward(u, be_n, bt)
     x1, x2, c, s = eig_sym2(bt[0], bt[1], bt[2])
     y1, y2, c0, s0 = eig_sym2(be_n[0], be_n[1], be_n[2])
@@ -321,7 +320,8 @@ def _subincrements(u, be_n):
 
 
 @numba.njit(cache=True)
-def plastic_point(f, hist_n, params, replay, plan_n, plan_dt, plan_drift, stress, hist_out):
+def plastic_point(f, hist_n, params, replay, plan_n, plan_dt, plan_drift, stress, hist_out,
+                  W, D, W5):  # fmt: skip
     """One Gauss point along the step f from the state (b^e_n, internal_n).
 
     plan_n[0] holds the sub-increment count, plan_n[1:] the substeps of each.  Writes the
@@ -338,21 +338,21 @@ def plastic_point(f, hist_n, params, replay, plan_n, plan_dt, plan_drift, stress
     u1, u2, cu, su = eig_sym2(U11, U22, U12)
     if u2 <= 0.0:
         return False, False, 0.0
+    bt, uk, b, local, fk = W5[W_BT, :4], W5[W_UK, :4], W5[W_B, :4], W5[W_LOCAL, :4], W5[W_FK]
     if replay:
         nk = plan_n[0]
     else:
-        nk = _subincrements(np.array([U11, U12, U12, U22, f[4]]), hist_n)
+        fk[0], fk[1], fk[2], fk[3], fk[4] = U11, U12, U12, U22, f[4]
+        nk = _subincrements(fk, hist_n, bt)
         plan_n[0] = nk
     r = 1.0 / nk
-    uk = np.empty(4)
     from_principal(u1**r, u2**r, f[4] ** r, cu, su, uk)
-    fk = np.array([uk[0], uk[2], uk[2], uk[1], uk[3]])
-    b = hist_n[:4].copy()
+    fk[0], fk[1], fk[2], fk[3], fk[4] = uk[0], uk[2], uk[2], uk[1], uk[3]
+    for j in range(4):
+        b[j] = hist_n[j]
     internal = hist_n[4]
-    bt = np.empty(4)
-    eps_tr = np.empty(3)
-    eps_start = np.empty(3)
-    tau = np.empty(3)
+    eps_tr, eps_start, tau = W[R_PT_TR], W[R_PT_START], W[R_PT_TAU]
+    eps = W[R_EPS]
     offset = 0
     dlam = 0.0
     c = 1.0
@@ -368,7 +368,8 @@ def plastic_point(f, hist_n, params, replay, plan_n, plan_dt, plan_drift, stress
             0.5 * math.log(bt[3]),
         )
         # converged ln(b_k)/2 projected on the trial axes n1 = (c, s), n2 = (-s, c)
-        l1, l2, c0, s0 = _principal_log(b)
+        y1, y2, c0, s0 = eig_sym2(b[0], b[1], b[2])
+        l1, l2 = 0.5 * math.log(y1), 0.5 * math.log(y2)
         L11 = l1 * c0 * c0 + l2 * s0 * s0
         L22 = l1 * s0 * s0 + l2 * c0 * c0
         L12 = (l1 - l2) * c0 * s0
@@ -376,10 +377,9 @@ def plastic_point(f, hist_n, params, replay, plan_n, plan_dt, plan_drift, stress
         eps_start[1] = s * s * L11 - 2 * c * s * L12 + c * c * L22
         eps_start[2] = 0.5 * math.log(b[3])
         nsub_in = plan_n[1 + k] if replay else 0
-        eps, internal, nsub, dl, ok = integrate_path(
-            model, eps_start, eps_tr, internal, params, replay, plan_dt, plan_drift, offset,
-            nsub_in,
-        )  # fmt: skip
+        internal, nsub, dl, ok = integrate_path(model, eps_start, eps_tr, internal, params,
+                                                replay, plan_dt, plan_drift, offset, nsub_in,
+                                                W, D)  # fmt: skip
         if not ok:
             return False, True, dlam
         if not replay:
@@ -389,7 +389,6 @@ def plastic_point(f, hist_n, params, replay, plan_n, plan_dt, plan_drift, stress
         from_principal(math.exp(2.0 * eps[0]), math.exp(2.0 * eps[1]), math.exp(2.0 * eps[2]),
                        c, s, b)  # fmt: skip
     elastic_stress(elastic_law(model), eps, params, tau)
-    local = np.empty(4)
     from_principal(tau[0], tau[1], tau[2], c, s, local)
     rotate_sym(local, cR, sR, stress)
     rotate_sym(b, cR, sR, hist_out[:4])
@@ -398,19 +397,28 @@ def plastic_point(f, hist_n, params, replay, plan_n, plan_dt, plan_drift, stress
 
 
 @numba.njit(cache=True)
-def trial_is_elastic(f, hist_n, params):
+def trial_is_elastic(f, hist_n, params, W, W5):
     """True if the elastic trial state of the whole step satisfies f <= FTOL * scale."""
     model = int(params[P_MODEL])
-    bt = np.empty(4)
+    bt = W5[W_SUB, :4]
     push_forward(f, hist_n[:4], bt)
     x1, x2, _, _ = eig_sym2(bt[0], bt[1], bt[2])
     if x2 <= 0.0 or bt[3] <= 0.0:
         return True  # the elastic update reports the inverted point
-    eps = np.array([0.5 * math.log(x1), 0.5 * math.log(x2), 0.5 * math.log(bt[3])])
-    tau = np.empty(3)
-    a = np.empty(3)
+    eps, tau, a = W[R_EL_EPS], W[R_EL_TAU], W[R_EL_A]
+    eps[0], eps[1], eps[2] = 0.5 * math.log(x1), 0.5 * math.log(x2), 0.5 * math.log(bt[3])
     ftr = _f_at(model, eps, hist_n[4], params, tau, a)
     return ftr <= params[P_FTOL] * yield_scale(model, hist_n[4], params)
+
+
+@numba.njit(cache=True)
+def workspace(history_size):
+    """Scratch arrays of one batch: plans, vector rows, modulus, reduced tensors."""
+    plan_n = np.zeros(MAX_SUBINCREMENTS + 1, dtype=np.int64)
+    plan_dt = np.empty(MAX_SUBSTEPS + 1)
+    plan_drift = np.zeros(MAX_SUBSTEPS + 1, dtype=np.int64)
+    return (plan_n, plan_dt, plan_drift, np.empty((N_ROWS, 3)), np.empty((3, 3)),
+            np.empty((N_ROWS5, 5)), np.empty((2, 4)), np.empty(history_size))  # fmt: skip
 
 
 @numba.njit(cache=True)
@@ -419,17 +427,13 @@ def elastoplastic_update(f, history_n, params, stress, tangent, history_trial):
     n = f.shape[0]
     model = int(params[P_MODEL])
     law = elastic_law(model)
-    plan_n = np.zeros(MAX_SUBINCREMENTS + 1, dtype=np.int64)
-    plan_dt = np.empty(MAX_SUBSTEPS + 1)
-    plan_drift = np.zeros(MAX_SUBSTEPS + 1, dtype=np.int64)
-    sp = np.empty(4)
-    sm = np.empty(4)
-    hp = np.empty(history_n.shape[1])
-    fp = np.empty(5)
+    plan_n, plan_dt, plan_drift, W, D, W5, s4, hp = workspace(history_n.shape[1])
+    sp = s4[0]
+    fp = W5[W_FP]
     elastic_tangent = np.empty((4, 5))
     bad = 0
     for i in range(n):
-        if trial_is_elastic(f[i], history_n[i], params):
+        if trial_is_elastic(f[i], history_n[i], params, W, W5):
             ok = hyperelastic_point(law, f[i], history_n[i, :4], params, stress[i], tangent[i],
                                     history_trial[i, :4])  # fmt: skip
             history_trial[i, 4:] = history_n[i, 4:]
@@ -439,27 +443,24 @@ def elastoplastic_update(f, history_n, params, stress, tangent, history_trial):
                 tangent[i, :, :] = np.nan
             continue
         ok, _, _ = plastic_point(f[i], history_n[i], params, False, plan_n, plan_dt, plan_drift,
-                                 stress[i], history_trial[i])  # fmt: skip
+                                 stress[i], history_trial[i], W, D, W5)  # fmt: skip
         if not ok:
             bad += 1
             stress[i, :] = np.nan
             tangent[i, :, :] = np.nan
             continue
-        for k in range(5):
+        for k in range(5):  # forward differences of the replayed map
             for j in range(5):
                 fp[j] = f[i, j]
             fp[k] += FD_STEP
             okp, _, _ = plastic_point(fp, history_n[i], params, True, plan_n, plan_dt,
-                                      plan_drift, sp, hp)  # fmt: skip
-            fp[k] -= 2.0 * FD_STEP
-            okm, _, _ = plastic_point(fp, history_n[i], params, True, plan_n, plan_dt,
-                                      plan_drift, sm, hp)  # fmt: skip
-            if not (okp and okm):  # a perturbed run failed: elastic column instead
+                                      plan_drift, sp, hp, W, D, W5)  # fmt: skip
+            if not okp:  # a perturbed run failed: elastic column instead
                 hyperelastic_point(law, f[i], history_n[i, :4], params, sp, elastic_tangent,
                                    hp[:4])  # fmt: skip
                 for r in range(4):
                     tangent[i, r, k] = elastic_tangent[r, k]
                 continue
             for r in range(4):
-                tangent[i, r, k] = (sp[r] - sm[r]) / (2.0 * FD_STEP)
+                tangent[i, r, k] = (sp[r] - stress[i, r]) / FD_STEP
     return bad

@@ -23,13 +23,7 @@ import numba
 import numpy as np
 
 from .elasticity import elastic_stress
-from .elastoplastic import (
-    MAX_SUBINCREMENTS,
-    MAX_SUBSTEPS,
-    elastic_law,
-    plastic_point,
-    trial_is_elastic,
-)
+from .elastoplastic import elastic_law, plastic_point, trial_is_elastic, workspace
 from .hencky import hyperelastic_point
 from .layout import P_DT, P_MODEL
 from .tensors import eig_sym2, from_principal, push_forward
@@ -61,9 +55,7 @@ def implex_update(f, history_n, params, stress, tangent, history_trial):
     model = int(params[P_MODEL])
     law = elastic_law(model)
     dt = params[P_DT]
-    plan_n = np.zeros(MAX_SUBINCREMENTS + 1, dtype=np.int64)
-    plan_dt = np.empty(MAX_SUBSTEPS + 1)
-    plan_drift = np.zeros(MAX_SUBSTEPS + 1, dtype=np.int64)
+    plan_n, plan_dt, plan_drift, W, D, W5, _, _ = workspace(history_n.shape[1])
     b_star = np.empty(4)
     scratch = np.empty(4)
     sink = np.empty(4)
@@ -72,13 +64,14 @@ def implex_update(f, history_n, params, stress, tangent, history_trial):
         extrapolated_state(history_n[i], params, b_star)
         ok = hyperelastic_point(law, f[i], b_star, params, stress[i], tangent[i], scratch)
         if ok:
-            if trial_is_elastic(f[i], history_n[i], params):
+            if trial_is_elastic(f[i], history_n[i], params, W, W5):
                 push_forward(f[i], history_n[i, :4], history_trial[i, :4])
                 history_trial[i, 4] = history_n[i, 4]
                 history_trial[i, 5] = 0.0
             else:
                 ok, _, dlam = plastic_point(f[i], history_n[i], params, False, plan_n, plan_dt,
-                                            plan_drift, sink, history_trial[i])  # fmt: skip
+                                            plan_drift, sink, history_trial[i], W, D,
+                                            W5)  # fmt: skip
                 history_trial[i, 5] = dlam / dt
         if not ok:
             bad += 1

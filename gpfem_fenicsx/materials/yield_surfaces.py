@@ -34,7 +34,6 @@ dlambda = a.D.deps / (a.D.a + Hmod) for every model.
 import math
 
 import numba
-import numpy as np
 
 from .layout import P_ELASTIC, P_YIELD
 
@@ -70,7 +69,7 @@ def sheng_lode_factor(s3, Mc):
 
 @numba.njit(cache=True, inline="always")
 def _lode_sin3(s0, s1, s2, J2, grad3):
-    """Return sin 3 theta and its gradient d(sin 3 theta)/d tau (into grad3); needs J2 > 0."""
+    """Return sin 3 theta and write d(sin 3 theta)/d tau into grad3; needs J2 > 0."""
     q = math.sqrt(J2)
     J3 = s0 * s1 * s2
     s3 = -1.5 * SQRT3 * J3 / (J2 * q)
@@ -106,24 +105,24 @@ def yield_function(model, tau, internal, params, grad):
     mean = (tau[0] + tau[1] + tau[2]) / 3.0
     s0, s1, s2 = tau[0] - mean, tau[1] - mean, tau[2] - mean
     J2 = 0.5 * (s0 * s0 + s1 * s1 + s2 * s2)
-    grad3 = np.zeros(3)
     if model == CAM_CLAY:
         Mc, lam_star, flag = params[P_YIELD], params[P_YIELD + 1], params[P_YIELD + 3]
         kap_star = params[P_ELASTIC]
         pc = preconsolidation(internal, params)
         p = -mean
         M, dM = Mc, 0.0
+        grad[0], grad[1], grad[2] = 0.0, 0.0, 0.0  # d(sin 3 theta)/d tau, then df/dtau
         if flag > 0.5 and J2 > 0.0:
-            s3 = _lode_sin3(s0, s1, s2, J2, grad3)
+            s3 = _lode_sin3(s0, s1, s2, J2, grad)
             g, dg = sheng_lode_factor(s3, Mc)
             M, dM = Mc * g, Mc * dg
         q2 = 3.0 * J2
         f = q2 / (M * M) + p * (p - pc)
         dp = -(2.0 * p - pc) / 3.0
         lode = -2.0 * q2 / (M * M * M) * dM
-        grad[0] = 3.0 * s0 / (M * M) + dp + lode * grad3[0]
-        grad[1] = 3.0 * s1 / (M * M) + dp + lode * grad3[1]
-        grad[2] = 3.0 * s2 / (M * M) + dp + lode * grad3[2]
+        grad[0] = 3.0 * s0 / (M * M) + dp + lode * grad[0]
+        grad[1] = 3.0 * s1 / (M * M) + dp + lode * grad[1]
+        grad[2] = 3.0 * s2 / (M * M) + dp + lode * grad[2]
         h = -(2.0 * p - pc)
         return f, p * pc * (2.0 * p - pc) / (lam_star - kap_star), h
     Su, H = params[P_YIELD], params[P_YIELD + 1]
@@ -140,10 +139,10 @@ def yield_function(model, tau, internal, params, grad):
     if q <= 0.0:
         grad[0], grad[1], grad[2] = 0.0, 0.0, 0.0
         return -(Su + H * internal), H, 1.0
-    s3 = _lode_sin3(s0, s1, s2, J2, grad3)
+    s3 = _lode_sin3(s0, s1, s2, J2, grad)  # d(sin 3 theta)/d tau, then df/dtau in place
     K, dK = lode_factor(s3, params[P_YIELD + 2])
     f = q * K - (Su + H * internal)
-    grad[0] = K * s0 / (2.0 * q) + q * dK * grad3[0]
-    grad[1] = K * s1 / (2.0 * q) + q * dK * grad3[1]
-    grad[2] = K * s2 / (2.0 * q) + q * dK * grad3[2]
+    grad[0] = K * s0 / (2.0 * q) + q * dK * grad[0]
+    grad[1] = K * s1 / (2.0 * q) + q * dK * grad[1]
+    grad[2] = K * s2 / (2.0 * q) + q * dK * grad[2]
     return f, H, 1.0
