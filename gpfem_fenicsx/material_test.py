@@ -90,6 +90,14 @@ class _Point:
     tangent: np.ndarray
     trial: np.ndarray
 
+    @classmethod
+    def of(cls, spec) -> _Point:
+        """A point of material ``spec`` in its initial state."""
+        material = bind(spec)
+        n = material.history_size
+        return cls(material, material.parameters.copy(), material.initial_history(1),
+                   np.zeros((1, 4)), np.zeros((1, 4, 5)), np.zeros((1, n)))  # fmt: skip
+
     def evaluate(self, f: np.ndarray) -> None:
         bad = self.material.kernel(
             f[None, :], self.history, self.params, self.stress, self.tangent, self.trial
@@ -148,35 +156,16 @@ def run_material_test(spec, path: str, targets: list[float], steps: int) -> dict
         raise ValueError(f"unknown path {path!r}; valid: {', '.join(PATHS)}")
     if steps < 1:
         raise ValueError("steps must be >= 1")
-    material = bind(spec)
-    params = material.parameters.copy()
-    point = _Point(material, params, material.initial_history(1), np.zeros((1, 4)),
-                   np.zeros((1, 4, 5)), np.zeros((1, material.history_size)))  # fmt: skip
-    model = int(params[P_MODEL])
-    slices = material.history_slices()
-    internal_name = material.history[1].name if len(material.history) > 1 else None
+    point = _Point.of(spec)
     F = np.array([1.0, 0.0, 0.0, 1.0, 1.0])
-    point.evaluate(np.array([1.0, 0.0, 0.0, 1.0, 1.0]))
+    point.evaluate(F.copy())
     lateral_target = point.stress[0, 0]
-    rows: list[dict[str, float]] = []
-
-    def record(control: float) -> None:
-        row = {CONTROL[path]: control, **_invariants(F, point.stress[0])}
-        if internal_name is not None:
-            row[internal_name] = float(point.history[0, slices[internal_name]][0])
-            row["yield_ratio"] = _yield_ratio(point.history[0], params)
-        if model == CAM_CLAY:
-            row["pc"] = float(preconsolidation(point.history[0, 4], params))
-        rows.append(row)
-
-    def table() -> dict[str, np.ndarray]:
-        return {k: np.array([r[k] for r in rows]) for k in rows[0]}
-
-    record(0.0)
+    table = _Table(point, CONTROL[path])
+    table.record(0.0, F)
     control = 0.0
     for target in targets:
         d = (target - control) / steps
-        params[P_DT] = 1.0 / steps
+        point.params[P_DT] = 1.0 / steps
         for _ in range(steps):
             try:
                 lateral = 1.0
@@ -186,13 +175,68 @@ def run_material_test(spec, path: str, targets: list[float], steps: int) -> dict
                 point.evaluate(f)
             except MaterialTestError as err:
                 raise MaterialTestError(
-                    f"{err} at {CONTROL[path]} = {control:.6g}", table()
+                    f"{err} at {CONTROL[path]} = {control:.6g}", table.columns()
                 ) from None
             F = _compose(f, F)
             point.history[:] = point.trial
             control += d
-            record(control)
-    return table()
+            table.record(control, F)
+    return table.columns()
+
+
+def run_deformation_history(spec, gradients: np.ndarray) -> dict[str, np.ndarray]:
+    """Drive one point through prescribed total deformation gradients F_1, ..., F_n.
+
+    ``gradients`` is (n, 5) in the reduced (11, 12, 21, 22, 33) storage, F_0 = 1; each step
+    applies f = F_k F_{k-1}^-1.  Columns as :func:`run_material_test`, with ``step``.
+    """
+    gradients = np.atleast_2d(np.asarray(gradients, dtype=float))
+    if gradients.shape[1] != 5:
+        raise ValueError(f"gradients must be (n, 5), got {gradients.shape}")
+    point = _Point.of(spec)
+    F = np.array([1.0, 0.0, 0.0, 1.0, 1.0])
+    point.evaluate(F.copy())
+    table = _Table(point, "step")
+    table.record(0.0, F)
+    point.params[P_DT] = 1.0 / len(gradients)
+    for k, G in enumerate(gradients, start=1):
+        B = np.array([[F[0], F[1]], [F[2], F[3]]])
+        a = np.array([[G[0], G[1]], [G[2], G[3]]]) @ np.linalg.inv(B)
+        f = np.array([a[0, 0], a[0, 1], a[1, 0], a[1, 1], G[4] / F[4]])
+        try:
+            point.evaluate(f)
+        except MaterialTestError as err:
+            raise MaterialTestError(f"{err} at step {k}", table.columns()) from None
+        F = G.copy()
+        point.history[:] = point.trial
+        table.record(float(k), F)
+    return table.columns()
+
+
+class _Table:
+    """Rows of invariants and history of the committed states."""
+
+    def __init__(self, point: _Point, control: str):
+        self.point = point
+        self.control = control
+        material = point.material
+        self.slices = material.history_slices()
+        self.internal = material.history[1].name if len(material.history) > 1 else None
+        self.cam_clay = int(point.params[P_MODEL]) == CAM_CLAY
+        self.rows: list[dict[str, float]] = []
+
+    def record(self, control: float, F: np.ndarray) -> None:
+        point = self.point
+        row = {self.control: control, **_invariants(F, point.stress[0])}
+        if self.internal is not None:
+            row[self.internal] = float(point.history[0, self.slices[self.internal]][0])
+            row["yield_ratio"] = _yield_ratio(point.history[0], point.params)
+        if self.cam_clay:
+            row["pc"] = float(preconsolidation(point.history[0, 4], point.params))
+        self.rows.append(row)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {k: np.array([r[k] for r in self.rows]) for k in self.rows[0]}
 
 
 def _lateral_stretch(point: _Point, F: np.ndarray, d: float, tau_target_n: float) -> float:

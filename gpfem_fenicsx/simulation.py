@@ -96,7 +96,11 @@ class _Recorder:
         return out
 
     def write_fields(self, t: float, total: np.ndarray) -> None:
-        """Displacement (P1), Cauchy stress, volume ratio, mean stress and von Mises (cells)."""
+        """Displacement (P1) and cell averages of stress and state.
+
+        Cells: Cauchy stress, volume ratio, mean stress, von Mises and the material's scalar
+        state (plastic multiplier or plastic volumetric strain, pc).
+        """
         scene = self.scene
         npts = scene.quadrature_points.shape[0]
         sigma = self.bridge.cauchy_stress().reshape(scene.num_cells, npts, 4).mean(axis=1)
@@ -107,12 +111,11 @@ class _Recorder:
         mean = (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3.0
         dev = tensor - mean[:, None, None] * np.eye(3)
         von_mises = np.sqrt(1.5 * np.einsum("cij,cij->c", dev, dev))
-        self.fields.write(
-            scene.mesh, t,
-            nodal={"displacement": (total, (2,))},
-            cell={"cauchy_stress": tensor, "volume_ratio": J, "mean_stress": mean,
-                  "von_mises_stress": von_mises},
-        )  # fmt: skip
+        cell = {"cauchy_stress": tensor, "volume_ratio": J, "mean_stress": mean,
+                "von_mises_stress": von_mises}  # fmt: skip
+        for name, values in self.bridge.material.scalar_state(scene.material_history).items():
+            cell[name] = values.reshape(scene.num_cells, npts).mean(axis=1)
+        self.fields.write(scene.mesh, t, nodal={"displacement": (total, (2,))}, cell=cell)
 
 
 def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResult:

@@ -60,6 +60,21 @@ class Material:
         """(n, history_size) array holding every variable's initial value."""
         return np.tile(self.initial_row, (n, 1))
 
+    def scalar_state(self, history: np.ndarray) -> dict[str, np.ndarray]:
+        """Per-point scalar state for output: each size-1 history variable, and pc for Cam clay."""
+        out = {}
+        for name, sl in self.history_slices().items():
+            if sl.stop - sl.start == 1:
+                out[name] = history[:, sl.start]
+        if self.name == "cam_clay":
+            lam, kap, pc0 = (
+                self.parameters[P_YIELD + 1],
+                self.parameters[P_ELASTIC],
+                self.parameters[P_YIELD + 2],
+            )
+            out["preconsolidation_pressure"] = pc0 * np.exp(-history[:, 4] / (lam - kap))
+        return out
+
     def history_slices(self) -> dict[str, slice]:
         """Column range of each history variable."""
         out, start = {}, 0

@@ -242,3 +242,16 @@ def test_bad_parameters_name_the_key(changes, key):
     with pytest.raises(CaseError) as err:
         _spec(**changes)
     assert err.value.key == key
+
+
+def test_prescribed_deformation_history_matches_the_path_driver():
+    """run_deformation_history with the undrained-triaxial F(t) gives the same table."""
+    from gpfem_fenicsx.material_test import run_deformation_history
+
+    spec = _spec(pc0=1.5e5)
+    eps = np.linspace(0, 0.2, 41)[1:]
+    F = np.stack([np.exp(eps / 2), 0 * eps, 0 * eps, np.exp(-eps), np.exp(eps / 2)], axis=1)
+    by_gradient = run_deformation_history(spec, F)
+    by_path = run_material_test(spec, "undrained_triaxial", [0.2], 40)
+    for key in ("p", "q", "eps_q", "pc"):
+        assert np.allclose(by_gradient[key], by_path[key], rtol=1e-9, atol=1e-9), key
