@@ -154,13 +154,16 @@ def _plots(thr: list[dict], err: list[dict]) -> None:
     plt.close(fig)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, test in zip(axes, PATH_TESTS, strict=True):
-        for integration, marker in (("explicit", "o-"), ("implex", "s--")):
+        for integration, color in (("explicit", "C0"), ("implex", "C1")):
             sel = [r for r in err if r["test"] == test and r["integration"] == integration]
-            ax.loglog([r["steps"] for r in sel], [max(r["max_error"], 1e-16) for r in sel],
-                      marker, label=f"{integration}")  # fmt: skip
+            steps = [r["steps"] for r in sel]
+            ax.loglog(steps, [max(r["max_error"], 1e-16) for r in sel], "o-", color=color,
+                      label=f"{integration}: max along the path")  # fmt: skip
+            ax.loglog(steps, [max(r["final_error"], 1e-16) for r in sel], "s--", color=color,
+                      label=f"{integration}: at the end")  # fmt: skip
         ax.set_title(test)
         ax.set_xlabel("steps")
-        ax.set_ylabel("max relative error in q along the path")
+        ax.set_ylabel("relative error in q")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
     fig.tight_layout()

@@ -255,3 +255,18 @@ def test_prescribed_deformation_history_matches_the_path_driver():
     by_path = run_material_test(spec, "undrained_triaxial", [0.2], 40)
     for key in ("p", "q", "eps_q", "pc"):
         assert np.allclose(by_gradient[key], by_path[key], rtol=1e-9, atol=1e-9), key
+
+
+def test_unloading_then_reloading_within_one_step():
+    """From yield in undrained compression, one large extension step crosses the elastic
+    domain (Sloan's unloading scan + Pegasus) and ends on the surface in extension."""
+    spec = _spec(pc0=1.5e5)
+    loaded = run_material_test(spec, "undrained_triaxial", [0.02], 20)
+    assert loaded["plastic_volumetric_strain"][-1] != 0.0
+    assert loaded["sigma_yy"][-1] < loaded["sigma_xx"][-1]  # compression: vertical larger
+    both = run_material_test(spec, "undrained_triaxial", [0.02, -0.06], 20)
+    reversal = run_material_test(spec, "undrained_triaxial", [0.02, -0.06], 1)  # one step back
+    for r in (both, reversal):
+        assert r["sigma_yy"][-1] > r["sigma_xx"][-1]  # extension
+        assert abs(r["yield_ratio"][-1]) <= spec.yield_tolerance
+        assert r["plastic_volumetric_strain"][-1] != r["plastic_volumetric_strain"][-2]
