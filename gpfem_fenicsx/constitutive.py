@@ -9,7 +9,8 @@ batched kernel from the *converged* history, and writes
     tangent = (d tau / d f) / J_n
 
 The trial history is kept apart; :meth:`commit` makes it the converged state after a
-converged step (J_{n+1} = J_n det f), and a failed step simply discards it.
+converged step and evaluates the formulation's kinematic history updates (J_{n+1} = J_n det f,
+and theta_{n+1} for the u-J forms); a failed step simply discards it.
 """
 
 from __future__ import annotations
@@ -25,7 +26,13 @@ from gpfem_fenicsx.materials.layout import P_DT
 class ConstitutiveBridge:
     """Evaluate the kernel at the Gauss points of a scene."""
 
-    def __init__(self, scene, material, kinematic_input, volume_increment):
+    def __init__(self, scene, material, kinematic_input, history_update: dict,
+                 cauchy_divisor: str = "volume_ratio"):  # fmt: skip
+        """Bind the kernel to a scene.
+
+        ``history_update`` maps a kinematic history name to the UFL expression of its new
+        value; ``cauchy_divisor`` names the history variable that turns tau into Cauchy.
+        """
         self.scene = scene
         self.material = material
         self.parameters = np.array(material.parameters, dtype=np.float64)
@@ -33,9 +40,12 @@ class ConstitutiveBridge:
         self._cells = np.arange(scene.num_cells, dtype=np.int32)
         npts = points.shape[0]
         self._kinematics = fem.Expression(kinematic_input, points)
-        self._volume = fem.Expression(volume_increment, points)
+        self._updates = {
+            name: (fem.Expression(expr, points), np.zeros((scene.num_cells, npts)))
+            for name, expr in history_update.items()
+        }
+        self.cauchy_divisor = cauchy_divisor
         self._f = np.zeros((scene.num_cells, npts, 5))
-        self._j = np.zeros((scene.num_cells, npts))
         n = scene.num_gauss_points
         self.kirchhoff_stress = np.zeros((n, 4))
         self.tangent = np.zeros((n, 4, 5))
@@ -65,10 +75,12 @@ class ConstitutiveBridge:
     def commit(self) -> None:
         """Accept the trial state of the last evaluation as converged."""
         scene = self.scene
-        self._volume.eval(scene.mesh, self._cells, self._j)
+        for expression, buffer in self._updates.values():  # all from the old values first
+            expression.eval(scene.mesh, self._cells, buffer)
+        for name, (_, buffer) in self._updates.items():
+            scene.history[name][:, 0] = buffer.ravel()
         scene.material_history[:] = self.history_trial
-        scene.history["volume_ratio"][:, 0] *= self._j.ravel()
 
     def cauchy_stress(self) -> np.ndarray:
-        """(n, 4) Cauchy stress sigma = tau / J of the last evaluation (after commit)."""
-        return self.kirchhoff_stress / self.scene.history["volume_ratio"]
+        """(n, 4) Cauchy stress of the kernel, tau / J (tau / theta in u-J), after commit."""
+        return self.kirchhoff_stress / self.scene.history[self.cauchy_divisor]

@@ -60,6 +60,14 @@ class Scene:
             domain=self.mesh,
             metadata={"quadrature_degree": q, "quadrature_scheme": "default"},
         )
+        # exact (degree 2) rule and the cell centroids of the pressure projection
+        self.dx_exact = ufl.Measure("dx", domain=self.mesh, metadata={"quadrature_degree": 2})
+        self.cell_centroid = fem.Function(
+            fem.functionspace(self.mesh, ("DG", 0, (2,))), name="centroid"
+        )
+        #: centroid radius R_c of the axisymmetric PPP weight; None in plane strain.
+        self.cell_radius = self.cell_centroid[0] if self.axisymmetric else None
+        self._update_centroids()
         self.ds = ufl.Measure(
             "ds",
             domain=self.mesh,
@@ -67,13 +75,7 @@ class Scene:
             metadata={"quadrature_degree": 2},
         )
 
-        # unknown fields, exactly those the formulation names
-        self.spaces: dict[str, fem.FunctionSpace] = {}
-        self.fields: dict[str, fem.Function] = {}
-        for spec in requirements.unknowns:
-            V = fem.functionspace(self.mesh, ("Lagrange", spec.degree, spec.shape))
-            self.spaces[spec.name] = V
-            self.fields[spec.name] = fem.Function(V, name=spec.name)
+        self._build_unknowns(requirements)
 
         # constitutive quadrature Functions
         cell = self.mesh.basix_cell()
@@ -113,13 +115,61 @@ class Scene:
 
         self._build_loading()
 
+    # ------------------------------------------------------------------ unknowns
+    def _build_unknowns(self, requirements: Requirements) -> None:
+        """The solver's unknown: one P1 space, or a mixed space of the formulation's fields.
+
+        ``solution`` is what Newton iterates; ``parts`` / ``tests`` are its UFL components by
+        field name.  ``spaces[name]`` is a plain (non-mixed) space of each field and
+        ``dof_maps[name]`` the indices of its (unrolled, local + ghost) dofs in
+        ``solution.x.array``, so numpy code never needs to know the mixed layout.
+        """
+        specs = requirements.unknowns
+        cell = self.mesh.basix_cell()
+        self.spaces: dict[str, fem.FunctionSpace] = {}
+        self.dof_maps: dict[str, np.ndarray] = {}
+        self.incremental = {s.name: s.incremental for s in specs}
+        for s in specs:
+            self.spaces[s.name] = fem.functionspace(self.mesh, ("Lagrange", s.degree, s.shape))
+        if len(specs) == 1:
+            W = self.spaces[specs[0].name]
+            self.solution = fem.Function(W, name=specs[0].name)
+            self.parts = {specs[0].name: self.solution}
+            self.tests = {specs[0].name: ufl.TestFunction(W)}
+            self.dof_maps[specs[0].name] = np.arange(self.solution.x.array.size)
+            self._displacement_view = W
+        else:
+            elements = [basix.ufl.element("Lagrange", cell, s.degree, shape=s.shape) for s in specs]
+            W = fem.functionspace(self.mesh, basix.ufl.mixed_element(elements))
+            self.solution = fem.Function(W, name="solution")
+            self.parts = dict(zip((s.name for s in specs), ufl.split(self.solution), strict=True))
+            self.tests = dict(zip((s.name for s in specs), ufl.TestFunctions(W), strict=True))
+            for i, s in enumerate(specs):
+                V = self.spaces[s.name]
+                bs = V.dofmap.bs
+                nodes = V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts
+                out = np.empty(nodes * bs, dtype=np.int64)
+                if bs == 1:
+                    out[V.dofmap.list.ravel()] = W.sub(i).dofmap.list.ravel()
+                else:
+                    for c in range(bs):
+                        out[bs * V.dofmap.list.ravel() + c] = W.sub(i).sub(c).dofmap.list.ravel()
+                self.dof_maps[s.name] = out
+            self._displacement_view = W.sub([s.name for s in specs].index("displacement"))
+        self.unknown_space = W
+        self.trial = ufl.TrialFunction(W)
+
+    def field_values(self, name: str, array: np.ndarray | None = None) -> np.ndarray:
+        """Dofs of field ``name`` (plain-space layout) taken from a solution-layout array."""
+        source = self.solution.x.array if array is None else array
+        return source[self.dof_maps[name]]
+
     # ------------------------------------------------------------------ loading
     def _build_loading(self) -> None:
         case = self.case
         names = namespace(case)
-        V = self.spaces["displacement"]
+        V = self._displacement_view
         fdim = self.mesh.topology.dim - 1
-        coords0 = V.tabulate_dof_coordinates()[:, :2].copy()
         # one DirichletBC per component, on the collapsed component space
         self._component_spaces = [V.sub(c).collapse() for c in (0, 1)]
         self.dirichlet: list[DirichletData] = []
@@ -133,10 +183,8 @@ class Scene:
             expr = CompiledExpression(
                 f"loading.dirichlet.{i}.value", bc.value, names, ("x", "y", "t")
             )
-            node = np.asarray(parent) // 2
-            self.dirichlet.append(
-                DirichletData(bc.component, np.asarray(collapsed), coords0[node], expr)
-            )
+            coords = Vc.tabulate_dof_coordinates()[np.asarray(collapsed), :2].copy()
+            self.dirichlet.append(DirichletData(bc.component, np.asarray(collapsed), coords, expr))
             per_component[bc.component].append((np.asarray(parent), np.asarray(collapsed)))
         self._loaded_condition = None
         for i, final in enumerate(self.prescribed_displacement(1.0)):
@@ -195,7 +243,11 @@ class Scene:
 
     # ------------------------------------------------------------------ helpers
     def boundary_dofs(self, boundary: str, component: int) -> np.ndarray:
-        """Owned dofs of ``component`` on a named boundary (for reactions and probes)."""
+        """Owned dofs of ``component`` on a named boundary, in the plain displacement space.
+
+        Index the total displacement with them; map them with ``dof_maps["displacement"]``
+        to index solution-layout vectors (reactions).
+        """
         V = self.spaces["displacement"]
         facets = self.facet_tags.find(self.boundary_ids[boundary])
         dofs = np.asarray(
@@ -223,6 +275,11 @@ class Scene:
             V.dofmap.index_map.size_global * V.dofmap.index_map_bs for V in self.spaces.values()
         )
 
+    def owned_solution_size(self) -> int:
+        """Number of owned entries of the solution array."""
+        im = self.unknown_space.dofmap.index_map
+        return im.size_local * self.unknown_space.dofmap.index_map_bs
+
     def num_nodes(self) -> int:
         """Global number of mesh nodes (particles)."""
         return self.mesh.geometry.index_map().size_global
@@ -231,10 +288,23 @@ class Scene:
         """Global number of cells."""
         return self.mesh.topology.index_map(self.mesh.topology.dim).size_global
 
-    def move_mesh(self, du: fem.Function) -> None:
-        """Updated Lagrangian: move the nodes by the converged increment du (ghosts included)."""
-        V = du.function_space
+    def _update_centroids(self) -> None:
+        """DG0 interpolation of x evaluates at the cell midpoints: the centroids."""
+        self.cell_centroid.interpolate(lambda x: x[:2])
+
+    @property
+    def reference_moduli(self) -> tuple[float, float]:
+        """(K, G) of the material's reference state (Pa): scales of the mixed equations."""
+        return self.case.material.reference_moduli
+
+    def move_mesh(self, increment: np.ndarray) -> None:
+        """Updated Lagrangian: move the nodes by the converged displacement increment.
+
+        ``increment`` is in the plain displacement space's layout (local + ghost dofs).
+        """
+        V = self.spaces["displacement"]
         geo_dofs = self.mesh.geometry.dofmaps[0].ravel()
         node_to_block = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)
         node_to_block[geo_dofs] = V.dofmap.list.ravel()
-        self.mesh.geometry.x[:, :2] += du.x.array.reshape(-1, 2)[node_to_block]
+        self.mesh.geometry.x[:, :2] += increment.reshape(-1, 2)[node_to_block]
+        self._update_centroids()

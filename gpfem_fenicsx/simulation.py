@@ -51,21 +51,59 @@ def build_problem(case, comm=MPI.COMM_WORLD):
     )
     formulation = formulation_cls(scene)
     bridge = ConstitutiveBridge(
-        scene, material, formulation.kinematic_input, formulation.volume_increment
-    )
+        scene, material, formulation.kinematic_input, formulation.history_update,
+        formulation.cauchy_divisor,
+    )  # fmt: skip
     return scene, formulation, bridge
+
+
+class _Predictor:
+    """Initial guess of a step: the last step's increment, scaled to the new step size.
+
+    Incremental fields (displacement) start from r du_n, total fields (pressure, dilatation)
+    from w_n + r (w_n - w_{n-1}), r = dt / dt_n; the first step starts from zero increments.
+    """
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.converged = scene.solution.x.array.copy()  # total fields at the last converged step
+        self.step = None  # last converged change of every entry
+        self.dt = None
+        self._incremental = np.zeros(self.converged.size, dtype=bool)
+        for name, inc in scene.incremental.items():
+            if inc:
+                self._incremental[scene.dof_maps[name]] = True
+
+    def guess(self, dt: float) -> None:
+        x = self.scene.solution.x.array
+        base = np.where(self._incremental, 0.0, self.converged)
+        x[:] = base if self.step is None else base + self.step * (dt / self.dt)
+
+    def accept(self, dt: float) -> None:
+        x = self.scene.solution.x.array
+        self.step = np.where(self._incremental, x, x - self.converged)
+        self.converged = np.where(self._incremental, 0.0, x)
+        self.dt = dt
 
 
 class _Recorder:
     """Reactions, probes and field output for the current scene."""
 
-    def __init__(self, scene: Scene, bridge: ConstitutiveBridge, out_dir: Path):
+    def __init__(self, scene: Scene, bridge: ConstitutiveBridge, out_dir: Path, formulation):
         case = scene.case
         self.scene = scene
         self.bridge = bridge
+        # the formulation's mean-stress field replaces the kernel's mean in the output stress
+        self._mean_field = None
+        if formulation.mean_stress_field is not None:
+            self._mean_field = fem.Expression(
+                scene.parts[formulation.mean_stress_field], scene.quadrature_points
+            )
         self.labels = ("r", "z") if scene.axisymmetric else ("x", "y")
+        to_solution = scene.dof_maps["displacement"]
         self.reaction_dofs = {
-            b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.reactions
+            b: [to_solution[scene.boundary_dofs(b, c)] for c in (0, 1)]
+            for b in case.output.reactions
         }
         self.probe_dofs = {
             b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.probes
@@ -103,7 +141,15 @@ class _Recorder:
         """
         scene = self.scene
         npts = scene.quadrature_points.shape[0]
-        sigma = self.bridge.cauchy_stress().reshape(scene.num_cells, npts, 4).mean(axis=1)
+        sigma = self.bridge.cauchy_stress().reshape(scene.num_cells, npts, 4)
+        if self._mean_field is not None:  # u-p, u-J-p: dev(sigma_kernel) + p 1
+            cells = np.arange(scene.num_cells, dtype=np.int32)
+            p = self._mean_field.eval(scene.mesh, cells).reshape(scene.num_cells, npts)
+            shift = p - (sigma[..., 0] + sigma[..., 1] + sigma[..., 3]) / 3.0
+            sigma = sigma.copy()
+            for k in (0, 1, 3):
+                sigma[..., k] += shift
+        sigma = sigma.mean(axis=1)
         J = scene.history["volume_ratio"].reshape(scene.num_cells, npts).mean(axis=1)
         tensor = np.zeros((scene.num_cells, 3, 3))
         tensor[:, 0, 0], tensor[:, 1, 1], tensor[:, 2, 2] = sigma[:, 0], sigma[:, 1], sigma[:, 3]
@@ -115,7 +161,12 @@ class _Recorder:
                 "von_mises_stress": von_mises}  # fmt: skip
         for name, values in self.bridge.material.scalar_state(scene.material_history).items():
             cell[name] = values.reshape(scene.num_cells, npts).mean(axis=1)
-        self.fields.write(scene.mesh, t, nodal={"displacement": (total, (2,))}, cell=cell)
+        nodal = {"displacement": (total, (2,))}
+        for name, space in scene.spaces.items():
+            if name != "displacement":
+                nodal[name] = (scene.field_values(name), space.value_shape)
+                cell.pop(name, None)  # the nodal unknown (u-p: mean_stress) takes the name
+        self.fields.write(scene.mesh, t, nodal=nodal, cell=cell)
 
 
 def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResult:
@@ -132,14 +183,15 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     write_case(out_dir / "case.toml", case, loaded.source, rank)
 
     scene, formulation, bridge = build_problem(case, comm)
-    du = scene.fields["displacement"]
+    w = scene.solution
     residual = fem.form(formulation.residual)
     jacobian = fem.form(formulation.jacobian)
     options = petsc_options(case.solver, atol=case.solver.atol * scene.force_scale)
     solver = NonlinearSolver(
-        residual, jacobian, du, scene.bcs, bridge.update, options, scene.stiffness_scale
+        residual, jacobian, w, scene.bcs, bridge.update, options, scene.stiffness_scale
     )
-    recorder = _Recorder(scene, bridge, out_dir)
+    predictor = _Predictor(scene)
+    recorder = _Recorder(scene, bridge, out_dir, formulation)
     history = HistoryWriter(out_dir / "history.csv", rank)
     setup_time = time.perf_counter() - wall0
     log.info(
@@ -149,8 +201,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         f"{comm.size} rank(s); set-up {setup_time:.2f} s"
     )
 
-    total = np.zeros_like(du.x.array)
-    previous_increment, previous_dt = None, None
+    total = np.zeros_like(scene.field_values("displacement"))
     stepping = StepController(case.loading.steps, case.loading.max_cuts, case.loading.growth)
     every = case.output.fields_every
     bridge.update()  # stress of the initial state (zero) for the t = 0 fields
@@ -164,10 +215,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             t_old, t_new = stepping.t, stepping.t + dt
             scene.set_load_step(t_old, t_new)
             bridge.set_time_increment(dt)
-            if previous_increment is not None:
-                du.x.array[:] = previous_increment * (dt / previous_dt)
-            else:
-                du.x.array[:] = 0.0
+            predictor.guess(dt)
             tic = time.perf_counter()
             report = solver.solve()
             elapsed = time.perf_counter() - tic
@@ -183,9 +231,10 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                 continue
             reactions = recorder.reactions(solver)
             bridge.commit()
-            scene.move_mesh(du)
-            total += du.x.array
-            previous_increment, previous_dt = du.x.array.copy(), dt
+            increment = scene.field_values("displacement")
+            scene.move_mesh(increment)
+            total += increment
+            predictor.accept(dt)
             stepping.accept(dt)
             step += 1
             row = {

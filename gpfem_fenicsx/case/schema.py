@@ -18,7 +18,7 @@ from typing import ClassVar
 from .errors import CaseError
 
 #: Formulations implemented by :mod:`gpfem_fenicsx.formulations` (checked by a unit test).
-FORMULATION_NAMES: tuple[str, ...] = ("u",)
+FORMULATION_NAMES: tuple[str, ...] = ("u", "u-p", "u-J", "u-J-p")
 #: Analysis types.
 ANALYSES: tuple[str, ...] = ("plane_strain", "axisymmetric")
 
@@ -179,6 +179,11 @@ class Hencky(_InitialStress):
     def reference_modulus(self) -> float:
         """Stiffness used to scale forces and tolerances (Pa): E."""
         return self.E
+
+    @property
+    def reference_moduli(self) -> tuple[float, float]:
+        """(K, G) (Pa), the scales of the mixed formulations' scalar equations."""
+        return self.bulk_modulus, self.shear_modulus
 
 
 def _validate_integration(m, prefix: str) -> None:
@@ -353,11 +358,15 @@ class CamClay(_InitialStress):
         return self.pc0 if self.pc0 > 0 else self.OCR * self.yield_pressure
 
     @property
+    def reference_moduli(self) -> tuple[float, float]:
+        """(K, G) of the initial elastic state (Pa): K = p'_0 / kappa*, G = G0 + alpha p'_0."""
+        p = max(self.mean_initial_stress, self.p0)
+        return p / self.kappa_star, self.G0 + self.alpha * p
+
+    @property
     def reference_modulus(self) -> float:
         """Young's modulus of the initial elastic state (Pa), for force and tolerance scales."""
-        p = max(self.mean_initial_stress, self.p0)
-        K = p / self.kappa_star
-        G = self.G0 + self.alpha * p
+        K, G = self.reference_moduli
         return 9.0 * K * G / (3.0 * K + G)
 
 
@@ -528,7 +537,10 @@ class Case:
         name: short name, used for output folders and plots.
         description: one line for ``gpfem list``.
         analysis: ``plane_strain`` or ``axisymmetric`` (x = R, y = z).
-        formulation: weak form by name (see ``gpfem list``).
+        formulation: weak form by name: ``u``, ``u-p``, ``u-J``, ``u-J-p``.
+        stabilization: alpha_s of the Polynomial Pressure Projection terms of the mixed forms
+            (dimensionless, >= 0; default 1, the Bochev et al 2006 choice; 0 switches PPP off,
+            which leaves P1-P1 unstable: for studies only).
         parameters: named scalars used by the loading expressions and by the case's
             reference solution (``--set parameters.<name>=...``).
     """
@@ -540,6 +552,7 @@ class Case:
     description: str = ""
     analysis: str = "plane_strain"
     formulation: str = "u"
+    stabilization: float = 1.0
     mesh: MeshSpec = field(default_factory=MeshSpec)
     solver: SolverSpec = field(default_factory=SolverSpec)
     output: OutputSpec = field(default_factory=OutputSpec)
@@ -554,6 +567,7 @@ class Case:
             raise CaseError("name", "must be a non-empty string")
         _one_of("analysis", self.analysis, ANALYSES)
         _one_of("formulation", self.formulation, FORMULATION_NAMES)
+        _non_negative("stabilization", self.stabilization)
         self.geometry.validate()
         if self.analysis == "axisymmetric" and self.geometry.x0 < 0:
             raise CaseError("geometry.x0", "the radius must be >= 0 in axisymmetry")

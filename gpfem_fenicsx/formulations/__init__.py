@@ -3,8 +3,19 @@
 from __future__ import annotations
 
 from .u import DisplacementFormulation
+from .u_j import DisplacementVolumeFormulation
+from .u_j_p import DisplacementVolumePressureFormulation
+from .u_p import DisplacementPressureFormulation
 
-FORMULATIONS = {cls.name: cls for cls in (DisplacementFormulation,)}
+FORMULATIONS = {
+    cls.name: cls
+    for cls in (
+        DisplacementFormulation,
+        DisplacementPressureFormulation,
+        DisplacementVolumeFormulation,
+        DisplacementVolumePressureFormulation,
+    )
+}
 
 
 def get_formulation(name: str):

@@ -7,11 +7,16 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class FieldSpec:
-    """An unknown field: name, value shape and Lagrange degree."""
+    """An unknown field: name, value shape, Lagrange degree, and whether it is an increment.
+
+    ``incremental`` fields (the displacement) are unknowns of the step, reset every step;
+    the others (pressure, dilatation) are total values that carry over between steps.
+    """
 
     name: str
     shape: tuple[int, ...]
     degree: int = 1
+    incremental: bool = False
 
 
 @dataclass(frozen=True)

@@ -3,16 +3,11 @@
 Weak form on the last converged configuration Omega_n (mesh coordinates), after pulling the
 current-configuration balance  int_{Omega_{n+1}} sigma : grad_x v da = ext  back by f:
 
-    R(du; v) = int_{Omega_n} (j sigma) f^{-T} : grad3(v) R^a dV
-             + sum_p int_{Gamma_n} p j f^{-T} N . v R^a dA          (follower pressure)
+    R(du; v) = int_{Omega_n} S f^{-T} : grad3(v) R^a dV  +  follower pressures
 
-with j = det f, R^a = R in axisymmetry (the 2 pi is dropped) and 1 in plane strain
-(de Souza Neto et al 2008, ch. 15; Nanson's formula for the pressure).  j sigma = tau / J_n
-is the Kirchhoff stress relative to Omega_n, held at the Gauss points by the kernel.
-
-Tangent (dolfinx-0.11 notes, "mixed forms"): the residual is linear in the kernel stress S, so
-    J = d R / d du |_{S fixed} + int (dS/df : grad3(ddu)) f^{-T} : grad3(v) R^a dV,
-UFL differentiating the explicit f^{-T} and the pressure term.
+with S = j sigma = tau / J_n (Kirchhoff stress relative to Omega_n, from the kernel), R^a = R
+in axisymmetry (2 pi dropped) and 1 in plane strain (de Souza Neto et al 2008, ch. 15).  The
+kernel sees f.  Tangent: ``terms.mixed_forms``.
 """
 
 from __future__ import annotations
@@ -20,49 +15,36 @@ from __future__ import annotations
 import ufl
 
 from .base import FieldSpec, KinematicHistory, Requirements
-from .kinematics import deformation_gradient, grad3, grad_components, sym_tensor, tangent_action
+from .kinematics import deformation_gradient, grad_components
+from .terms import follower_pressure, internal_work, mixed_forms
+
+VOLUME_RATIO = KinematicHistory("volume_ratio", 1, (1.0,))
+DISPLACEMENT = FieldSpec("displacement", (2,), 1, incremental=True)
 
 
 class DisplacementFormulation:
     """The ``u`` formulation: unknown displacement increment, no auxiliary fields."""
 
     name = "u"
-    requirements = Requirements(
-        unknowns=(FieldSpec("displacement", (2,), 1),),
-        kinematic_history=(KinematicHistory("volume_ratio", 1, (1.0,)),),
-        quadrature_degree=1,
-    )
+    requirements = Requirements(unknowns=(DISPLACEMENT,), kinematic_history=(VOLUME_RATIO,))
+    #: nodal field that replaces the kernel's mean stress in the output (none here).
+    mean_stress_field = None
 
     def __init__(self, scene):
         self.scene = scene
-        du = scene.fields["displacement"]
-        V = du.function_space
-        v = ufl.TestFunction(V)
-        ddu = ufl.TrialFunction(V)
-        r = scene.radius
-        weight = scene.volume_weight
-        f = deformation_gradient(du, r)
+        du, v = scene.parts["displacement"], scene.tests["displacement"]
+        f = deformation_gradient(du, scene.radius)
         f_invT = ufl.inv(f).T
-        S = sym_tensor(scene.quadrature["stress"])
-        gv = grad3(v, r)
 
-        internal = ufl.inner(S * f_invT, gv) * weight * scene.dx
-        external = 0
-        for boundary, pressure in scene.pressures.items():
-            N = ufl.FacetNormal(scene.mesh)
-            N3 = ufl.as_vector([N[0], N[1], 0])
-            v3 = ufl.as_vector([v[0], v[1], 0])
-            traction = pressure * ufl.det(f) * ufl.dot(f_invT, N3)
-            external += ufl.dot(traction, v3) * weight * scene.ds(scene.boundary_ids[boundary])
+        def stress_part(S):
+            return internal_work(S * f_invT, v, scene)
 
-        self.residual = internal + external
-        material_part = (
-            ufl.inner(tangent_action(scene.quadrature["tangent"], grad3(ddu, r)) * f_invT, gv)
-            * weight
-            * scene.dx
+        self.residual, self.jacobian = mixed_forms(
+            scene, stress_part, follower_pressure(scene, f, v), f
         )
-        self.jacobian = ufl.derivative(self.residual, du, ddu) + material_part
         #: UFL input of the material kernel: the 5 components of f.
         self.kinematic_input = grad_components(f)
-        #: UFL expression of det f (volume ratio of the increment).
-        self.volume_increment = ufl.det(f)
+        #: kinematic history updates at commit (J_{n+1} = J_n det f).
+        J_n = scene.history_functions["volume_ratio"][0]
+        self.history_update = {"volume_ratio": J_n * ufl.det(f)}
+        self.cauchy_divisor = "volume_ratio"

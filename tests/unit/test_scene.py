@@ -17,7 +17,7 @@ def test_scene_allocates_only_what_is_declared(name):
     scene, _, bridge = build_problem(case)
     req = get_formulation(case.formulation).requirements
     material = bind(case.material)
-    assert set(scene.fields) == {f.name for f in req.unknowns}
+    assert set(scene.parts) == {f.name for f in req.unknowns}
     assert set(scene.spaces) == {f.name for f in req.unknowns}
     assert set(scene.quadrature) == {name for name, _ in CONSTITUTIVE_FIELDS}
     expected = {h.name: h.size for h in material.history} | {

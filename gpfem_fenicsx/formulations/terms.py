@@ -1,0 +1,78 @@
+"""Reusable UFL terms of the one-phase formulations (Updated Lagrangian on Omega_n).
+
+Every formulation writes its residual as R(w; S) = R_S(S) + R_rest(w), linear in the kernel
+stress S = tau / J_n (a quadrature Function), and its kinematic input Kin(w) (f, or the
+modified f_check of the u-J forms).  The Jacobian is then (dolfinx-0.11 notes, "mixed forms")
+
+    J = dR/dw |_{S fixed} + R_S(A : dKin/dw),     A = d tau / d Kin / J_n (quadrature),
+
+so UFL carries the chain rule through f_check and the dev / mean split; no hand-derived
+tangent.  Measures carry the axisymmetric weight R (2 pi dropped).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import ufl
+
+from .kinematics import grad3, sym_tensor, tangent_action
+
+
+def internal_work(first_piola, v, scene):
+    """int_{Omega_n} P : grad3(v) R^a dV for a Piola-type stress P = (j sigma) f^{-T}."""
+    return ufl.inner(first_piola, grad3(v, scene.radius)) * scene.volume_weight * scene.dx
+
+
+def follower_pressure(scene, f, v):
+    """sum_p int_{Gamma_n} p j f^{-T} N . v R^a dA: pressure on the current boundary (Nanson)."""
+    external = 0
+    f_invT = ufl.inv(f).T
+    N = ufl.FacetNormal(scene.mesh)
+    N3 = ufl.as_vector([N[0], N[1], 0])
+    v3 = ufl.as_vector([v[0], v[1], 0])
+    for boundary, pressure in scene.pressures.items():
+        traction = pressure * ufl.det(f) * ufl.dot(f_invT, N3)
+        external += (
+            ufl.dot(traction, v3) * scene.volume_weight * scene.ds(scene.boundary_ids[boundary])
+        )
+    return external
+
+
+def pressure_projection(p, q, coefficient, scene):
+    """Polynomial Pressure Projection (Bochev, Dohrmann & Gunzburger 2006).
+
+    The term is  coefficient * int (q - q_check)(p - p_check) R_c dV,  q_check the cell mean.
+    For P1 on an affine cell the mean is the centroid value, so p - p_check =
+    grad p . (x - x_c) exactly and the term is one degree-2 integral of
+    (grad q . (x - x_c)) (grad p . (x - x_c)), x_c the cell centroid (a DG0 field of the scene).
+    In axisymmetry the weight is the centroid radius R_c (a cell constant), which keeps the
+    term positive semi-definite and zero for cell-wise constants.
+
+    (Written as int p q dx_2 - int p q dx_0 the term is the same in exact arithmetic, but
+    FFCx 0.11 merged the two identical integrands of different rules in some forms and
+    dropped the term from the residual while keeping it in the Jacobian.)
+    """
+    weight = scene.cell_radius if scene.axisymmetric else 1.0
+    offset = ufl.SpatialCoordinate(scene.mesh) - scene.cell_centroid
+    fluctuation_p = ufl.dot(ufl.grad(p), offset)
+    fluctuation_q = ufl.dot(ufl.grad(q), offset)
+    return coefficient * weight * fluctuation_p * fluctuation_q * scene.dx_exact
+
+
+def mixed_forms(scene, stress_part: Callable, rest, kinematics):
+    """Return (residual, jacobian) of R = stress_part(S) + rest, S the kernel stress.
+
+    ``kinematics`` is the 3x3 UFL tensor whose components feed the kernel.
+    """
+    S = sym_tensor(scene.quadrature["stress"])
+    residual = stress_part(S) + rest
+    dkin = ufl.derivative(kinematics, scene.solution, scene.trial)
+    dS = tangent_action(scene.quadrature["tangent"], dkin)
+    jacobian = ufl.derivative(residual, scene.solution, scene.trial) + stress_part(dS)
+    return residual, jacobian
+
+
+def deviator(A):
+    """dev(A) = A - tr(A)/3 1 (3x3)."""
+    return A - ufl.tr(A) / 3.0 * ufl.Identity(3)
