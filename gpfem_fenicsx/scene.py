@@ -209,6 +209,16 @@ class Scene:
             self._pressure_expr[load.boundary] = CompiledExpression(
                 f"loading.pressure.{i}.value", load.value, names, ("t",)
             )
+        self.tractions: dict[str, fem.Constant] = {}
+        self._traction_expr = {}
+        for i, load in enumerate(case.loading.traction):
+            self.tractions[load.boundary] = fem.Constant(
+                self.mesh, np.zeros(2, dtype=default_scalar_type)
+            )
+            self._traction_expr[load.boundary] = tuple(
+                CompiledExpression(f"loading.traction.{i}.{c}", getattr(load, c), names, ("t",))
+                for c in ("x", "y")
+            )
 
     def prescribed_displacement(self, t: float) -> list[np.ndarray]:
         """Total prescribed displacement of each Dirichlet condition at load factor t."""
@@ -228,6 +238,8 @@ class Scene:
             self.dirichlet_increment[d.component].x.array[d.dofs] = new - old
         for boundary, const in self.pressures.items():
             const.value = float(self._pressure_expr[boundary](t=t_new))
+        for boundary, const in self.tractions.items():
+            const.value = [float(e(t=t_new)) for e in self._traction_expr[boundary]]
 
     def _owned_mean(self, d: DirichletData, values: np.ndarray) -> float:
         owned = d.dofs < self._component_spaces[d.component][0].dofmap.index_map.size_local
@@ -255,13 +267,30 @@ class Scene:
         )
         return dofs[dofs < V.dofmap.index_map.size_local * 2]
 
+    def nearest_node_dofs(self, x: float, y: float) -> tuple[int, int] | None:
+        """Displacement dofs (x, y) of the node nearest to (x, y) if this rank owns it.
+
+        The nearest owned node is found on every rank and the global minimum distance wins
+        (ties to the lowest rank), so exactly one rank returns the dofs.
+        """
+        V = self.spaces["displacement"]
+        owned = V.dofmap.index_map.size_local
+        coords = V.tabulate_dof_coordinates()[:owned, :2]
+        dist = np.hypot(coords[:, 0] - x, coords[:, 1] - y) if owned else np.array([np.inf])
+        k = int(np.argmin(dist))
+        best = (float(dist[k]), self.comm.rank)
+        winner = self.comm.allreduce(best, op=MPI.MIN)
+        if winner[1] != self.comm.rank:
+            return None
+        return 2 * k, 2 * k + 1
+
     @property
     def force_scale(self) -> float:
         """E L (plane strain, N/m) or E L R (axisymmetric, N/rad): scales the residual tolerance."""
         g = self.case.geometry
         scale = self.case.material.reference_modulus * g.characteristic_length
         if self.axisymmetric:
-            scale *= max(g.x0 + g.width, g.characteristic_length)
+            scale *= max(g.x_range[1], g.characteristic_length)
         return scale
 
     @property

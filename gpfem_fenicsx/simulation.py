@@ -20,6 +20,7 @@ from dolfinx import fem
 
 from gpfem_fenicsx.case.loader import LoadedCase
 from gpfem_fenicsx.constitutive import ConstitutiveBridge
+from gpfem_fenicsx.diagnostics import cell_jump_indicator
 from gpfem_fenicsx.formulations import get_formulation
 from gpfem_fenicsx.geometry import build_mesh
 from gpfem_fenicsx.materials import bind
@@ -69,15 +70,17 @@ class _Predictor:
         self.converged = scene.solution.x.array.copy()  # total fields at the last converged step
         self.step = None  # last converged change of every entry
         self.dt = None
+        self.extrapolated = False
         self._incremental = np.zeros(self.converged.size, dtype=bool)
         for name, inc in scene.incremental.items():
             if inc:
                 self._incremental[scene.dof_maps[name]] = True
 
-    def guess(self, dt: float) -> None:
+    def guess(self, dt: float, extrapolate: bool = True) -> None:
         x = self.scene.solution.x.array
         base = np.where(self._incremental, 0.0, self.converged)
-        x[:] = base if self.step is None else base + self.step * (dt / self.dt)
+        self.extrapolated = extrapolate and self.step is not None
+        x[:] = base + self.step * (dt / self.dt) if self.extrapolated else base
 
     def accept(self, dt: float) -> None:
         x = self.scene.solution.x.array
@@ -108,6 +111,9 @@ class _Recorder:
         self.probe_dofs = {
             b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.probes
         }
+        self.point_dofs = {
+            p.name: scene.nearest_node_dofs(p.x, p.y) for p in case.output.point_probes
+        }
         self.fields = FieldWriter(out_dir / "fields", scene.comm)
 
     def reactions(self, solver: NonlinearSolver) -> dict[str, float]:
@@ -131,14 +137,14 @@ class _Recorder:
                 s = comm.allreduce(float(total[dofs].sum()))
                 n = comm.allreduce(int(dofs.size))
                 out[f"u_{b}_{label}"] = s / max(n, 1)
+        for name, dofs in self.point_dofs.items():
+            for label, c in zip(self.labels, (0, 1)):
+                value = float(total[dofs[c]]) if dofs is not None else 0.0
+                out[f"u_{name}_{label}"] = comm.allreduce(value)
         return out
 
-    def write_fields(self, t: float, total: np.ndarray) -> None:
-        """Displacement (P1) and cell averages of stress and state.
-
-        Cells: Cauchy stress, volume ratio, mean stress, von Mises and the material's scalar
-        state (plastic multiplier or plastic volumetric strain, pc).
-        """
+    def cell_stress(self) -> np.ndarray:
+        """(cells, 4) Cauchy stress in equilibrium, cell averages (u-p: dev(kernel) + p 1)."""
         scene = self.scene
         npts = scene.quadrature_points.shape[0]
         sigma = self.bridge.cauchy_stress().reshape(scene.num_cells, npts, 4)
@@ -149,7 +155,22 @@ class _Recorder:
             sigma = sigma.copy()
             for k in (0, 1, 3):
                 sigma[..., k] += shift
-        sigma = sigma.mean(axis=1)
+        return sigma.mean(axis=1)
+
+    def pressure_oscillation(self) -> float:
+        """Cell-jump indicator of the mean stress (``diagnostics.cell_jump_indicator``)."""
+        sigma = self.cell_stress()
+        return cell_jump_indicator(self.scene.mesh, (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3)
+
+    def write_fields(self, t: float, total: np.ndarray) -> None:
+        """Displacement (P1) and cell averages of stress and state.
+
+        Cells: Cauchy stress, volume ratio, mean stress, von Mises and the material's scalar
+        state (plastic multiplier or plastic volumetric strain, pc).
+        """
+        scene = self.scene
+        npts = scene.quadrature_points.shape[0]
+        sigma = self.cell_stress()
         J = scene.history["volume_ratio"].reshape(scene.num_cells, npts).mean(axis=1)
         tensor = np.zeros((scene.num_cells, 3, 3))
         tensor[:, 0, 0], tensor[:, 1, 1], tensor[:, 2, 2] = sigma[:, 0], sigma[:, 1], sigma[:, 3]
@@ -218,6 +239,10 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             predictor.guess(dt)
             tic = time.perf_counter()
             report = solver.solve()
+            if not report.converged and report.iterations == 0 and predictor.extrapolated:
+                # the extrapolated guess itself failed (kernel): retry from the converged state
+                predictor.guess(dt, extrapolate=False)
+                report = solver.solve()
             elapsed = time.perf_counter() - tic
             solve_time += elapsed
             iterations += report.iterations
@@ -297,6 +322,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     }
     if history.rows:
         summary["final"] = {k: v for k, v in history.rows[-1].items() if isinstance(v, float)}
+        summary["pressure_oscillation"] = recorder.pressure_oscillation()
     if loaded.reference is not None and exit_code == EXIT_OK:
         summary["reference"] = loaded.reference(case, history.rows)
         ref = summary["reference"]

@@ -12,14 +12,18 @@ from .schema import (
     Loading,
     MeshSpec,
     OutputSpec,
+    PointProbe,
     Pressure,
+    Quadrilateral,
     Rectangle,
     RemeshingSpec,
     SolverSpec,
+    Traction,
 )
 
 __all__ = [
     "Case", "CaseError", "ContactSpec", "Dirichlet", "Hencky", "HydraulicsSpec", "LoadedCase",
-    "Loading", "MeshSpec", "OutputSpec", "Pressure", "Rectangle", "RemeshingSpec", "SolverSpec",
+    "Loading", "MeshSpec", "OutputSpec", "PointProbe", "Pressure", "Quadrilateral", "Rectangle",
+    "RemeshingSpec", "SolverSpec", "Traction",
     "apply_overrides", "from_dict", "list_cases", "load_case", "to_dict",
 ]  # fmt: skip

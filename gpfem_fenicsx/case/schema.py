@@ -48,11 +48,17 @@ class Rectangle:
     """
 
     family: ClassVar[str] = "rectangle"
-    boundaries: ClassVar[tuple[str, ...]] = ("left", "right", "bottom", "top")
     width: float = 1.0
     height: float = 1.0
     x0: float = 0.0
     y0: float = 0.0
+    footing_width: float = 0.0
+
+    @property
+    def boundaries(self) -> tuple[str, ...]:
+        """Named sides; ``footing`` (the top for x <= x0 + footing_width) when that is > 0."""
+        sides = ("left", "right", "bottom", "top")
+        return (*sides, "footing") if self.footing_width > 0 else sides
 
     def validate(self, prefix: str = "geometry") -> None:
         """Check sizes."""
@@ -61,14 +67,75 @@ class Rectangle:
         for name in ("x0", "y0"):
             if not math.isfinite(getattr(self, name)):
                 raise CaseError(f"{prefix}.{name}", "must be finite")
+        _non_negative(f"{prefix}.footing_width", self.footing_width)
+        if self.footing_width >= self.width:
+            raise CaseError(f"{prefix}.footing_width", "must be smaller than the width")
 
     @property
     def characteristic_length(self) -> float:
         """Length used to scale tolerances (m)."""
         return max(self.width, self.height)
 
+    @property
+    def area(self) -> float:
+        """Area (m^2)."""
+        return self.width * self.height
 
-GEOMETRIES = {cls.family: cls for cls in (Rectangle,)}
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """Smallest and largest x (m): the radius range in axisymmetry."""
+        return self.x0, self.x0 + self.width
+
+
+@dataclass(frozen=True)
+class Quadrilateral:
+    """A convex quadrilateral with corners (x1, y1, ..., x4, y4) counter-clockwise (m).
+
+    Boundaries: ``bottom`` (corner 1 to 2), ``right`` (2 to 3), ``top`` (3 to 4), ``left``
+    (4 to 1).  The default is Cook's membrane (48, 44, 16 mm).
+    """
+
+    family: ClassVar[str] = "quadrilateral"
+    boundaries: ClassVar[tuple[str, ...]] = ("bottom", "right", "top", "left")
+    corners: tuple[float, ...] = (0.0, 0.0, 0.048, 0.044, 0.048, 0.060, 0.0, 0.044)
+
+    def validate(self, prefix: str = "geometry") -> None:
+        """Eight finite numbers, counter-clockwise and convex."""
+        c = self.corners
+        if len(c) != 8 or not all(math.isfinite(v) for v in c):
+            raise CaseError(f"{prefix}.corners", "must be 8 finite numbers x1, y1, ..., x4, y4")
+        pts = [(c[2 * i], c[2 * i + 1]) for i in range(4)]
+        for i in range(4):
+            (ax, ay), (bx, by), (cx, cy) = pts[i], pts[(i + 1) % 4], pts[(i + 2) % 4]
+            if (bx - ax) * (cy - by) - (by - ay) * (cx - bx) <= 0:
+                raise CaseError(f"{prefix}.corners", "must be counter-clockwise and convex")
+
+    @property
+    def points(self) -> list[tuple[float, float]]:
+        """The four corners."""
+        return [(self.corners[2 * i], self.corners[2 * i + 1]) for i in range(4)]
+
+    @property
+    def characteristic_length(self) -> float:
+        """Longest side (m)."""
+        p = self.points
+        return max(math.dist(p[i], p[(i + 1) % 4]) for i in range(4))
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """Smallest and largest x (m)."""
+        xs = self.corners[0::2]
+        return min(xs), max(xs)
+
+    @property
+    def area(self) -> float:
+        """Area (m^2), shoelace formula."""
+        p = self.points
+        return 0.5 * sum(p[i][0] * p[(i + 1) % 4][1] - p[(i + 1) % 4][0] * p[i][1]
+                         for i in range(4))  # fmt: skip
+
+
+GEOMETRIES = {cls.family: cls for cls in (Rectangle, Quadrilateral)}
 
 
 # --------------------------------------------------------------------------- mesh
@@ -86,18 +153,43 @@ class MeshSpec:
     size: float = 0.1
     generator: str = "structured"
     diagonal: str = "right"
+    divisions: int = 0
+    size_near: float = 0.0
+    near_radius: float = 0.0
 
-    def validate(self, geometry: Rectangle, prefix: str = "mesh") -> None:
-        """Check the size against the geometry."""
+    def validate(self, geometry, prefix: str = "mesh") -> None:
+        """Check the sizes against the geometry."""
         _positive(f"{prefix}.size", self.size)
         _one_of(f"{prefix}.generator", self.generator, ("structured", "gmsh"))
         _one_of(f"{prefix}.diagonal", self.diagonal, ("right", "left", "crossed"))
-        if self.size > geometry.characteristic_length:
+        if not (isinstance(self.divisions, int) and self.divisions >= 0):
+            raise CaseError(f"{prefix}.divisions", f"must be an integer >= 0, got {self.divisions}")
+        _non_negative(f"{prefix}.size_near", self.size_near)
+        _non_negative(f"{prefix}.near_radius", self.near_radius)
+        if self.size_near > 0:
+            if self.generator != "gmsh":
+                raise CaseError(f"{prefix}.size_near", "grading needs generator = gmsh")
+            if not getattr(geometry, "footing_width", 0) > 0:
+                raise CaseError(f"{prefix}.size_near", "grades towards the footing edge: "
+                                "set geometry.footing_width")  # fmt: skip
+            if self.size_near > self.size:
+                raise CaseError(f"{prefix}.size_near", "must not exceed mesh.size")
+        if self.size > geometry.characteristic_length and not self.divisions:
             raise CaseError(
                 f"{prefix}.size",
                 f"{self.size} is larger than the geometry ({geometry.characteristic_length})",
             )
-        cells = (geometry.width / self.size) * (geometry.height / self.size)
+        footing = getattr(geometry, "footing_width", 0.0)
+        if footing > 0 and self.generator == "structured":
+            nx = math.ceil(geometry.width / self.size - 1e-9)
+            cells_under = footing * nx / geometry.width
+            if abs(cells_under - round(cells_under)) > 1e-6 or round(cells_under) < 1:
+                raise CaseError(f"{prefix}.size", "the structured mesh must have a node at the "
+                                f"footing edge: width / size = {nx} columns, footing covers "
+                                f"{cells_under:.3g}")  # fmt: skip
+        cells = geometry.area / min(self.size, self.size_near or self.size) ** 2
+        if self.divisions:
+            cells = 2 * self.divisions**2
         if cells > 5e6:
             raise CaseError(f"{prefix}.size", f"{self.size} would give about {cells:.3g} cells")
 
@@ -401,6 +493,18 @@ class Pressure:
 
 
 @dataclass(frozen=True)
+class Traction:
+    """Uniform traction of fixed direction (Pa) on a named boundary, per unit current area.
+
+    ``x`` and ``y`` are expressions of ``t`` and the case parameters.
+    """
+
+    boundary: str
+    x: str = "0"
+    y: str = "0"
+
+
+@dataclass(frozen=True)
 class Loading:
     """Load stepping over the load factor t in [0, 1].
 
@@ -410,6 +514,7 @@ class Loading:
         growth: factor by which a cut step grows again after two converged steps.
         dirichlet: prescribed displacements.
         pressure: follower pressures.
+        traction: tractions of fixed direction.
     """
 
     steps: int = 10
@@ -417,6 +522,7 @@ class Loading:
     growth: float = 2.0
     dirichlet: tuple[Dirichlet, ...] = ()
     pressure: tuple[Pressure, ...] = ()
+    traction: tuple[Traction, ...] = ()
 
     def validate(self, boundaries: tuple[str, ...], prefix: str = "loading") -> None:
         """Check counts and boundary names."""
@@ -432,6 +538,8 @@ class Loading:
                 raise CaseError(f"{prefix}.dirichlet.{i}.component", "must be 0 or 1")
         for i, load in enumerate(self.pressure):
             _one_of(f"{prefix}.pressure.{i}.boundary", load.boundary, boundaries)
+        for i, load in enumerate(self.traction):
+            _one_of(f"{prefix}.traction.{i}.boundary", load.boundary, boundaries)
 
 
 # --------------------------------------------------------------------------- solver
@@ -466,6 +574,18 @@ class SolverSpec:
 
 # --------------------------------------------------------------------------- output
 @dataclass(frozen=True)
+class PointProbe:
+    """The particle (mesh node) nearest to (x, y) at the start.
+
+    Its total displacement is written to history.csv as ``u_<name>_x`` / ``u_<name>_y``.
+    """
+
+    name: str
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
 class OutputSpec:
     """What is written to the output directory.
 
@@ -473,12 +593,14 @@ class OutputSpec:
         fields_every: write ParaView fields every N converged steps (0: only the last).
         reactions: boundaries whose reaction force is written to history.csv.
         probes: boundaries whose mean displacement is written to history.csv.
+        point_probes: particles whose displacement is written to history.csv.
         plots: write PNG plots of the history at the end.
     """
 
     fields_every: int = 1
     reactions: tuple[str, ...] = ()
     probes: tuple[str, ...] = ()
+    point_probes: tuple[PointProbe, ...] = ()
     plots: bool = True
 
     def validate(self, boundaries: tuple[str, ...], prefix: str = "output") -> None:
@@ -489,6 +611,11 @@ class OutputSpec:
             _one_of(f"{prefix}.reactions.{i}", name, boundaries)
         for i, name in enumerate(self.probes):
             _one_of(f"{prefix}.probes.{i}", name, boundaries)
+        for i, probe in enumerate(self.point_probes):
+            if not probe.name.isidentifier():
+                raise CaseError(f"{prefix}.point_probes.{i}.name", "must be an identifier")
+            if not (math.isfinite(probe.x) and math.isfinite(probe.y)):
+                raise CaseError(f"{prefix}.point_probes.{i}", "x and y must be finite")
 
 
 # --------------------------------------------------------------------------- later issues
@@ -546,7 +673,7 @@ class Case:
     """
 
     name: str
-    geometry: Rectangle
+    geometry: Rectangle | Quadrilateral
     material: Hencky
     loading: Loading
     description: str = ""
@@ -569,8 +696,8 @@ class Case:
         _one_of("formulation", self.formulation, FORMULATION_NAMES)
         _non_negative("stabilization", self.stabilization)
         self.geometry.validate()
-        if self.analysis == "axisymmetric" and self.geometry.x0 < 0:
-            raise CaseError("geometry.x0", "the radius must be >= 0 in axisymmetry")
+        if self.analysis == "axisymmetric" and self.geometry.x_range[0] < 0:
+            raise CaseError("geometry", "the radius x must be >= 0 in axisymmetry")
         self.mesh.validate(self.geometry)
         self.material.validate()
         boundaries = self.geometry.boundaries

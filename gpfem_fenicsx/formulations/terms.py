@@ -25,7 +25,12 @@ def internal_work(first_piola, v, scene):
 
 
 def follower_pressure(scene, f, v):
-    """sum_p int_{Gamma_n} p j f^{-T} N . v R^a dA: pressure on the current boundary (Nanson)."""
+    """Boundary loads on the current boundary Gamma_{n+1}, pulled back by Nanson's formula.
+
+    Pressures (normal, follow the surface): sum_p int_{Gamma_n} p j f^{-T} N . v R^a dA.
+    Tractions t of fixed direction per unit current area:
+    -sum_t int_{Gamma_n} t . v j |f^{-T} N| R^a dA  (residual sign: internal - external).
+    """
     external = 0
     f_invT = ufl.inv(f).T
     N = ufl.FacetNormal(scene.mesh)
@@ -33,9 +38,13 @@ def follower_pressure(scene, f, v):
     v3 = ufl.as_vector([v[0], v[1], 0])
     for boundary, pressure in scene.pressures.items():
         traction = pressure * ufl.det(f) * ufl.dot(f_invT, N3)
-        external += (
-            ufl.dot(traction, v3) * scene.volume_weight * scene.ds(scene.boundary_ids[boundary])
-        )
+        ds = scene.ds(scene.boundary_ids[boundary])
+        external += ufl.dot(traction, v3) * scene.volume_weight * ds
+    for boundary, traction in scene.tractions.items():
+        normal = ufl.dot(f_invT, N3)
+        area_ratio = ufl.det(f) * ufl.sqrt(ufl.dot(normal, normal))
+        ds = scene.ds(scene.boundary_ids[boundary])
+        external -= ufl.dot(traction, v) * area_ratio * scene.volume_weight * ds
     return external
 
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from gpfem_fenicsx.compat import MPI, dolfinx
 
+from .quadrilateral import quadrilateral_mesh
 from .rectangle import rectangle_mesh
 
 
@@ -18,7 +19,7 @@ class TaggedMesh:
     boundary_ids: dict[str, int]
 
 
-_BUILDERS = {"rectangle": rectangle_mesh}
+_BUILDERS = {"rectangle": rectangle_mesh, "quadrilateral": quadrilateral_mesh}
 
 
 def build_mesh(geometry, mesh_spec, comm=MPI.COMM_WORLD) -> TaggedMesh:

@@ -10,32 +10,35 @@ import numpy as np
 
 from .gmsh_bridge import gmsh_model_to_mesh
 
-_SIDES = ("left", "right", "bottom", "top")
-
 
 def _tag_sides(msh, geometry) -> tuple:
     x0, y0 = geometry.x0, geometry.y0
     x1, y1 = x0 + geometry.width, y0 + geometry.height
     tol = 1e-9 * max(geometry.width, geometry.height)
+    xf = x0 + geometry.footing_width
     markers = {
         "left": lambda x: np.isclose(x[0], x0, atol=tol),
         "right": lambda x: np.isclose(x[0], x1, atol=tol),
         "bottom": lambda x: np.isclose(x[1], y0, atol=tol),
+        "footing": lambda x: np.isclose(x[1], y1, atol=tol) & (x[0] <= xf + tol),
         "top": lambda x: np.isclose(x[1], y1, atol=tol),
     }
+    names = geometry.boundaries
+    order = [n for n in ("footing", "left", "right", "bottom", "top") if n in names]
     fdim = msh.topology.dim - 1
     msh.topology.create_connectivity(fdim, msh.topology.dim)
+    ids = {side: i for i, side in enumerate(names, start=1)}
     facets, values = [], []
-    for tag, side in enumerate(_SIDES, start=1):
+    for side in order:  # the footing before the rest of the top
         found = dolfinx.mesh.locate_entities_boundary(msh, fdim, markers[side])
         facets.append(found)
-        values.append(np.full(found.size, tag, dtype=np.int32))
+        values.append(np.full(found.size, ids[side], dtype=np.int32))
     facets = np.concatenate(facets)
     values = np.concatenate(values)
     # a corner facet cannot belong to two sides; keep the first tag of duplicates
     facets, first = np.unique(facets, return_index=True)
     tags = dolfinx.mesh.meshtags(msh, fdim, facets.astype(np.int32), values[first])
-    return tags, {side: i for i, side in enumerate(_SIDES, start=1)}
+    return tags, ids
 
 
 def rectangle_mesh(geometry, mesh_spec, comm=MPI.COMM_WORLD):
@@ -56,18 +59,46 @@ def rectangle_mesh(geometry, mesh_spec, comm=MPI.COMM_WORLD):
             comm, corners, [nx, ny], dolfinx.mesh.CellType.triangle, diagonal=diagonal
         )
     else:
-        msh = gmsh_model_to_mesh(_gmsh_rectangle(geometry, mesh_spec.size), comm)
+        msh = gmsh_model_to_mesh(_gmsh_rectangle(geometry, mesh_spec), comm)
     tags, ids = _tag_sides(msh, geometry)
     return msh, tags, ids
 
 
-def _gmsh_rectangle(geometry, size):
+def _gmsh_rectangle(geometry, mesh_spec):
+    """Rectangle (with a point at the footing edge); graded towards it if size_near > 0."""
+    size = mesh_spec.size
+
     def build(gmsh):
-        gmsh.model.occ.addRectangle(geometry.x0, geometry.y0, 0.0, geometry.width, geometry.height)
-        gmsh.model.occ.synchronize()
+        occ = gmsh.model.occ
+        x0, y0, w, h = geometry.x0, geometry.y0, geometry.width, geometry.height
+        corners = [(x0, y0), (x0 + w, y0), (x0 + w, y0 + h)]
+        if geometry.footing_width > 0:
+            corners.append((x0 + geometry.footing_width, y0 + h))
+        corners.append((x0, y0 + h))
+        points = [occ.addPoint(x, y, 0.0) for x, y in corners]
+        lines = [occ.addLine(points[i], points[(i + 1) % len(points)]) for i in range(len(points))]
+        occ.addPlaneSurface([occ.addCurveLoop(lines)])
+        occ.synchronize()
         gmsh.model.addPhysicalGroup(2, [1], 1)
-        gmsh.option.setNumber("Mesh.MeshSizeMin", size)
-        gmsh.option.setNumber("Mesh.MeshSizeMax", size)
         gmsh.option.setNumber("Mesh.Algorithm", 6)
+        if mesh_spec.size_near > 0:
+            edge = points[3]
+            radius = mesh_spec.near_radius or geometry.footing_width
+            field = gmsh.model.mesh.field
+            distance = field.add("Distance")
+            field.setNumbers(distance, "PointsList", [edge])
+            threshold = field.add("Threshold")
+            field.setNumber(threshold, "InField", distance)
+            field.setNumber(threshold, "SizeMin", mesh_spec.size_near)
+            field.setNumber(threshold, "SizeMax", size)
+            field.setNumber(threshold, "DistMin", radius)
+            field.setNumber(threshold, "DistMax", 4.0 * radius)
+            field.setAsBackgroundMesh(threshold)
+            gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+            gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+        else:
+            gmsh.option.setNumber("Mesh.MeshSizeMin", size)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", size)
 
     return build

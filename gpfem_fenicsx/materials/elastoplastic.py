@@ -34,11 +34,13 @@ hardening those of ``yield_surfaces``.  Tangent (numerical, consistent): d tau /
 forward differences of the whole update with the base run's sub-increment count, substep
 sequence and drift-correction counts replayed (no error control in the perturbed runs), so the
 differentiated map is smooth; step FD_STEP in f (relative error ~ FD_STEP / yield strain).
-Elastic points use the analytic tangent.  Substeps are also capped so that the elastic
-stress increment of one is at most SUBSTEP_STRESS x the strength: on a proportional path the
+Elastic points use the analytic tangent.  Substeps are also capped so that the flow
+direction can turn by at most SUBSTEP_ROTATION in one: dT |D deps| kappa <= SUBSTEP_ROTATION,
+kappa the curvature of the surface (``_surface_curvature``).  On a proportional path the
 error estimate vanishes, but the derivative of the map (the perturbed, non-proportional
 paths) needs the flow direction resolved; without the cap Newton lost quadratic convergence
-in the axisymmetric triaxial block (12.5 against 1.15 iterations a step).
+in the axisymmetric triaxial block (12.5 against 1.15 iterations a step).  On the flat sides
+of Tresca kappa = 0 and no cap applies (stiff soils, Ir ~ 3000, stay cheap).
 
 All scratch memory comes from one workspace allocated per batch (``_Workspace`` rows), so
 the inner loops allocate nothing.
@@ -58,13 +60,13 @@ from .layout import P_FTOL, P_MODEL, P_STOL, P_YIELD
 from .tensors import eig_sym2, from_principal, polar_rotation, push_forward, rotate_sym
 from .yield_surfaces import CAM_CLAY, preconsolidation, yield_function, yield_scale
 
-MAX_SUBSTEPS = 20000
+MAX_SUBSTEPS = 5000
 MAX_SUBINCREMENTS = 32
 ROTATION_STEP = 0.1  # rad, largest principal-axis rotation per sub-increment
 FD_STEP = 1.0e-9
 LTOL = 1.0e-6
 DRIFT_ITERATIONS = 10
-SUBSTEP_STRESS = 0.1
+SUBSTEP_ROTATION = 0.5  # rad: largest turn of the flow direction per substep (cap)
 
 # rows of the (N_ROWS, 3) vector workspace, one set per function so nested calls never alias
 (R_TAU, R_A, R_DEPS, R_EPS, R_D1, R_D2, R_E1, R_DSUB, R_TAUB,
@@ -207,6 +209,33 @@ def _elastic_fraction(model, eps, deps, internal, params, ftol, W, D):
 
 
 @numba.njit(cache=True)
+def _surface_curvature(model, eps, internal, params, W):
+    """Largest rate of turn of the unit flow direction per unit stress at the state eps.
+
+    kappa = |H| / |a| with H = d a / d tau the Hessian of f (Frobenius norm, by forward
+    differences of the gradient in the three principal directions) and a = df/dtau.  Zero on
+    the flat sides of Tresca, about 1 / sqrt(2 J2) for von Mises, large in Tresca's rounded
+    corners.
+    """
+    tau, a, e = W[R_FRAC_TAU], W[R_FRAC_A], W[R_FRAC_E]
+    g = W[R_PEG_G]
+    elastic_stress(elastic_law(model), eps, params, tau)
+    yield_function(model, tau, internal, params, a)
+    na = math.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
+    scale = max(abs(tau[0]), abs(tau[1]), abs(tau[2]), abs(strength(model, internal, params)))
+    h = 1e-6 * scale
+    frob = 0.0
+    for k in range(3):
+        for i in range(3):
+            e[i] = tau[i]
+        e[k] += h
+        yield_function(model, e, internal, params, g)
+        for i in range(3):
+            frob += ((g[i] - a[i]) / h) ** 2
+    return math.sqrt(frob) / max(na, 1e-300)
+
+
+@numba.njit(cache=True)
 def integrate_path(model, eps_start, eps_tr, internal, params, replay, plan_dt, plan_drift,
                    offset, nsub_in, W, D):  # fmt: skip
     """Integrate the principal elastic log strains along eps_start -> eps_tr.
@@ -242,13 +271,13 @@ def integrate_path(model, eps_start, eps_tr, internal, params, replay, plan_dt, 
     for i in range(3):
         eps[i] += alpha * deps[i]
         deps[i] *= 1.0 - alpha
-    # largest substep: elastic stress increment <= SUBSTEP_STRESS x strength (module doc)
+    # largest substep: rotation of the flow direction <= SUBSTEP_ROTATION (module doc)
     elastic_modulus(law, eps, params, D)
     inc2 = 0.0
     for i in range(3):
         inc2 += (D[i, 0] * deps[0] + D[i, 1] * deps[1] + D[i, 2] * deps[2]) ** 2
-    dT_max = min(1.0, SUBSTEP_STRESS * abs(strength(model, internal, params))
-                 / max(math.sqrt(inc2), 1e-300))  # fmt: skip
+    curvature = _surface_curvature(model, eps, internal, params, W)
+    dT_max = min(1.0, SUBSTEP_ROTATION / max(curvature * math.sqrt(inc2), 1e-300))
     T, dT = 0.0, dT_max
     nsub = 0
     failed_before = False

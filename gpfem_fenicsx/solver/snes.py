@@ -56,6 +56,10 @@ def petsc_options(spec, atol: float) -> dict:
         "ksp_type": "preonly",
         "pc_type": "lu",
         "pc_factor_mat_solver_type": spec.linear_solver,
+        # MUMPS: 100 % extra workspace.  The mixed forms' scalar rows are many orders of
+        # magnitude smaller than the momentum rows; the delayed pivots overflowed the
+        # default estimate (INFOG(1) = -9 on Cook's membrane, u-J-p).
+        "mat_mumps_icntl_14": 100,
     }
 
 
@@ -89,8 +93,8 @@ class NonlinearSolver:
         for key, value in options.items():
             opts[f"{prefix}{key}"] = value
         self.snes.setFromOptions()
-        for key in options:
-            del opts[f"{prefix}{key}"]
+        # kept until destroy(): factorization options (MUMPS ICNTL) are read at PCSetUp
+        self._option_keys = [f"{prefix}{key}" for key in options]
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self._evaluations = 0
@@ -143,3 +147,7 @@ class NonlinearSolver:
         """Free the PETSc objects."""
         for obj in (self.snes, self.A, self.b, self.x):
             obj.destroy()
+        opts = PETSc.Options()
+        for key in self._option_keys:
+            if opts.hasName(key):
+                del opts[key]

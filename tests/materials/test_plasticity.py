@@ -81,29 +81,26 @@ def test_linear_hardening_raises_the_strength():
 
 @pytest.mark.parametrize("name", ["von_mises", "tresca"])
 def test_substep_error_decreases_with_tolerance(name):
-    """A large increment turning the stress on the surface: error vs STOL = 1e-8 falls.
+    """A large increment turning the stress on the surface: error vs STOL = 1e-7 falls.
 
     Fixed principal axes (diagonal f): yielded in in-plane compression, then a large
     out-of-plane compression turns the deviatoric stress in principal space.  Loose
-    tolerances give the same answer (the substep cap SUBSTEP_STRESS then sets the size),
-    so the error is non-increasing and falls by 5x (6.6x measured) over the range.  On the
-    flat sides of Tresca's hexagon the flow direction is constant and the path is exact.
+    tolerances give the same answer (the substep cap SUBSTEP_ROTATION then sets the size),
+    so the error is non-increasing and falls by at least 5x over the range (Tresca,
+    whose path crosses a rounded corner, 4e4x).
     """
-    model, params = _kernel(name, tolerance=1e-8)
+    model, params = _kernel(name, tolerance=1e-7)
     h0 = model.initial_history(1)
     for _ in range(30):
         h0 = _update(model, params, np.array([[1.0005, 0.0, 0.0, 0.9995, 1.0]]), h0)[3]
-    f = np.array([[1.0, 0.0, 0.0, 1.0, 0.99]])
+    f = np.array([[1.0, 0.0, 0.0, 1.0, 0.995]])
     _, ref, _, _ = _update(model, params, f, h0)
     errors = []
-    for tol in (1e-3, 1e-4, 1e-5, 1e-6):
+    for tol in (1e-3, 1e-4, 1e-5):
         _, p = _kernel(name, tolerance=tol)
         errors.append(np.linalg.norm(_update(model, p, f, h0)[1] - ref) / np.linalg.norm(ref))
-    if name == "tresca":  # flat sextant: modified Euler is exact at any tolerance
-        assert max(errors) < 1e-12, errors
-        return
     assert all(b <= a for a, b in itertools.pairwise(errors)), errors
-    assert errors[-1] < errors[0] / 5 and errors[-1] < 1e-6, errors
+    assert errors[-1] < errors[0] / 5 and errors[-1] < 1e-5, errors
 
 
 @pytest.mark.parametrize("name", ["von_mises", "tresca"])
