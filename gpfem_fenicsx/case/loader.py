@@ -59,12 +59,16 @@ def list_cases() -> dict[str, Path]:
 
 
 def resolve(spec: str) -> Path:
-    """A case script or TOML path, or a case name (full, or its last part if unique)."""
+    """A case script or TOML path (``.py`` optional), or a case name (or its unique last part)."""
     path = Path(spec)
     if path.is_file():
         return path.resolve()
+    if path.with_suffix(".py").is_file():  # cases/verification/cook
+        return path.with_suffix(".py").resolve()
     cases = list_cases()
     name = spec[:-3] if spec.endswith(".py") else spec
+    if name.startswith("cases/"):
+        name = name[len("cases/") :]
     if name in cases:
         return cases[name]
     short = [p for n, p in cases.items() if n.split("/")[-1] == name]

@@ -34,6 +34,10 @@ def test_list_shows_every_case():
         (["run", "hencky_compression", "--set", "material.E=soft"],
          "error: material.E: expected a number"),
         (["run", "no_such_case"], "error: CASE:"),
+        (["validate", "cook", "--set", "formulation=u-q"],
+         "error: formulation: must be one of u, u-p, u-J, u-J-p; got 'u-q'"),
+        (["validate", "cook", "--set", "stabilization=-1"], "error: stabilization: must be >= 0"),
+        (["validate", "prandtl", "--set", "mesh.generator=structured"], "error: mesh.size_near:"),
         (["run"], "error:"),
         (["material-test", "--model", "cam_clay", "--path", "undrained_triaxial", "--to", "0.1"],
          "error: material.sigma_v0: Cam clay needs a compressive initial stress"),
@@ -68,6 +72,11 @@ def test_malformed_case_file_exits_2(tmp_path):
     res = gpfem("run", str(bad))
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.startswith("error: CASE: bad_case.py: case() failed: TypeError")
+
+
+def test_case_path_without_suffix():
+    res = gpfem("validate", "cases/verification/cook", "--set", "formulation=u-J-p")
+    assert res.returncode == 0, res.stderr
 
 
 def test_validate_ok():

@@ -36,3 +36,27 @@ def test_scene_allocates_only_what_is_declared(name):
     assert scene.num_gauss_points == scene.num_cells
     assert scene.quadrature["tangent"].x.array.size == 20 * scene.num_gauss_points
     assert bridge.update()
+
+
+@pytest.mark.parametrize(
+    "form, fields, kinematic",
+    [
+        ("u", {"displacement"}, {"volume_ratio"}),
+        ("u-p", {"displacement", "mean_stress"}, {"volume_ratio"}),
+        ("u-J", {"displacement", "dilatation"}, {"volume_ratio", "mixed_volume_ratio"}),
+        ("u-J-p", {"displacement", "dilatation", "mean_stress"},
+         {"volume_ratio", "mixed_volume_ratio"}),
+    ],
+)  # fmt: skip
+def test_mixed_scene_allocates_only_its_fields(form, fields, kinematic):
+    """Each formulation gets exactly its unknowns and kinematic history; dof maps partition
+    the mixed solution vector."""
+    import numpy as np
+
+    case = load_case("verification/cook", [f"formulation={form}", "mesh.divisions=4"]).case
+    scene, _, bridge = build_problem(case)
+    assert set(scene.parts) == fields and set(scene.spaces) == fields
+    assert set(scene.history) - {"elastic_left_cauchy_green"} == kinematic
+    joined = np.concatenate([scene.dof_maps[name] for name in fields])
+    assert np.array_equal(np.sort(joined), np.arange(scene.solution.x.array.size))
+    assert bridge.update()

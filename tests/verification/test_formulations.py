@@ -116,3 +116,18 @@ def test_cook_two_ranks_match_serial(tmp_path):
     a, b = s1["reference"]["computed"], s2["reference"]["computed"]
     assert abs(a - b) <= 1e-9 * abs(a)
     assert s2["ranks"] == 2
+
+
+@pytest.mark.mpi
+def test_prandtl_two_ranks_match_serial(tmp_path):
+    """Coarse u-J Prandtl (gmsh mesh built on rank 0, distributed): q/Su to 1e-6."""
+    import json
+
+    sets = ["--set", "mesh.size_near=0.125", "--set", "mesh.size=1.0"]
+    for np_ in (1, 2):
+        res = gpfem("run", "verification/prandtl", "--out", str(tmp_path / str(np_)), *sets,
+                    np=np_)  # fmt: skip
+        assert res.returncode == 0, res.stderr
+    s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
+    a, b = s1["reference"]["computed"], s2["reference"]["computed"]
+    assert abs(a - b) <= 1e-6 * abs(a), (a, b)
