@@ -92,10 +92,12 @@ class _Predictor:
 class _Recorder:
     """Reactions, probes and field output for the current scene."""
 
-    def __init__(self, scene: Scene, bridge: ConstitutiveBridge, out_dir: Path, formulation):
+    def __init__(self, scene: Scene, bridge: ConstitutiveBridge, out_dir: Path, formulation,
+                 contact=None):  # fmt: skip
         case = scene.case
         self.scene = scene
         self.bridge = bridge
+        self.contact = contact
         # the formulation's mean-stress field replaces the kernel's mean in the output stress
         self._mean_field = None
         if formulation.mean_stress_field is not None:
@@ -117,12 +119,17 @@ class _Recorder:
         self.fields = FieldWriter(out_dir / "fields", scene.comm)
 
     def reactions(self, solver: NonlinearSolver) -> dict[str, float]:
-        """Reaction force on each listed boundary (N/m in plane strain, N/rad in axisymmetry)."""
+        """Reaction force on each listed boundary and each rigid body (N/m or N/rad)."""
+        out = {}
+        if self.contact is not None:  # force of each rigid body on the soil
+            x = self.scene.solution.x.array
+            for name, force in self.contact.body_forces(x).items():
+                for label, value in zip(self.labels, force):
+                    out[f"reaction_{name}_{label}"] = self.scene.comm.allreduce(float(value))
         if not self.reaction_dofs:
-            return {}
+            return out
         vec = solver.internal_force()
         local = vec.array_r
-        out = {}
         for b, per_comp in self.reaction_dofs.items():
             for label, dofs in zip(self.labels, per_comp):
                 out[f"reaction_{b}_{label}"] = self.scene.comm.allreduce(float(local[dofs].sum()))
@@ -212,7 +219,14 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         residual, jacobian, w, scene.bcs, bridge.update, options, scene.stiffness_scale
     )
     predictor = _Predictor(scene)
-    recorder = _Recorder(scene, bridge, out_dir, formulation)
+    contact = None
+    if case.contact.bodies:  # no contact terms at all without a body
+        from gpfem_fenicsx.contact.nodal import NodalContact
+
+        contact = NodalContact(scene, case.contact, case.material.reference_modulus)
+        solver.contact = contact
+    recorder_contact = contact
+    recorder = _Recorder(scene, bridge, out_dir, formulation, recorder_contact)
     history = HistoryWriter(out_dir / "history.csv", rank)
     setup_time = time.perf_counter() - wall0
     log.info(
@@ -236,6 +250,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             t_old, t_new = stepping.t, stepping.t + dt
             scene.set_load_step(t_old, t_new)
             bridge.set_time_increment(dt)
+            if contact is not None:
+                contact.begin_step(t_new)
             predictor.guess(dt)
             tic = time.perf_counter()
             report = solver.solve()

@@ -17,6 +17,7 @@ from .schema import (
     Quadrilateral,
     Rectangle,
     RemeshingSpec,
+    RigidBodySpec,
     SolverSpec,
     Traction,
 )
@@ -24,6 +25,6 @@ from .schema import (
 __all__ = [
     "Case", "CaseError", "ContactSpec", "Dirichlet", "Hencky", "HydraulicsSpec", "LoadedCase",
     "Loading", "MeshSpec", "OutputSpec", "PointProbe", "Pressure", "Quadrilateral", "Rectangle",
-    "RemeshingSpec", "SolverSpec", "Traction",
+    "RemeshingSpec", "RigidBodySpec", "SolverSpec", "Traction",
     "apply_overrides", "from_dict", "list_cases", "load_case", "to_dict",
 ]  # fmt: skip

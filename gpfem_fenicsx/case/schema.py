@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass, field
 from typing import ClassVar
 
+import numpy as np
+
 from .errors import CaseError
 
 #: Formulations implemented by :mod:`gpfem_fenicsx.formulations` (checked by a unit test).
@@ -618,17 +620,66 @@ class OutputSpec:
                 raise CaseError(f"{prefix}.point_probes.{i}", "x and y must be finite")
 
 
-# --------------------------------------------------------------------------- later issues
+# --------------------------------------------------------------------------- contact
+FRICTION_LAWS: tuple[str, ...] = ("frictionless",)
+
+
+@dataclass(frozen=True)
+class RigidBodySpec:
+    """A rigid body: a union of convex polygons moved by a prescribed translation.
+
+    Attributes:
+        name: used in history.csv (``reaction_<name>_x``, ``_y``: force on the body, N/m in
+            plane strain, N/rad in axisymmetry).
+        parts: each part a flat list x1, y1, x2, y2, ... of a convex polygon, counter-clockwise,
+            in the original coordinates (m).
+        displacement_x, displacement_y: the body's rigid translation (m), expressions of t
+            and the case parameters.
+        friction: ``frictionless`` (Coulomb and adhesion come with the friction increment).
+    """
+
+    name: str
+    parts: tuple[tuple[float, ...], ...]
+    displacement_x: str = "0"
+    displacement_y: str = "0"
+    friction: str = "frictionless"
+
+
 @dataclass(frozen=True)
 class ContactSpec:
-    """Rigid bodies in contact with the soil (filled by the contact issue)."""
+    """Rigid bodies in penalty contact with the soil boundary.
 
-    bodies: tuple = ()
+    Attributes:
+        bodies: the rigid bodies; none means no contact terms are built at all.
+        penalty: dimensionless normal penalty: eps_N = penalty E_ref / h_k at each soil
+            boundary node, h_k its tributary boundary length (E_ref the material's reference
+            modulus).  The load error is O(1 / penalty).
+    """
+
+    bodies: tuple[RigidBodySpec, ...] = ()
+    penalty: float = 100.0
 
     def validate(self, prefix: str = "contact") -> None:
-        """No rigid body is supported yet."""
-        if self.bodies:
-            raise CaseError(f"{prefix}.bodies", "rigid-body contact is not available yet")
+        """Names, convex counter-clockwise parts, known friction laws, penalty > 0."""
+        from gpfem_fenicsx.contact.rigid_body import ConvexPart
+
+        _positive(f"{prefix}.penalty", self.penalty)
+        names = set()
+        for i, body in enumerate(self.bodies):
+            key = f"{prefix}.bodies.{i}"
+            if not body.name.isidentifier() or body.name in names:
+                raise CaseError(f"{key}.name", "must be a unique identifier")
+            names.add(body.name)
+            if not body.parts:
+                raise CaseError(f"{key}.parts", "needs at least one convex part")
+            for j, part in enumerate(body.parts):
+                if len(part) < 6 or len(part) % 2:
+                    raise CaseError(f"{key}.parts.{j}", "needs x, y pairs of >= 3 vertices")
+                try:
+                    ConvexPart(np.reshape(np.asarray(part, dtype=float), (-1, 2)))
+                except ValueError as err:
+                    raise CaseError(f"{key}.parts.{j}", str(err)) from None
+            _one_of(f"{key}.friction", body.friction, FRICTION_LAWS)
 
 
 @dataclass(frozen=True)

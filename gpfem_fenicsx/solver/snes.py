@@ -75,6 +75,7 @@ class NonlinearSolver:
         before_residual: Callable[[], bool],
         options: dict,
         dirichlet_stiffness: float = 1.0,
+        contact=None,
     ):
         self.residual = residual
         self.jacobian = jacobian
@@ -82,6 +83,8 @@ class NonlinearSolver:
         self.bcs = bcs
         self.before_residual = before_residual
         self.k = float(dirichlet_stiffness)
+        #: nodal terms added after assembly (``contact.nodal.NodalContact``), or None
+        self.contact = contact
         V = unknown.function_space
         self.A = fem_petsc.create_matrix(jacobian)
         self.b = fem_petsc.create_vector(V)
@@ -109,6 +112,9 @@ class NonlinearSolver:
         fem_petsc.assemble_vector(b, self.residual)
         fem_petsc.apply_lifting(b, [self.jacobian], bcs=[self.bcs], x0=[x], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        if self.contact is not None:
+            with x.localForm() as xl, b.localForm() as bl:
+                self.contact.add_residual(xl.array_r, bl.array)
         fem_petsc.set_bc(b, self.bcs, x0=x, alpha=-self.k)
         if not ok:
             b.set(np.nan)
@@ -118,6 +124,9 @@ class NonlinearSolver:
         A.zeroEntries()
         fem_petsc.assemble_matrix(A, self.jacobian, self.bcs, diag=self.k)
         A.assemble()
+        if self.contact is not None:
+            with x.localForm() as xl:
+                self.contact.add_jacobian(A, xl.array_r)
 
     def solve(self) -> SolveReport:
         """Newton from the current value of ``u``; ``u`` holds the last iterate afterwards."""

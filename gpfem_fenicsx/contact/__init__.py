@@ -1,0 +1,6 @@
+"""Rigid-body contact: body geometry and motion, nodal penalty forces (pure numpy)."""
+
+from .penalty import contact_forces, contact_stiffness
+from .rigid_body import ConvexPart, RigidBody
+
+__all__ = ["ConvexPart", "RigidBody", "contact_forces", "contact_stiffness"]

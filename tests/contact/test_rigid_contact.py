@@ -1,0 +1,104 @@
+"""Rigid bodies and nodal penalty contact."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from gpfem_fenicsx.case import CaseError
+from gpfem_fenicsx.case.schema import ContactSpec, RigidBodySpec
+from gpfem_fenicsx.contact import ConvexPart, RigidBody, contact_forces, contact_stiffness
+from tests.conftest import gpfem, run_case
+
+
+def test_penetration_depth_and_normal():
+    """Unit square: depth to the nearest face and that face's outward normal."""
+    body = RigidBody("b", (ConvexPart(np.array([[0, 0], [1, 0], [1, 1], [0, 1]])),))
+    pts = np.array([[0.5, 0.9], [0.05, 0.5], [0.5, 0.2], [2.0, 2.0], [0.5, 1.0]])
+    depth, normal = body.penetration(pts, offset=(0.0, 0.0))
+    assert np.allclose(depth, [0.1, 0.05, 0.2, 0.0, 0.0])
+    assert np.allclose(normal[:3], [[0, 1], [-1, 0], [0, -1]])
+    moved, _ = body.penetration(pts, offset=(0.0, -0.5))  # body moved down by 0.5
+    assert np.allclose(moved[:3], [0.0, 0.0, 0.3])  # now y in [-0.5, 0.5]
+
+
+def test_union_takes_the_deepest_part():
+    a = ConvexPart(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]))
+    b = ConvexPart(np.array([[0.5, 0], [2, 0], [2, 1], [0.5, 1]]))
+    depth, _ = RigidBody("u", (a, b)).penetration(np.array([[0.9, 0.5]]), (0, 0))
+    assert depth[0] == pytest.approx(0.4)  # 0.1 in a, 0.4 in b
+
+
+def test_penalty_force_and_exact_stiffness():
+    """F = eps A d n; the block eps A n n is the exact derivative of -F (FD check)."""
+    part = ConvexPart(np.array([[0, 0], [1, 0], [1, 1], [0, 1]]))
+    x = np.array([[0.3, 0.95]])
+    eps, area = np.array([1e3]), np.array([0.2])
+
+    def residual(p):
+        d, n = part.penetration(p, np.zeros(2))
+        return -contact_forces(d, n, area, eps)[0]
+
+    d, n = part.penetration(x, np.zeros(2))
+    K = contact_stiffness(d, n, area, eps)[0]
+    for k in range(2):
+        e = np.zeros((1, 2))
+        e[0, k] = 1e-6
+        assert np.allclose((residual(x + e) - residual(x - e)) / 2e-6, K[:, k], atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "body, key",
+    [
+        (RigidBodySpec("p", ((0, 0, 1, 0, 0.5),)), "contact.bodies.0.parts.0"),
+        (RigidBodySpec("p", ((0, 0, 0, 1, 1, 1, 1, 0),)), "contact.bodies.0.parts.0"),  # cw
+        (RigidBodySpec("p", ((0, 0, 1, 0, 1, 1),), friction="coulomb"),
+         "contact.bodies.0.friction"),
+        (RigidBodySpec("1p", ((0, 0, 1, 0, 1, 1),)), "contact.bodies.0.name"),
+    ],
+)  # fmt: skip
+def test_bad_bodies_name_the_key(body, key):
+    with pytest.raises(CaseError) as err:
+        ContactSpec(bodies=(body,)).validate()
+    assert err.value.key == key
+
+
+COARSE = ["mesh.size_near=0.125", "mesh.size=1.0"]
+
+
+def _q(name, tmp_path, *sets):
+    result = run_case(f"verification/{name}", tmp_path / "_".join([name, *sets]),
+                      [*COARSE, *sets])  # fmt: skip
+    assert result.exit_code == 0
+    return result.summary["reference"]["computed"]
+
+
+def test_punch_converges_to_the_prescribed_footing_as_one_over_penalty(tmp_path):
+    """Contact-driven Prandtl load vs penalty 10, 100, 1000, 1e4: the deviation from the
+    1e4 value falls 10x per decade (O(1/eps_N)); the limit is the prescribed-displacement
+    footing of the same mesh to 2e-5 (1.3e-5 measured: the contact is unilateral)."""
+    values = [_q("rigid_punch", tmp_path, f"contact.penalty={p}") for p in (10, 100, 1000, 1e4)]
+    dev = [abs(v - values[-1]) for v in values[:-1]]
+    assert 7 < dev[0] / dev[1] < 14 and 7 < dev[1] / dev[2] < 14, dev
+    dirichlet = _q("prandtl", tmp_path)
+    assert abs(values[-1] - dirichlet) / dirichlet < 2e-5
+    assert abs(values[-1] - (2 + math.pi)) / (2 + math.pi) < 0.15  # coarse mesh, 5.84
+
+
+def test_no_contact_terms_without_a_body(tmp_path):
+    """A case without bodies never builds the contact object (prandtl: no reaction_punch)."""
+    result = run_case("verification/prandtl", tmp_path, [*COARSE, "loading.steps=2"])
+    assert not any(k.startswith("reaction_punch") for k in result.history[-1])
+
+
+@pytest.mark.mpi
+def test_punch_two_ranks_match_serial(tmp_path):
+    sets = [a for s in COARSE for a in ("--set", s)]
+    for np_ in (1, 2):
+        res = gpfem("run", "verification/rigid_punch", "--out", str(tmp_path / str(np_)), *sets,
+                    np=np_)  # fmt: skip
+        assert res.returncode == 0, res.stderr
+    s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
+    a, b = s1["reference"]["computed"], s2["reference"]["computed"]
+    assert abs(a - b) <= 1e-6 * abs(a), (a, b)
