@@ -272,6 +272,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                 continue
             reactions = recorder.reactions(solver)
             bridge.commit()
+            if contact is not None:
+                contact.commit()
             increment = scene.field_values("displacement")
             scene.move_mesh(increment)
             total += increment

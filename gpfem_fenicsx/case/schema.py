@@ -621,7 +621,7 @@ class OutputSpec:
 
 
 # --------------------------------------------------------------------------- contact
-FRICTION_LAWS: tuple[str, ...] = ("frictionless",)
+FRICTION_LAWS: tuple[str, ...] = ("frictionless", "coulomb", "adhesion")
 
 
 @dataclass(frozen=True)
@@ -635,7 +635,12 @@ class RigidBodySpec:
             in the original coordinates (m).
         displacement_x, displacement_y: the body's rigid translation (m), expressions of t
             and the case parameters.
-        friction: ``frictionless`` (Coulomb and adhesion come with the friction increment).
+        friction: ``frictionless``; ``coulomb`` (|t| <= tan(friction_angle) sigma_n, on the
+            contact normal stress: total stress until the hydro-mechanical issue adds the pore
+            pressure); ``adhesion`` (|t| <= adhesion_factor Su, the seed's sampler roughness).
+        friction_angle: interface friction angle delta (degrees), in [0, 90).
+        adhesion_factor: alpha in [0, 1] (times the material's Su).
+        tangential_penalty: eps_T / eps_N, in (0, 1] (0.01-0.1 avoid stick/slip flip-flops).
     """
 
     name: str
@@ -643,6 +648,9 @@ class RigidBodySpec:
     displacement_x: str = "0"
     displacement_y: str = "0"
     friction: str = "frictionless"
+    friction_angle: float = 0.0
+    adhesion_factor: float = 0.0
+    tangential_penalty: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -680,6 +688,12 @@ class ContactSpec:
                 except ValueError as err:
                     raise CaseError(f"{key}.parts.{j}", str(err)) from None
             _one_of(f"{key}.friction", body.friction, FRICTION_LAWS)
+            if not 0.0 <= body.friction_angle < 90.0:
+                raise CaseError(f"{key}.friction_angle", "must be in [0, 90) degrees")
+            if not 0.0 <= body.adhesion_factor <= 1.0:
+                raise CaseError(f"{key}.adhesion_factor", "must be in [0, 1]")
+            if not 0.0 < body.tangential_penalty <= 1.0:
+                raise CaseError(f"{key}.tangential_penalty", "must be in (0, 1]")
 
 
 @dataclass(frozen=True)
@@ -756,6 +770,10 @@ class Case:
         self.solver.validate()
         self.output.validate(boundaries)
         self.contact.validate()
+        for i, body in enumerate(self.contact.bodies):
+            if body.friction == "adhesion" and not hasattr(self.material, "Su"):
+                reason = f"adhesion needs a material with Su, not {self.material.model}"
+                raise CaseError(f"contact.bodies.{i}.friction", reason)
         self.remeshing.validate()
         self.hydraulics.validate()
         for key, value in self.parameters.items():

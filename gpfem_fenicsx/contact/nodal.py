@@ -2,8 +2,11 @@
 
 Candidate nodes are all owned nodes on exterior facets (found from the mesh; a boundary that
 can touch a body is not listed by hand).  Per step: current node positions at the step start,
-tributary boundary lengths h_k (for eps_N = penalty E_ref / h_k) and measures A_k (times R in
-axisymmetry) from two ``ds`` forms, and the bodies' offsets at the step's end.  Per Newton
+tributary boundary lengths h_k (for eps_N = penalty E_ref / h_k) and the nodal area vectors
+a_k = int phi_k N R^a ds (N the soil's outward normal) from two ``ds`` forms, and the bodies'
+offsets at the step's end.  The contact area of node k against a body face of normal n_k is
+A_k = max(0, -a_k . n_k): the tributary length of the facets that face the body, so that a
+block corner does not count half of its side facet.  Per Newton
 iterate: positions X_k + du_k from the iterate, forces into the residual, 2x2 blocks into the
 Jacobian (rows and columns of Dirichlet dofs are left to the boundary conditions).
 """
@@ -19,8 +22,10 @@ from dolfinx import fem
 
 from gpfem_fenicsx.case.expressions import CompiledExpression, namespace
 
-from .penalty import contact_forces, contact_stiffness
+from .penalty import ADHESION, COULOMB, FRICTIONLESS, contact_forces, tangential_update
 from .rigid_body import ConvexPart, RigidBody
+
+_LAWS = {"frictionless": FRICTIONLESS, "coulomb": COULOMB, "adhesion": ADHESION}
 
 
 class NodalContact:
@@ -33,6 +38,8 @@ class NodalContact:
         names = namespace(scene.case)
         self.bodies = []
         self._motion = []
+        self._friction = []
+        Su = getattr(scene.case.material, "Su", 0.0)
         for i, b in enumerate(spec.bodies):
             parts = tuple(ConvexPart(np.reshape(np.asarray(p, float), (-1, 2))) for p in b.parts)
             self.bodies.append(RigidBody(b.name, parts))
@@ -41,6 +48,8 @@ class NodalContact:
                                    getattr(b, f"displacement_{c}"), names, ("t",))
                 for c in ("x", "y")
             ))  # fmt: skip
+            self._friction.append((_LAWS[b.friction], np.tan(np.radians(b.friction_angle)),
+                                   b.adhesion_factor * Su, b.tangential_penalty))  # fmt: skip
         V = scene.spaces["displacement"]
         mesh = scene.mesh
         fdim = mesh.topology.dim - 1
@@ -56,14 +65,18 @@ class NodalContact:
         self.free = ~constrained[self.rows]  # (n, 2)
         v = ufl.TestFunction(V)
         self._length_form = fem.form(v[0] * scene.ds)
-        self._area_form = fem.form(v[0] * scene.volume_weight * scene.ds)
-        self.offsets = [np.zeros(2) for _ in self.bodies]
+        normal = ufl.FacetNormal(mesh)
+        self._area_form = fem.form(ufl.dot(v, normal) * scene.volume_weight * scene.ds)
+        #: converged elastic tangential gap g^e of each node against each body (history)
+        self.slip_elastic = [np.zeros(self.nodes.size) for _ in self.bodies]
+        self._trial_slip = [np.zeros(self.nodes.size) for _ in self.bodies]
         self.begin_step(0.0)
+        self.previous_offsets = [o.copy() for o in self.offsets]
 
     def _nodal(self, form) -> np.ndarray:
         vec = fem_petsc.assemble_vector(form)
         vec.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        values = vec.array_r.reshape(-1, 2)[self.nodes, 0].copy()
+        values = vec.array_r.reshape(-1, 2)[self.nodes].copy()
         vec.destroy()
         return values
 
@@ -71,42 +84,66 @@ class NodalContact:
         """Positions, lengths and areas on the current mesh; body offsets at t_new."""
         V = self.scene.spaces["displacement"]
         self.positions = V.tabulate_dof_coordinates()[self.nodes, :2].copy()
-        self.length = self._nodal(self._length_form)
-        self.area = self._nodal(self._area_form)
+        self.length = self._nodal(self._length_form)[:, 0]
+        self.area_vector = self._nodal(self._area_form)
         self.eps = self.penalty * self.modulus / np.maximum(self.length, 1e-300)
         self.offsets = [np.array([float(mx(t=t_new)), float(my(t=t_new))])
                         for mx, my in self._motion]  # fmt: skip
 
+    def commit(self) -> None:
+        """Accept the last evaluation's tangential state and body positions (converged step)."""
+        self.slip_elastic = [s.copy() for s in self._trial_slip]
+        self.previous_offsets = [o.copy() for o in self.offsets]
+
     def _state(self, x_local: np.ndarray):
-        current = self.positions + np.stack([x_local[self.rows[:, 0]], x_local[self.rows[:, 1]]], 1)
-        return [
-            body.penetration(current, offset) for body, offset in zip(self.bodies, self.offsets)
-        ]
+        """Per body: depth, forces F (n, 2) on the soil and blocks dR/du = -dF/du (n, 2, 2).
+
+        F = A (eps_N d n + t tau) with t from ``tangential_update``; d depends on u through
+        -n, the slip s = (du - d offset) . tau through tau = (-n_y, n_x).
+        """
+        du = np.stack([x_local[self.rows[:, 0]], x_local[self.rows[:, 1]]], 1)
+        current = self.positions + du
+        out = []
+        for k, (body, offset) in enumerate(zip(self.bodies, self.offsets)):
+            depth, n = body.penetration(current, offset)
+            area = np.maximum(-np.einsum("ni,ni->n", self.area_vector, n), 0.0)
+            depth = np.where(area > 0.0, depth, 0.0)  # a node facing away cannot touch
+            tau = np.stack([-n[:, 1], n[:, 0]], 1)
+            law, mu, adhesion, ratio = self._friction[k]
+            slip = np.einsum("ni,ni->n", du - (offset - self.previous_offsets[k]), tau)
+            t, g_e, dt_ds, dt_dd = tangential_update(
+                law, self.slip_elastic[k], slip, depth, self.eps, ratio * self.eps, mu, adhesion
+            )
+            self._trial_slip[k] = g_e
+            force = contact_forces(depth, n, area, self.eps) + (area * t)[:, None] * tau
+            active = (depth > 0.0).astype(float)
+            nn = np.einsum("ni,nj->nij", n, n)
+            # dF/du = A [eps_N n (x) dd/du + tau (x) (dt/ds tau + dt/dd dd/du)], dd/du = -n
+            dF = -(area * self.eps * active)[:, None, None] * nn
+            dF += (area * dt_ds)[:, None, None] * np.einsum("ni,nj->nij", tau, tau)
+            dF -= (area * dt_dd)[:, None, None] * np.einsum("ni,nj->nij", tau, n)
+            out.append((depth, force, -dF))
+        return out
 
     def add_residual(self, x_local: np.ndarray, b_local: np.ndarray) -> None:
         """B -= F (the residual is internal - external) at the candidate nodes."""
-        for depth, normal in self._state(x_local):
-            force = contact_forces(depth, normal, self.area, self.eps)
+        for _, force, _ in self._state(x_local):
             np.subtract.at(b_local, self.rows[:, 0], force[:, 0])
             np.subtract.at(b_local, self.rows[:, 1], force[:, 1])
 
     def add_jacobian(self, A, x_local: np.ndarray) -> None:
         """Add the 2x2 nodal blocks (Dirichlet rows/columns masked) and re-assemble A."""
-        for depth, normal in self._state(x_local):
+        for depth, _, K in self._state(x_local):
             active = depth > 0.0
             if not np.any(active):
                 continue
-            K = contact_stiffness(depth[active], normal[active], self.area[active],
-                                  self.eps[active])  # fmt: skip
             mask = self.free[active]
-            K = K * mask[:, :, None] * mask[:, None, :]
+            K = K[active] * mask[:, :, None] * mask[:, None, :]
             rows = self.rows[active].astype(PETSc.IntType)
             A.setValuesLocalRCV(rows, rows, K.reshape(-1, 4), addv=PETSc.InsertMode.ADD_VALUES)
         A.assemble()
 
     def body_forces(self, x_local: np.ndarray) -> dict[str, np.ndarray]:
-        """Force the body applies to the soil, sum over this rank's nodes (N/m or N/rad)."""
-        out = {}
-        for body, (depth, normal) in zip(self.bodies, self._state(x_local)):
-            out[body.name] = contact_forces(depth, normal, self.area, self.eps).sum(axis=0)
-        return out
+        """Force each body applies to the soil, summed over this rank's nodes (N/m or N/rad)."""
+        states = self._state(x_local)
+        return {body.name: force.sum(axis=0) for body, (_, force, _) in zip(self.bodies, states)}

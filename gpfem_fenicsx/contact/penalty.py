@@ -25,3 +25,34 @@ def contact_stiffness(depth, normal, area, eps_n):
     """2x2 Jacobian blocks (n, 2, 2) of the contact residual -F: eps_N A n (x) n if active."""
     active = (depth > 0.0).astype(float)
     return (eps_n * area * active)[:, None, None] * np.einsum("ni,nj->nij", normal, normal)
+
+
+FRICTIONLESS, COULOMB, ADHESION = 0, 1, 2
+
+
+def tangential_update(law, slip_elastic_n, slip, depth, eps_n, eps_t, mu, adhesion):
+    """Elasto-plastic tangential contact (return map on the nodal traction), per node.
+
+    Tangential gap split g_T = g^e + g^s; trial traction on the soil t_tr = -eps_T (g^e_n + s)
+    with s the step's slip of the soil node relative to the body along tau = (-n_y, n_x).
+    Limit: Coulomb t_lim = mu sigma_n (sigma_n = eps_N d), adhesion t_lim = alpha Su.  Stick if
+    |t_tr| <= t_lim, else slip with t = -t_lim sign(g^e_n + s) and g^e = -t / eps_T
+    (Wriggers 2002, sec 5.2).  Inactive nodes (d = 0) carry nothing and reset g^e.
+
+    Returns (traction t, new elastic gap g^e, dt/ds, dt/dd) per node.
+    """
+    trial = slip_elastic_n + slip
+    t_tr = -eps_t * trial
+    active = depth > 0.0
+    if law == FRICTIONLESS:
+        zero = np.zeros_like(depth)
+        return zero, zero, zero, zero
+    limit = mu * eps_n * depth if law == COULOMB else np.full_like(depth, adhesion)
+    stick = np.abs(t_tr) <= limit
+    sign = np.sign(trial)
+    t = np.where(stick, t_tr, -limit * sign)
+    dt_ds = np.where(stick, -eps_t, 0.0)
+    dt_dd = np.where(stick | (law != COULOMB), 0.0, -mu * eps_n * sign)
+    t, dt_ds, dt_dd = (np.where(active, a, 0.0) for a in (t, dt_ds, dt_dd))
+    g_e = np.where(active, -t / eps_t, 0.0)
+    return t, g_e, dt_ds, dt_dd

@@ -53,8 +53,10 @@ def test_penalty_force_and_exact_stiffness():
     [
         (RigidBodySpec("p", ((0, 0, 1, 0, 0.5),)), "contact.bodies.0.parts.0"),
         (RigidBodySpec("p", ((0, 0, 0, 1, 1, 1, 1, 0),)), "contact.bodies.0.parts.0"),  # cw
-        (RigidBodySpec("p", ((0, 0, 1, 0, 1, 1),), friction="coulomb"),
+        (RigidBodySpec("p", ((0, 0, 1, 0, 1, 1),), friction="sticky"),
          "contact.bodies.0.friction"),
+        (RigidBodySpec("p", ((0, 0, 1, 0, 1, 1),), friction_angle=95.0),
+         "contact.bodies.0.friction_angle"),
         (RigidBodySpec("1p", ((0, 0, 1, 0, 1, 1),)), "contact.bodies.0.name"),
     ],
 )  # fmt: skip
@@ -102,3 +104,34 @@ def test_punch_two_ranks_match_serial(tmp_path):
     s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
     a, b = s1["reference"]["computed"], s2["reference"]["computed"]
     assert abs(a - b) <= 1e-6 * abs(a), (a, b)
+
+
+def test_sliding_block_coulomb_friction_is_exact(tmp_path):
+    """Full slip: friction = tan(20 deg) x the normal force on the plane, to round-off; the
+    normal force equals p W to the block's lateral strain (1e-3)."""
+    result = run_case("verification/sliding_block", tmp_path)
+    assert result.exit_code == 0
+    assert result.summary["reference"]["relative_error"] < 1e-12
+    last = result.history[-1]
+    assert abs(last["reaction_plane_y"]) == pytest.approx(1.0e4, rel=1e-3)
+    # the pushed side carries the friction force (equilibrium)
+    assert last["reaction_left_x"] == pytest.approx(-last["reaction_plane_x"], rel=0.05)
+
+
+def test_sliding_block_adhesion_limit(tmp_path):
+    """Adhesion |t| <= alpha Su: full-slip force alpha Su L, L the current contact length
+    (W times 1 + 2.6e-3 lateral strain under p = 1e5): within 5e-3 of alpha Su W."""
+    sets = ["material.model=tresca", "material.Su=2e5", "contact.bodies.0.friction=adhesion",
+            "contact.bodies.0.adhesion_factor=0.05", "parameters.pressure=1e5"]  # fmt: skip
+    result = run_case("verification/sliding_block", tmp_path, sets)
+    assert result.exit_code == 0
+    assert result.summary["reference"]["relative_error"] < 5e-3
+    assert result.summary["reference"]["computed"] > 1e4  # longer, not shorter, contact
+
+
+def test_adhesion_needs_a_strength():
+    from gpfem_fenicsx.case import load_case
+
+    with pytest.raises(CaseError) as err:
+        load_case("verification/sliding_block", ["contact.bodies.0.friction=adhesion"])
+    assert err.value.key == "contact.bodies.0.friction"
