@@ -39,3 +39,23 @@ def cell_jump_indicator(mesh, values: np.ndarray) -> float:
     if variation <= 0.0:
         return 0.0
     return float(np.sqrt(jump / variation))
+
+
+def minimum_angle(mesh) -> float:
+    """Smallest interior angle (degrees) of all triangles, over all ranks."""
+    x = mesh.geometry.x[:, :2]
+    cells = mesh.geometry.dofmaps[0]
+    ncells = mesh.topology.index_map(mesh.topology.dim).size_local
+    p = x[cells[:ncells]]  # (n, 3, 2)
+    smallest = 180.0
+    if ncells:
+        angles = []
+        for k in range(3):
+            a = p[:, (k + 1) % 3] - p[:, k]
+            b = p[:, (k + 2) % 3] - p[:, k]
+            cos = np.einsum("ni,ni->n", a, b) / (
+                np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
+            )
+            angles.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+        smallest = float(np.min(angles))
+    return mesh.comm.allreduce(smallest, op=MPI.MIN)

@@ -20,13 +20,13 @@ from dolfinx import fem
 
 from gpfem_fenicsx.case.loader import LoadedCase
 from gpfem_fenicsx.constitutive import ConstitutiveBridge
-from gpfem_fenicsx.diagnostics import cell_jump_indicator
+from gpfem_fenicsx.diagnostics import cell_jump_indicator, minimum_angle
 from gpfem_fenicsx.formulations import get_formulation
 from gpfem_fenicsx.geometry import build_mesh
 from gpfem_fenicsx.materials import bind
 from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.log import get_logger
-from gpfem_fenicsx.output.plots import plot_history
+from gpfem_fenicsx.output.plots import plot_history, plot_mesh_field
 from gpfem_fenicsx.output.writers import HistoryWriter, write_case, write_summary
 from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import GaveUp, NonlinearSolver, StepController, petsc_options
@@ -56,6 +56,27 @@ def build_problem(case, comm=MPI.COMM_WORLD):
         formulation.cauchy_divisor,
     )  # fmt: skip
     return scene, formulation, bridge
+
+
+class _DerivedColumns:
+    """``output.columns``: expressions of a history row, compiled at the first row."""
+
+    def __init__(self, case):
+        self.case = case
+        self._compiled = None
+
+    def __call__(self, row: dict) -> dict:
+        if not self.case.output.columns:
+            return {}
+        if self._compiled is None:
+            from gpfem_fenicsx.case.expressions import CompiledExpression, namespace
+
+            names = namespace(self.case)
+            self._compiled = {
+                name: CompiledExpression(f"output.columns.{name}", text, names, tuple(row))
+                for name, text in self.case.output.columns.items()
+            }
+        return {name: float(expr(**row)) for name, expr in self._compiled.items()}
 
 
 class _Predictor:
@@ -169,6 +190,21 @@ class _Recorder:
         sigma = self.cell_stress()
         return cell_jump_indicator(self.scene.mesh, (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3)
 
+    def plot_state(self, path: Path) -> None:
+        """Deformed mesh coloured by the plastic state (the first scalar history variable)."""
+        scene = self.scene
+        state = self.bridge.material.scalar_state(scene.material_history)
+        if not state:
+            return
+        name, values = next(iter(state.items()))
+        npts = scene.quadrature_points.shape[0]
+        ncells = scene.mesh.topology.index_map(scene.mesh.topology.dim).size_local
+        cell_values = values.reshape(scene.num_cells, npts).mean(axis=1)[:ncells]
+        cells = scene.mesh.geometry.dofmaps[0][:ncells]
+        gathered = scene.comm.gather((scene.mesh.geometry.x[:, :2].copy(), cells, cell_values))
+        if scene.comm.rank == 0:
+            plot_mesh_field(gathered, name.replace("_", " "), path, title=scene.case.name)
+
     def write_fields(self, t: float, total: np.ndarray) -> None:
         """Displacement (P1) and cell averages of stress and state.
 
@@ -237,6 +273,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     )
 
     total = np.zeros_like(scene.field_values("displacement"))
+    columns = _DerivedColumns(case)
     stepping = StepController(case.loading.steps, case.loading.max_cuts, case.loading.growth)
     every = case.output.fields_every
     bridge.update()  # stress of the initial state (zero) for the t = 0 fields
@@ -293,7 +330,9 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                 "nodes": scene.num_nodes(),
                 "cells": scene.num_global_cells(),
                 "remeshed": 0,
+                "min_angle": minimum_angle(scene.mesh),
             }
+            row.update(columns(row))
             cuts_before = 0
             history.write(row)
             if (every and step % every == 0) or stepping.done:
@@ -303,6 +342,14 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                 f"  newton {report.iterations:2d}"
                 f"  |R| = {report.residual_norm:.2e}  {elapsed:.2f} s"
             )
+            if row["min_angle"] < case.output.stop_min_angle:
+                status = "distorted"
+                message = (f"smallest cell angle {row['min_angle']:.2f} deg < "
+                           f"{case.output.stop_min_angle} at t = {stepping.t:.5g}")  # fmt: skip
+                log.info(f"mesh distorted: {message}; stopping (no remeshing)")
+                if not (every and step % every == 0):
+                    recorder.write_fields(stepping.t, total)
+                break
     except GaveUp as err:
         status, exit_code, message = "gave_up", EXIT_GAVE_UP, str(err)
         log.info(f"solver gave up: {err}; results up to t = {stepping.t:.5g} are kept in {out_dir}")
@@ -312,6 +359,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         recorder.fields.close()
         history.close()
         solver.destroy()
+    if case.output.plots and step > 0:
+        recorder.plot_state(out_dir / "plots" / "deformed_mesh.png")
 
     wall = time.perf_counter() - wall0
     summary = {
@@ -341,6 +390,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     if history.rows:
         summary["final"] = {k: v for k, v in history.rows[-1].items() if isinstance(v, float)}
         summary["pressure_oscillation"] = recorder.pressure_oscillation()
+    if loaded.results is not None and history.rows:
+        summary.update(loaded.results(case, history.rows))
     if loaded.reference is not None and exit_code == EXIT_OK:
         summary["reference"] = loaded.reference(case, history.rows)
         ref = summary["reference"]
@@ -360,6 +411,9 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
 
 def _plot(case, rows, out_dir: Path) -> None:
     reaction_cols = [k for k in rows[0] if k.startswith("reaction_")]
+    if "displacement" in rows[0] and "force" in rows[0]:  # load-displacement curve
+        plot_history(rows, "displacement", ["force"], out_dir / "plots" / "load_displacement.png",
+                     title=case.name)  # fmt: skip
     if reaction_cols:
         path = out_dir / "plots" / "reactions.png"
         plot_history(rows, "imposed_displacement", reaction_cols, path,

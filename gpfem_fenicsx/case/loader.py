@@ -28,6 +28,8 @@ class LoadedCase:
     case: Case
     source: Path
     reference: Callable | None = None
+    #: optional ``results(case, history) -> dict`` merged into summary.json
+    results: Callable | None = None
 
 
 def case_directories() -> list[Path]:
@@ -99,7 +101,7 @@ def _import_script(path: Path) -> ModuleType:
 def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
     """Load, override and validate a case; raise :class:`CaseError` on any bad input."""
     path = resolve(spec)
-    reference = None
+    reference = results = None
     if path.suffix == ".toml":
         try:
             data = tomllib.loads(path.read_text())
@@ -121,5 +123,6 @@ def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
             raise CaseError("CASE", f"{path.name}: case() must return a Case")
         data = to_dict(built)
         reference = getattr(module, "reference", None)
+        results = getattr(module, "results", None)
     data = apply_overrides(data, list(overrides or []))
-    return LoadedCase(case=from_dict(data), source=path, reference=reference)
+    return LoadedCase(case=from_dict(data), source=path, reference=reference, results=results)

@@ -596,14 +596,21 @@ class OutputSpec:
         reactions: boundaries whose reaction force is written to history.csv.
         probes: boundaries whose mean displacement is written to history.csv.
         point_probes: particles whose displacement is written to history.csv.
+        columns: extra history.csv columns, name -> expression of the row's other columns
+            (``time``, ``reaction_footing_y``, ...) and the case parameters.
         plots: write PNG plots of the history at the end.
+        stop_min_angle: end the run (status ``distorted``, exit 0) once the smallest angle of
+            any cell falls below this many degrees; 0 never stops.  history.csv has
+            ``min_angle`` every step.
     """
 
     fields_every: int = 1
     reactions: tuple[str, ...] = ()
     probes: tuple[str, ...] = ()
     point_probes: tuple[PointProbe, ...] = ()
+    columns: dict[str, str] = field(default_factory=dict)
     plots: bool = True
+    stop_min_angle: float = 0.0
 
     def validate(self, boundaries: tuple[str, ...], prefix: str = "output") -> None:
         """Check names and counts."""
@@ -613,6 +620,11 @@ class OutputSpec:
             _one_of(f"{prefix}.reactions.{i}", name, boundaries)
         for i, name in enumerate(self.probes):
             _one_of(f"{prefix}.probes.{i}", name, boundaries)
+        if not 0.0 <= self.stop_min_angle < 60.0:
+            raise CaseError(f"{prefix}.stop_min_angle", "must be in [0, 60) degrees")
+        for name in self.columns:
+            if not name.isidentifier():
+                raise CaseError(f"{prefix}.columns.{name}", "must be an identifier")
         for i, probe in enumerate(self.point_probes):
             if not probe.name.isidentifier():
                 raise CaseError(f"{prefix}.point_probes.{i}.name", "must be an identifier")

@@ -79,3 +79,28 @@ def plot_material_test(columns: dict, control: str, path: Path, title: str = "",
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_mesh_field(pieces, label: str, path: Path, title: str = "") -> Path:
+    """Deformed mesh with a cell field.
+
+    ``pieces`` is a list of (x (n, 2), cells (m, 3), values (m,)) per rank, as gathered.
+    """
+    import numpy as np
+    from matplotlib.collections import PolyCollection
+
+    polys = np.concatenate([x[c] for x, c, _ in pieces])
+    values = np.concatenate([v for _, _, v in pieces])
+    fig, ax = plt.subplots(figsize=(7, 5))
+    coll = PolyCollection(polys, array=values, cmap="viridis", edgecolors="k", linewidths=0.1)
+    ax.add_collection(coll)
+    ax.autoscale()
+    ax.set_aspect("equal")
+    fig.colorbar(coll, ax=ax, label=label)
+    if title:
+        ax.set_title(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

@@ -1,0 +1,80 @@
+"""Rigid strip footing pushed into weightless Tresca clay (the seed's set-up, no remeshing).
+
+Kardani et al (2015) / G-PFEM set-up (references.md "Strip footing"): footing width B = 1 m,
+soil 10 B wide and 5 B deep modelled as a half (5 B x 5 B, symmetry on the left), u_x = 0 on
+the far side, fixed base; weightless uniform Tresca, E = 100 kPa, nu = 0.495, Su = 1 kPa
+(G = 33.4 kPa, Ir = 33.4).  The footing is a rigid body in penalty contact, smooth
+(frictionless, default) or rough (``--set contact.bodies.0.friction=adhesion``, alpha = 1),
+pushed down by ``penetration`` (default 1 B).  Without remeshing the run stops when the
+smallest cell angle falls below ``output.stop_min_angle`` (5 degrees): ``summary.json``
+reports that depth.  Ir = 500 variant: ``--set material.E=1495e3`` (failure at small
+displacement, ``--set parameters.penetration=0.05``).
+history.csv: ``displacement`` (m, the footing's) and ``force`` (N/m, whole footing = 2 x the
+half model); summary.json: ``bearing_factor`` Nc = F / (B Su) at the final depth and
+``peak_bearing_factor``.
+"""
+
+from gpfem_fenicsx.case import (
+    Case,
+    ContactSpec,
+    Dirichlet,
+    Loading,
+    MeshSpec,
+    OutputSpec,
+    Rectangle,
+    RigidBodySpec,
+    SolverSpec,
+)  # fmt: skip
+from gpfem_fenicsx.case.schema import Tresca
+
+B = 1.0
+EDGE = B / 64  # the footing's corner is kept off the soil node at x = B/2
+
+
+def case() -> Case:
+    top = 5.0 * B
+    footing = RigidBodySpec(
+        name="footing",
+        parts=((-0.5 * B, top, 0.5 * B + EDGE, top, 0.5 * B + EDGE, top + 2 * B,
+                -0.5 * B, top + 2 * B),),
+        displacement_y="-penetration * t",
+        friction="frictionless",
+        adhesion_factor=1.0,
+    )  # fmt: skip
+    return Case(
+        name="strip_footing",
+        description="rigid strip footing into Tresca clay (Ir = 33), contact, no remeshing",
+        geometry=Rectangle(width=5.0 * B, height=5.0 * B, footing_width=0.5 * B),
+        mesh=MeshSpec(generator="gmsh", size=0.5 * B, size_near=B / 16, near_radius=0.75 * B),
+        material=Tresca(E=100.0e3, nu=0.495, Su=1.0e3),
+        formulation="u-J",
+        loading=Loading(
+            steps=100,
+            dirichlet=(
+                Dirichlet("left", 0, "0"),
+                Dirichlet("right", 0, "0"),
+                Dirichlet("bottom", 0, "0"),
+                Dirichlet("bottom", 1, "0"),
+            ),
+        ),
+        contact=ContactSpec(bodies=(footing,), penalty=100.0),
+        solver=SolverSpec(max_iterations=15),
+        output=OutputSpec(
+            fields_every=10,
+            columns={"displacement": "penetration * time", "force": "-2 * reaction_footing_y"},
+            stop_min_angle=5.0,
+        ),
+        parameters={"penetration": 1.0 * B, "footing_width": B},
+    )
+
+
+def results(case: Case, history: list[dict]) -> dict:
+    """Nc = F / (B Su) at the final depth and the peak, and the depth reached (z/B)."""
+    scale = case.parameters["footing_width"] * case.material.Su
+    nc = [row["force"] / scale for row in history]
+    return {
+        "bearing_factor": nc[-1],
+        "peak_bearing_factor": max(nc),
+        "depth_over_B": history[-1]["displacement"] / case.parameters["footing_width"],
+        "min_angle": history[-1]["min_angle"],
+    }
