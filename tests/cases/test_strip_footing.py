@@ -1,0 +1,47 @@
+"""The strip footing case in a short CI mode: outputs, smooth/rough, Ir, distortion stop."""
+
+import pytest
+
+from tests.conftest import run_case
+
+SHORT = ["parameters.penetration=0.04", "loading.steps=8", "mesh.size_near=0.125",
+         "mesh.size=1.0", "output.fields_every=0"]  # fmt: skip
+
+
+@pytest.mark.parametrize("friction", ["frictionless", "adhesion"])
+def test_short_run_writes_the_engineering_outputs(friction, tmp_path):
+    result = run_case("strip_footing", tmp_path, [*SHORT, f"contact.bodies.0.friction={friction}"])
+    assert result.exit_code == 0
+    last = result.history[-1]
+    assert last["displacement"] == pytest.approx(0.04)
+    assert last["force"] == pytest.approx(-2 * last["reaction_footing_y"])
+    s = result.summary
+    assert s["bearing_factor"] == pytest.approx(last["force"] / 1.0e3)
+    assert 3.0 < s["bearing_factor"] <= s["peak_bearing_factor"] + 1e-12
+    for plot in ("load_displacement.png", "deformed_mesh.png"):
+        assert (tmp_path / "plots" / plot).stat().st_size > 5000
+
+
+def test_rough_footing_carries_more_than_smooth(tmp_path):
+    """Adhesion alpha = 1 at the base: the load is not below the smooth one."""
+    smooth = run_case("strip_footing", tmp_path / "s", SHORT).summary["bearing_factor"]
+    sets = [*SHORT, "contact.bodies.0.friction=adhesion"]
+    rough = run_case("strip_footing", tmp_path / "r", sets).summary["bearing_factor"]
+    assert rough >= smooth * (1 - 1e-6)
+
+
+def test_stiff_soil_fails_at_small_displacement(tmp_path):
+    """Ir = 500: at z/B = 0.04 the load is much closer to 2 + pi than with Ir = 33."""
+    soft = run_case("strip_footing", tmp_path / "a", SHORT).summary["bearing_factor"]
+    stiff = run_case("strip_footing", tmp_path / "b", [*SHORT, "material.E=1495e3"])
+    assert stiff.summary["bearing_factor"] > soft
+
+
+def test_distortion_stop_keeps_results(tmp_path):
+    """A strict angle limit (45 deg: the mesh starts below it) ends the run after the first
+    step with status 'distorted' and exit code 0."""
+    result = run_case("strip_footing", tmp_path, [*SHORT, "output.stop_min_angle=45"])
+    assert result.exit_code == 0
+    assert result.summary["status"] == "distorted"
+    assert result.summary["steps"] == 1
+    assert (tmp_path / "history.csv").exists()
