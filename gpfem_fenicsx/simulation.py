@@ -247,22 +247,24 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     write_case(out_dir / "case.toml", case, loaded.source, rank)
 
     scene, formulation, bridge = build_problem(case, comm)
-    w = scene.solution
     residual = fem.form(formulation.residual)
     jacobian = fem.form(formulation.jacobian)
     options = petsc_options(case.solver, atol=case.solver.atol * scene.force_scale)
-    solver = NonlinearSolver(
-        residual, jacobian, w, scene.bcs, bridge.update, options, scene.stiffness_scale
-    )
-    predictor = _Predictor(scene)
     contact = None
     if case.contact.bodies:  # no contact terms at all without a body
         from gpfem_fenicsx.contact.nodal import NodalContact
 
         contact = NodalContact(scene, case.contact, case.material.reference_modulus)
-        solver.contact = contact
-    recorder_contact = contact
-    recorder = _Recorder(scene, bridge, out_dir, formulation, recorder_contact)
+    solver = NonlinearSolver(residual, jacobian, scene.solution, scene.bcs, bridge.update,
+                             options, scene.stiffness_scale, contact)  # fmt: skip
+    bridge.update()  # stress of the initial state
+    if formulation.mean_stress_field is not None:  # start p at the initial mean stress
+        tau0 = bridge.kirchhoff_stress
+        mean0 = (tau0[:, 0] + tau0[:, 1] + tau0[:, 3]) / 3.0
+        p0 = comm.allreduce(float(mean0.sum()), op=MPI.SUM) / comm.allreduce(mean0.size)
+        scene.solution.x.array[scene.dof_maps[formulation.mean_stress_field]] = p0
+    predictor = _Predictor(scene)
+    recorder = _Recorder(scene, bridge, out_dir, formulation, contact)
     history = HistoryWriter(out_dir / "history.csv", rank)
     setup_time = time.perf_counter() - wall0
     log.info(
@@ -276,7 +278,6 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     columns = _DerivedColumns(case)
     stepping = StepController(case.loading.steps, case.loading.max_cuts, case.loading.growth)
     every = case.output.fields_every
-    bridge.update()  # stress of the initial state (zero) for the t = 0 fields
     recorder.write_fields(0.0, total)
     step, iterations, solve_time, status, exit_code = 0, 0, 0.0, "completed", EXIT_OK
     cuts_before = 0

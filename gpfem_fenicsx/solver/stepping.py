@@ -11,7 +11,9 @@ class StepController:
     """March the load factor t from 0 to 1.
 
     A failed step is halved and retried (the caller restores the converged state); after
-    ``max_cuts`` consecutive halvings :class:`GaveUp` is raised.  After two converged steps
+    ``max_cuts`` consecutive halvings, or once a step would fall below 2^-max_cuts of the
+    nominal one (a run crawling on with tiny steps that converge but fail again as soon as
+    they grow), :class:`GaveUp` is raised.  After two converged steps
     in a row a reduced step grows by ``growth`` again, never beyond the nominal 1/steps
     (halving forever doubles run times: dolfinx-0.11 notes).
     """
@@ -55,3 +57,6 @@ class StepController:
         if self.consecutive_cuts > self.max_cuts:
             raise GaveUp(f"step failed after {self.max_cuts} cut-backs at t = {self.t:.6g}")
         self.dt = 0.5 * self.next_increment()
+        if self.dt < self.nominal * 0.5**self.max_cuts:
+            raise GaveUp(f"the step fell below 2^-{self.max_cuts} of the nominal one at "
+                         f"t = {self.t:.6g}")  # fmt: skip

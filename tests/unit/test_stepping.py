@@ -29,3 +29,15 @@ def test_gives_up_after_max_cuts():
     assert s.next_increment() == pytest.approx(0.125)
     with pytest.raises(GaveUp):
         s.reject()
+
+
+def test_crawling_with_tiny_steps_gives_up():
+    """Cut, converge twice at the small size, grow, fail again: the step shrinks each cycle
+    until it drops below 2^-max_cuts of the nominal one, then GaveUp."""
+    c = StepController(steps=10, max_cuts=4, growth=2.0)
+    with pytest.raises(GaveUp):
+        for _ in range(100):
+            c.reject()
+            c.reject()
+            dt = c.next_increment()
+            c.accept(dt)
