@@ -72,6 +72,7 @@ class NodalContact:
         self._trial_slip = [np.zeros(self.nodes.size) for _ in self.bodies]
         self.begin_step(0.0)
         self.previous_offsets = [o.copy() for o in self.offsets]
+        self._freeze_faces()
 
     def _nodal(self, form) -> np.ndarray:
         vec = fem_petsc.assemble_vector(form)
@@ -89,6 +90,13 @@ class NodalContact:
         self.eps = self.penalty * self.modulus / np.maximum(self.length, 1e-300)
         self.offsets = [np.array([float(mx(t=t_new)), float(my(t=t_new))])
                         for mx, my in self._motion]  # fmt: skip
+        if hasattr(self, "previous_offsets"):
+            self._freeze_faces()
+
+    def _freeze_faces(self) -> None:
+        """Entry faces of the step: from the step-start positions and body offsets."""
+        self.faces = [body.entry_faces(self.positions, offset)
+                      for body, offset in zip(self.bodies, self.previous_offsets)]  # fmt: skip
 
     def commit(self) -> None:
         """Accept the last evaluation's tangential state and body positions (converged step)."""
@@ -105,7 +113,7 @@ class NodalContact:
         current = self.positions + du
         out = []
         for k, (body, offset) in enumerate(zip(self.bodies, self.offsets)):
-            depth, n = body.penetration(current, offset)
+            depth, n = body.penetration(current, offset, self.faces[k])
             area = np.maximum(-np.einsum("ni,ni->n", self.area_vector, n), 0.0)
             depth = np.where(area > 0.0, depth, 0.0)  # a node facing away cannot touch
             tau = np.stack([-n[:, 1], n[:, 0]], 1)

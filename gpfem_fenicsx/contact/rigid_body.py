@@ -6,6 +6,12 @@ convex parts; for a point inside a part the signed face distances s_i = (x - a_i
 its depth d = -s_max is the penetration and its normal the contact normal (the dolfinx-0.11
 notes, "Rigid contact").  The normal is piecewise constant, so the penalty Jacobian is exact.
 A point inside several parts takes the deepest penetration.
+
+Within a step the face of each point is frozen at its *entry face*: the face with the largest
+signed distance at the start of the step (for a point outside, the face it crosses; ties go
+to the first face).  The closest-face rule alone flips a node near a corner to the side face
+as soon as its depth exceeds its distance to the side, which made the active set chatter at
+the footing edge on fine meshes; with the entry face the normal is constant within a step.
 """
 
 from __future__ import annotations
@@ -39,15 +45,28 @@ class ConvexPart:
         n = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
         return n / np.linalg.norm(n, axis=1)[:, None]
 
-    def penetration(self, points: np.ndarray, offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Depth d (n,) (0 outside) and normal (n, 2) of points against the part moved by offset."""
+    def signed_distances(self, points: np.ndarray, offset) -> np.ndarray:
+        """S (n, faces): (x - a_i) . n_i for the part moved by offset; all < 0 inside."""
         normals = self.normals
-        origins = self.vertices + offset
-        s = np.einsum("pk,fk->pf", points, normals) - np.einsum("fk,fk->f", origins, normals)
-        face = np.argmax(s, axis=1)
-        s_max = s[np.arange(points.shape[0]), face]
-        depth = np.where(s_max < 0.0, -s_max, 0.0)
-        return depth, normals[face]
+        origins = self.vertices + np.asarray(offset, dtype=float)
+        return np.einsum("pk,fk->pf", points, normals) - np.einsum("fk,fk->f", origins, normals)
+
+    def entry_faces(self, points: np.ndarray, offset) -> np.ndarray:
+        """Face index (n,) of the largest signed distance (the face a point enters by)."""
+        return np.argmax(self.signed_distances(points, offset), axis=1)
+
+    def penetration(self, points: np.ndarray, offset, faces=None) -> tuple[np.ndarray, np.ndarray]:
+        """Depth d (n,) (0 outside) and normal (n, 2) against the part moved by offset.
+
+        With ``faces`` (entry faces) the depth is measured from those faces; otherwise from
+        the closest one.
+        """
+        s = self.signed_distances(points, offset)
+        inside = np.max(s, axis=1) < 0.0
+        face = np.argmax(s, axis=1) if faces is None else faces
+        s_face = s[np.arange(points.shape[0]), face]
+        depth = np.where(inside, -s_face, 0.0)
+        return depth, self.normals[face]
 
 
 @dataclass(frozen=True)
@@ -57,13 +76,17 @@ class RigidBody:
     name: str
     parts: tuple[ConvexPart, ...]
 
-    def penetration(self, points: np.ndarray, offset) -> tuple[np.ndarray, np.ndarray]:
+    def entry_faces(self, points: np.ndarray, offset) -> list[np.ndarray]:
+        """Entry face of every point for every part."""
+        return [part.entry_faces(points, offset) for part in self.parts]
+
+    def penetration(self, points: np.ndarray, offset, faces=None) -> tuple[np.ndarray, np.ndarray]:
         """Deepest penetration over the parts: depth (n,) and contact normal (n, 2)."""
         offset = np.asarray(offset, dtype=float)
         depth = np.zeros(points.shape[0])
         normal = np.zeros((points.shape[0], 2))
-        for part in self.parts:
-            d, n = part.penetration(points, offset)
+        for k, part in enumerate(self.parts):
+            d, n = part.penetration(points, offset, None if faces is None else faces[k])
             deeper = d > depth
             depth[deeper] = d[deeper]
             normal[deeper] = n[deeper]
