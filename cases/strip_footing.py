@@ -14,6 +14,8 @@ half model); summary.json: ``bearing_factor`` Nc = F / (B Su) at the final depth
 ``peak_bearing_factor``.
 """
 
+import math
+
 from gpfem_fenicsx.case import (
     Case,
     ContactSpec,
@@ -28,7 +30,7 @@ from gpfem_fenicsx.case import (
 from gpfem_fenicsx.case.schema import Tresca
 
 B = 1.0
-EDGE = B / 64  # the footing's corner is kept off the soil node at x = B/2
+EDGE = 0.003 * math.pi * B  # keeps the footing corner off every mesh node (it would never act)
 
 
 def case() -> Case:

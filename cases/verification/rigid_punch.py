@@ -3,16 +3,18 @@
 Objective: the nodal penalty contact reproduces the prescribed-displacement footing of the
 same mesh (``prandtl``), with a load error O(1 / contact.penalty).  Same soil, mesh and
 loading as ``prandtl``, but the footing nodes are free: a rigid frictionless rectangle
-(x from -0.1 B to B/2 + e, e = B/32 so that its corner is not on a node; y from the surface
+(x from -0.1 B to B/2 + e, e = 0.01 pi B so that its corner is on no mesh node; y from the surface
 to 0.5 B above it) moves down by w t.  Output: q/Su from the body's force on the soil.
 """
 
+import math
 from dataclasses import replace
 
 from gpfem_fenicsx.case import Case, ContactSpec, RigidBodySpec
 from gpfem_fenicsx.case.loader import load_case
 
 B = 1.0
+EDGE = 0.01 * math.pi * B  # off every node of the graded meshes (a corner on a node never acts)
 
 
 def case() -> Case:
@@ -20,7 +22,7 @@ def case() -> Case:
     top = base.geometry.y0 + base.geometry.height
     punch = RigidBodySpec(
         name="punch",
-        parts=((-0.1 * B, top, 0.5 * B + B / 32, top, 0.5 * B + B / 32, top + 0.5 * B,
+        parts=((-0.1 * B, top, 0.5 * B + EDGE, top, 0.5 * B + EDGE, top + 0.5 * B,
                 -0.1 * B, top + 0.5 * B),),
         displacement_y="-settlement * t",
     )  # fmt: skip
