@@ -131,3 +131,15 @@ def test_prandtl_two_ranks_match_serial(tmp_path):
     s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
     a, b = s1["reference"]["computed"], s2["reference"]["computed"]
     assert abs(a - b) <= 1e-6 * abs(a), (a, b)
+
+
+@pytest.mark.parametrize("form", MIXED)
+def test_every_material_with_every_form(form, tmp_path):
+    """Von Mises (axisymmetric block limit) and Cam clay (critical state) with each mixed form."""
+    vm = run_case("verification/plastic_block", tmp_path / "vm",
+                  [f"formulation={form}", "material.model=von_mises", "analysis=axisymmetric",
+                   "output.fields_every=0"])  # fmt: skip
+    assert vm.summary["reference"]["relative_error"] <= 1e-3
+    mcc = run_case("verification/cam_clay_block", tmp_path / "mcc",
+                   [f"formulation={form}", "output.fields_every=0"])  # fmt: skip
+    assert mcc.summary["reference"]["relative_error"] <= 1e-4
