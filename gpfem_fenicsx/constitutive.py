@@ -66,6 +66,10 @@ class ConstitutiveBridge:
             f, scene.material_history, self.parameters, self.kirchhoff_stress, self.tangent,
             self.history_trial,
         )  # fmt: skip
+        if self.failed_points:  # where (for the step-failure message)
+            bad = np.flatnonzero(np.isnan(self.kirchhoff_stress[:, 0]))
+            self.failed_at = (int(bad[0]) // self._f.shape[1], f[bad[0]].copy())
+
         inv_Jn = 1.0 / scene.history["volume_ratio"][:, 0]
         scene.quadrature["stress"].x.array[:] = (self.kirchhoff_stress * inv_Jn[:, None]).ravel()
         scene.quadrature["tangent"].x.array[:] = (self.tangent * inv_Jn[:, None, None]).ravel()

@@ -301,9 +301,16 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             solve_time += elapsed
             iterations += report.iterations
             if not report.converged:
+                why = ""
+                if bridge.failed_points:
+                    cell, f_bad = bridge.failed_at
+                    xc = scene.cell_centroid.x.array.reshape(-1, 2)[cell]
+                    det = (f_bad[0] * f_bad[3] - f_bad[1] * f_bad[2]) * f_bad[4]
+                    why = (f"; kernel failed at {bridge.failed_points} point(s), e.g. cell at "
+                           f"({xc[0]:.4g}, {xc[1]:.4g}), det f = {det:.3g}")  # fmt: skip
                 log.info(
                     f"  step {step + 1}: t = {t_new:.5g} not converged ({report.reason_name} after "
-                    f"{report.iterations} iterations); cutting the step to {dt / 2:.3g}"
+                    f"{report.iterations} iterations{why}); cutting the step to {dt / 2:.3g}"
                 )
                 cuts_before += 1
                 stepping.reject()

@@ -67,6 +67,9 @@ FD_STEP = 1.0e-9
 LTOL = 1.0e-6
 DRIFT_ITERATIONS = 10
 SUBSTEP_ROTATION = 0.5  # rad: largest turn of the flow direction per substep (cap)
+# the cap never asks for more than 1/MIN_CAPPED_FRACTION substeps: in Tresca's rounded corners
+# the curvature is huge but the normal turns by at most 60 deg across them
+MIN_CAPPED_FRACTION = 1.0 / 64
 
 # rows of the (N_ROWS, 3) vector workspace, one set per function so nested calls never alias
 (R_TAU, R_A, R_DEPS, R_EPS, R_D1, R_D2, R_E1, R_DSUB, R_TAUB,
@@ -277,7 +280,8 @@ def integrate_path(model, eps_start, eps_tr, internal, params, replay, plan_dt, 
     for i in range(3):
         inc2 += (D[i, 0] * deps[0] + D[i, 1] * deps[1] + D[i, 2] * deps[2]) ** 2
     curvature = _surface_curvature(model, eps, internal, params, W)
-    dT_max = min(1.0, SUBSTEP_ROTATION / max(curvature * math.sqrt(inc2), 1e-300))
+    dT_max = min(1.0, max(SUBSTEP_ROTATION / max(curvature * math.sqrt(inc2), 1e-300),
+                          MIN_CAPPED_FRACTION))  # fmt: skip
     T, dT = 0.0, dT_max
     nsub = 0
     failed_before = False
