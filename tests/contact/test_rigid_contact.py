@@ -135,3 +135,27 @@ def test_adhesion_needs_a_strength():
     with pytest.raises(CaseError) as err:
         load_case("verification/sliding_block", ["contact.bodies.0.friction=adhesion"])
     assert err.value.key == "contact.bodies.0.friction"
+
+
+def test_tool_shapes_are_valid_convex_bodies():
+    """Cone (60 deg, 10 cm2), tube with a 20 deg tapered round shoe, piston: penetration of
+    probe points matches the geometry."""
+    from gpfem_fenicsx.contact import shapes
+
+    R = 0.01784
+    cone = RigidBody("cone", tuple(ConvexPart(np.reshape(p, (-1, 2)))
+                                   for p in shapes.cone(R, 60.0, 0.2, tip_y=0.0)))  # fmt: skip
+    shoulder = R / math.tan(math.radians(30))
+    d, n = cone.penetration(np.array([[0.0, 0.001], [R - 1e-4, shoulder + 0.05], [2 * R, 0.1]]),
+                            (0, 0))  # fmt: skip
+    assert d[0] > 0 and d[2] == 0
+    assert d[1] == pytest.approx(1e-4) and np.allclose(n[1], [1, 0])
+    wall = shapes.tube(0.05, 0.005, 20.0, 0.001, 0.3, tip_y=0.0)
+    tube = RigidBody("tube", tuple(ConvexPart(np.reshape(p, (-1, 2))) for p in wall))
+    d, n = tube.penetration(np.array([[0.051, 0.0002], [0.0525, 0.2]]), (0, 0))
+    assert d[0] > 0 and np.allclose(n[0], [0, -1], atol=0.3)  # at the round tip: downwards
+    assert d[1] == pytest.approx(0.0025)  # mid-wall: half the thickness to either face
+    piston = shapes.piston(0.049, 0.1, 0.05)
+    assert len(piston) == 1 and len(piston[0]) == 8
+    with pytest.raises(ValueError):
+        shapes.tube(0.05, 0.005, 20.0, 0.01, 0.3, tip_y=0.0)  # tip radius > thickness

@@ -1,0 +1,72 @@
+"""Rigid tool shapes as convex parts (flat x1, y1, x2, y2, ... tuples for ``RigidBodySpec``).
+
+Coordinates: x the radius R in axisymmetry (the axis at x = 0), y the vertical; tools point
+down (their tip is their lowest point).  Axisymmetric tools that cross the axis are mirrored
+to x < 0 so that nodes on the axis are strictly inside when they touch.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .rigid_body import ConvexPart
+
+
+def _flat(points) -> tuple[float, ...]:
+    part = ConvexPart(np.asarray(points, dtype=float))  # checks convexity and orientation
+    return tuple(float(v) for v in part.vertices.ravel())
+
+
+def footing(width: float, height: float, x0: float, y0: float) -> tuple[tuple[float, ...], ...]:
+    """Rectangle [x0, x0 + width] x [y0, y0 + height] (a strip footing, or its half)."""
+    return (_flat([(x0, y0), (x0 + width, y0), (x0 + width, y0 + height), (x0, y0 + height)]),)
+
+
+def cone(radius: float, apex_angle: float, shaft_length: float, tip_y: float):
+    """Cone (apex angle in degrees, standard CPT 60) with its cylindrical shaft above the
+    shoulder, as one convex part mirrored about the axis.  The shoulder is at
+    tip_y + radius / tan(apex_angle / 2).
+    """
+    if not 0 < apex_angle < 180:
+        raise ValueError("apex_angle must be in (0, 180) degrees")
+    shoulder = tip_y + radius / math.tan(math.radians(apex_angle) / 2)
+    top = shoulder + shaft_length
+    return (_flat([(0.0, tip_y), (radius, shoulder), (radius, top), (-radius, top),
+                   (-radius, shoulder)]),)  # fmt: skip
+
+
+def tube(inner_radius: float, thickness: float, taper: float, tip_radius: float, length: float,
+         tip_y: float, arc_points: int = 8):  # fmt: skip
+    """Thin-walled tube wall with a cutting shoe: inner face vertical, outer face tapered at
+    ``taper`` degrees from the vertical down to a rounded tip of radius ``tip_radius`` on the
+    inner edge (the seed's sampler: 20 deg taper, round tip), wall ``thickness``.  One convex
+    part (the wall section), counter-clockwise.
+    """
+    if not 0 < taper < 90:
+        raise ValueError("taper must be in (0, 90) degrees")
+    if not 0 < tip_radius < thickness:
+        raise ValueError("tip_radius must be in (0, thickness)")
+    ri, ro, r = inner_radius, inner_radius + thickness, tip_radius
+    c = np.array([ri + r, tip_y + r])
+    alpha = math.radians(taper)
+    top = tip_y + length
+    pts = [(ri, top), (ri, tip_y + r)]
+    end = 2 * math.pi - alpha  # the arc ends where the taper face is tangent
+    for k in range(1, arc_points + 1):
+        phi = math.pi + (end - math.pi) * k / arc_points
+        pts.append(tuple(c + r * np.array([math.cos(phi), math.sin(phi)])))
+    px, py = pts[-1]
+    s = (ro - px) / math.sin(alpha)
+    shoe_top = py + s * math.cos(alpha)
+    if shoe_top >= top:
+        raise ValueError("the tube is shorter than its cutting shoe")
+    pts += [(ro, shoe_top), (ro, top)]
+    return (_flat(pts),)
+
+
+def piston(radius: float, bottom_y: float, height: float):
+    """Piston inside a tube: a rectangle across the axis, bottom at bottom_y."""
+    return (_flat([(-radius, bottom_y), (radius, bottom_y), (radius, bottom_y + height),
+                   (-radius, bottom_y + height)]),)  # fmt: skip
