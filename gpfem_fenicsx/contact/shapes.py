@@ -25,9 +25,9 @@ def footing(width: float, height: float, x0: float, y0: float) -> tuple[tuple[fl
 
 
 def cone(radius: float, apex_angle: float, shaft_length: float, tip_y: float):
-    """Cone (apex angle in degrees, standard CPT 60) with its cylindrical shaft above the
-    shoulder, as one convex part mirrored about the axis.  The shoulder is at
-    tip_y + radius / tan(apex_angle / 2).
+    """Cone (apex angle in degrees, CPT: 60) with its shaft, one convex part about the axis.
+
+    The shoulder is at tip_y + radius / tan(apex_angle / 2); the shaft rises shaft_length above.
     """
     if not 0 < apex_angle < 180:
         raise ValueError("apex_angle must be in (0, 180) degrees")
@@ -39,10 +39,11 @@ def cone(radius: float, apex_angle: float, shaft_length: float, tip_y: float):
 
 def tube(inner_radius: float, thickness: float, taper: float, tip_radius: float, length: float,
          tip_y: float, arc_points: int = 8):  # fmt: skip
-    """Thin-walled tube wall with a cutting shoe: inner face vertical, outer face tapered at
-    ``taper`` degrees from the vertical down to a rounded tip of radius ``tip_radius`` on the
-    inner edge (the seed's sampler: 20 deg taper, round tip), wall ``thickness``.  One convex
-    part (the wall section), counter-clockwise.
+    """Thin-walled tube wall with a cutting shoe, one convex part (the wall section).
+
+    Inner face vertical, outer face tapered at ``taper`` degrees from the vertical down to a
+    rounded tip of radius ``tip_radius`` on the inner edge (the seed's sampler: 20 deg taper,
+    round tip), wall ``thickness``, counter-clockwise vertices.
     """
     if not 0 < taper < 90:
         raise ValueError("taper must be in (0, 90) degrees")
