@@ -3,7 +3,7 @@
 Objective: the nodal penalty contact reproduces the prescribed-displacement footing of the
 same mesh (``prandtl``), with a load error O(1 / contact.penalty).  Same soil, mesh and
 loading as ``prandtl``, but the footing nodes are free: a rigid frictionless rectangle
-(x from -0.1 B to B/2 + e, e = 0.01 pi B so that its corner is on no mesh node; y from the surface
+(x from -0.1 B to B/2 + e, e = 0.003 pi B so that its corner is on no mesh node; y from the surface
 to 0.5 B above it) moves down by w t.  Output: q/Su from the body's force on the soil.
 """
 
@@ -14,7 +14,7 @@ from gpfem_fenicsx.case import Case, ContactSpec, RigidBodySpec
 from gpfem_fenicsx.case.loader import load_case
 
 B = 1.0
-EDGE = 0.01 * math.pi * B  # off every node of the graded meshes (a corner on a node never acts)
+EDGE = 0.003 * math.pi * B  # off the nodes of the graded meshes (a corner on a node never acts)
 
 
 def case() -> Case:

@@ -159,3 +159,16 @@ def test_tool_shapes_are_valid_convex_bodies():
     assert len(piston) == 1 and len(piston[0]) == 8
     with pytest.raises(ValueError):
         shapes.tube(0.05, 0.005, 20.0, 0.01, 0.3, tip_y=0.0)  # tip radius > thickness
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("friction", ["frictionless", "adhesion"])
+def test_stiff_soil_footing_reaches_prandtl_with_contact(friction, tmp_path):
+    """E/Su = 1e4, h = B/64 near the edge, u-J-p: smooth and rough (adhesion, alpha = 1)
+    contact footings within 3 % of 2 + pi (u-J: 2.97 % smooth, 3.02 % rough; the smooth one
+    equals the prescribed-displacement footing of the same mesh, 5.2941)."""
+    sets = ["formulation=u-J-p", "mesh.size_near=0.015625", "mesh.size=0.125",
+            f"contact.bodies.0.friction={friction}", "contact.bodies.0.adhesion_factor=1.0"]  # fmt: skip
+    result = run_case("verification/rigid_punch", tmp_path, sets)
+    assert result.exit_code == 0
+    assert result.summary["reference"]["relative_error"] < 0.03
