@@ -168,7 +168,8 @@ def test_stiff_soil_footing_reaches_prandtl_with_contact(friction, tmp_path):
     contact footings within 3 % of 2 + pi (u-J: 2.97 % smooth, 3.02 % rough; the smooth one
     equals the prescribed-displacement footing of the same mesh, 5.2941)."""
     sets = ["formulation=u-J-p", "mesh.size_near=0.015625", "mesh.size=0.125",
-            f"contact.bodies.0.friction={friction}", "contact.bodies.0.adhesion_factor=1.0"]  # fmt: skip
+            f"contact.bodies.0.friction={friction}",
+            "contact.bodies.0.adhesion_factor=1.0"]  # fmt: skip
     result = run_case("verification/rigid_punch", tmp_path, sets)
     assert result.exit_code == 0
     assert result.summary["reference"]["relative_error"] < 0.03
