@@ -69,6 +69,24 @@ def pressure_projection(p, q, coefficient, scene):
     return coefficient * weight * fluctuation_p * fluctuation_q * scene.dx_exact
 
 
+def volume_equation(scene, e, q, volume_ratio):
+    """The u-J constraint int q (theta - J) R^a dV + (alpha_s K / G) PPP(e, q), theta = 1 + e.
+
+    Sign and coefficient make it the u-p pressure equation in the small-strain elastic limit.
+    """
+    K, G = scene.reference_moduli
+    theta = 1.0 + e
+    return (q * (theta - volume_ratio) * scene.volume_weight * scene.dx
+            + pressure_projection(e, q, scene.case.stabilization * K / G, scene))  # fmt: skip
+
+
+def pressure_equation(scene, p, q):
+    """The p-dependent part of the u-p pressure row: int q p / K R^a dV + (alpha_s / G) PPP."""
+    K, G = scene.reference_moduli
+    return (q * p / K * scene.volume_weight * scene.dx
+            + pressure_projection(p, q, scene.case.stabilization / G, scene))  # fmt: skip
+
+
 def mixed_forms(scene, stress_part: Callable, rest, kinematics):
     """Return (residual, jacobian) of R = stress_part(S) + rest, S the kernel stress.
 

@@ -25,7 +25,7 @@ import ufl
 
 from .base import FieldSpec, KinematicHistory, Requirements
 from .kinematics import deformation_gradient, grad_components
-from .terms import follower_pressure, internal_work, mixed_forms, pressure_projection
+from .terms import follower_pressure, internal_work, mixed_forms, volume_equation
 from .u import DISPLACEMENT, VOLUME_RATIO
 
 DILATATION = FieldSpec("dilatation", (), 1)
@@ -35,6 +35,14 @@ MIXED_VOLUME_RATIO = KinematicHistory("mixed_volume_ratio", 1, (1.0,))
 def modified_increment(f, theta, theta_n):
     """f_check = (theta / (theta_n det f))^(1/3) f."""
     return (theta / (theta_n * ufl.det(f))) ** (1.0 / 3.0) * f
+
+
+def volumetric_kinematics(scene, f):
+    """(theta, J_n, theta_n, f_check) of the u-J forms for the increment f."""
+    theta = 1.0 + scene.parts["dilatation"]
+    J_n = scene.history_functions["volume_ratio"][0]
+    theta_n = scene.history_functions["mixed_volume_ratio"][0]
+    return theta, J_n, theta_n, modified_increment(f, theta, theta_n)
 
 
 class DisplacementVolumeFormulation:
@@ -50,25 +58,15 @@ class DisplacementVolumeFormulation:
         self.scene = scene
         du, v = scene.parts["displacement"], scene.tests["displacement"]
         e, q = scene.parts["dilatation"], scene.tests["dilatation"]
-        K, G = scene.reference_moduli
-        alpha = scene.case.stabilization
         f = deformation_gradient(du, scene.radius)
         f_invT = ufl.inv(f).T
         j = ufl.det(f)
-        theta = 1.0 + e
-        J_n = scene.history_functions["volume_ratio"][0]
-        theta_n = scene.history_functions["mixed_volume_ratio"][0]
-        f_check = modified_increment(f, theta, theta_n)
-        w = scene.volume_weight
+        theta, J_n, _, f_check = volumetric_kinematics(scene, f)
 
         def stress_part(S):
             return internal_work(j * J_n / theta * S * f_invT, v, scene)
 
-        rest = (
-            follower_pressure(scene, f, v)
-            + q * (theta - J_n * j) * w * scene.dx
-            + pressure_projection(e, q, alpha * K / G, scene)
-        )
+        rest = follower_pressure(scene, f, v) + volume_equation(scene, e, q, J_n * j)
         self.residual, self.jacobian = mixed_forms(scene, stress_part, rest, f_check)
         self.kinematic_input = grad_components(f_check)
         self.history_update = {"volume_ratio": J_n * j, "mixed_volume_ratio": theta}

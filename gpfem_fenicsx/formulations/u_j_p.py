@@ -18,9 +18,16 @@ import ufl
 
 from .base import Requirements
 from .kinematics import deformation_gradient, grad_components
-from .terms import deviator, follower_pressure, internal_work, mixed_forms, pressure_projection
+from .terms import (
+    deviator,
+    follower_pressure,
+    internal_work,
+    mixed_forms,
+    pressure_equation,
+    volume_equation,
+)  # fmt: skip
 from .u import DISPLACEMENT, VOLUME_RATIO
-from .u_j import DILATATION, MIXED_VOLUME_RATIO, modified_increment
+from .u_j import DILATATION, MIXED_VOLUME_RATIO, volumetric_kinematics
 from .u_p import MEAN_STRESS
 
 
@@ -39,15 +46,11 @@ class DisplacementVolumePressureFormulation:
         du, v = scene.parts["displacement"], scene.tests["displacement"]
         e, qj = scene.parts["dilatation"], scene.tests["dilatation"]
         p, qp = scene.parts["mean_stress"], scene.tests["mean_stress"]
-        K, G = scene.reference_moduli
-        alpha = scene.case.stabilization
+        K, _ = scene.reference_moduli
         f = deformation_gradient(du, scene.radius)
         f_invT = ufl.inv(f).T
         j = ufl.det(f)
-        theta = 1.0 + e
-        J_n = scene.history_functions["volume_ratio"][0]
-        theta_n = scene.history_functions["mixed_volume_ratio"][0]
-        f_check = modified_increment(f, theta, theta_n)
+        theta, J_n, _, f_check = volumetric_kinematics(scene, f)
         w = scene.volume_weight
 
         def stress_part(S):
@@ -58,10 +61,8 @@ class DisplacementVolumePressureFormulation:
         rest = (
             internal_work(j * p * f_invT, v, scene)
             + follower_pressure(scene, f, v)
-            + qj * (theta - J_n * j) * w * scene.dx
-            + pressure_projection(e, qj, alpha * K / G, scene)
-            + qp * p / K * w * scene.dx
-            + pressure_projection(p, qp, alpha / G, scene)
+            + volume_equation(scene, e, qj, J_n * j)
+            + pressure_equation(scene, p, qp)
         )
         self.residual, self.jacobian = mixed_forms(scene, stress_part, rest, f_check)
         self.kinematic_input = grad_components(f_check)

@@ -19,7 +19,7 @@ import ufl
 
 from .base import FieldSpec, Requirements
 from .kinematics import deformation_gradient, grad_components
-from .terms import deviator, follower_pressure, internal_work, mixed_forms, pressure_projection
+from .terms import deviator, follower_pressure, internal_work, mixed_forms, pressure_equation
 from .u import DISPLACEMENT, VOLUME_RATIO
 
 MEAN_STRESS = FieldSpec("mean_stress", (), 1)
@@ -38,8 +38,7 @@ class DisplacementPressureFormulation:
         self.scene = scene
         du, v = scene.parts["displacement"], scene.tests["displacement"]
         p, q = scene.parts["mean_stress"], scene.tests["mean_stress"]
-        K, G = scene.reference_moduli
-        alpha = scene.case.stabilization
+        K, _ = scene.reference_moduli
         f = deformation_gradient(du, scene.radius)
         f_invT = ufl.inv(f).T
         j = ufl.det(f)
@@ -53,8 +52,7 @@ class DisplacementPressureFormulation:
         rest = (
             internal_work(j * p * f_invT, v, scene)
             + follower_pressure(scene, f, v)
-            + q * p / K * w * scene.dx
-            + pressure_projection(p, q, alpha / G, scene)
+            + pressure_equation(scene, p, q)
         )
         self.residual, self.jacobian = mixed_forms(scene, stress_part, rest, f)
         self.kinematic_input = grad_components(f)
