@@ -14,8 +14,6 @@ half model); summary.json: ``bearing_factor`` Nc = F / (B Su) at the final depth
 ``peak_bearing_factor``.
 """
 
-import math
-
 from gpfem_fenicsx.case import (
     Case,
     ContactSpec,
@@ -30,7 +28,7 @@ from gpfem_fenicsx.case import (
 from gpfem_fenicsx.case.schema import Tresca
 
 B = 1.0
-EDGE = 0.003 * math.pi * B  # keeps the footing corner off every mesh node (it would never act)
+EDGE = B / 64  # the corner a quarter cell beyond the edge node of the default mesh (B/16)
 
 
 def case() -> Case:
@@ -60,7 +58,9 @@ def case() -> Case:
             ),
         ),
         contact=ContactSpec(bodies=(footing,), penalty=100.0),
-        solver=SolverSpec(max_iterations=15),
+        # the l2 line search keeps Newton off inverted iterates beside the footing: with the
+        # full step, locked P1 `u` gave up at z/B = 0.135 and u-p took 3x longer
+        solver=SolverSpec(max_iterations=15, line_search="l2"),
         output=OutputSpec(
             fields_every=10,
             columns={"displacement": "penetration * time", "force": "-2 * reaction_footing_y"},

@@ -34,6 +34,7 @@ def test_stiff_soil_fails_at_small_displacement(tmp_path):
     """Ir = 500: at z/B = 0.04 the load is much closer to 2 + pi than with Ir = 33."""
     soft = run_case("strip_footing", tmp_path / "a", SHORT).summary["bearing_factor"]
     stiff = run_case("strip_footing", tmp_path / "b", [*SHORT, "material.E=1495e3"])
+    assert stiff.exit_code == 0
     assert stiff.summary["bearing_factor"] > soft
 
 
@@ -45,3 +46,38 @@ def test_distortion_stop_keeps_results(tmp_path):
     assert result.summary["status"] == "distorted"
     assert result.summary["steps"] == 1
     assert (tmp_path / "history.csv").exists()
+
+
+@pytest.mark.mpi
+def test_short_run_two_ranks_match_serial(tmp_path):
+    """u (the hardest form here) in short mode: same Nc on 1 and 2 ranks."""
+    import json
+
+    from tests.conftest import gpfem
+
+    sets = [a for s in [*SHORT, "formulation=u"] for a in ("--set", s)]
+    for np_ in (1, 2):
+        res = gpfem("run", "strip_footing", "--out", str(tmp_path / str(np_)), *sets, np=np_)
+        assert res.returncode == 0, res.stderr
+    s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
+    assert s1["bearing_factor"] == pytest.approx(s2["bearing_factor"], rel=1e-8)
+
+
+@pytest.mark.slow
+@pytest.mark.mpi
+@pytest.mark.parametrize("form", ["u", "u-p", "u-J", "u-J-p"])
+def test_every_form_reaches_the_distortion_limit_on_two_ranks(form, tmp_path):
+    """Default mesh, to z/B = 1: status 'distorted' serially and on 2 ranks, same depth and
+    Nc (measured z/B = 0.46 / 0.21 / 0.17 / 0.205 for u / u-p / u-J / u-J-p)."""
+    import json
+
+    from tests.conftest import gpfem
+
+    for np_ in (1, 2):
+        res = gpfem("run", "strip_footing", "--out", str(tmp_path / str(np_)),
+                    "--set", f"formulation={form}", np=np_)  # fmt: skip
+        assert res.returncode == 0, res.stderr
+    s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
+    assert s1["status"] == s2["status"] == "distorted"
+    assert s1["depth_over_B"] == pytest.approx(s2["depth_over_B"])
+    assert s1["bearing_factor"] == pytest.approx(s2["bearing_factor"], rel=1e-8)
