@@ -22,7 +22,14 @@ from dolfinx import fem
 
 from gpfem_fenicsx.case.expressions import CompiledExpression, namespace
 
-from .penalty import ADHESION, COULOMB, FRICTIONLESS, contact_forces, tangential_update
+from .penalty import (
+    ADHESION,
+    COULOMB,
+    FRICTIONLESS,
+    contact_forces,
+    contact_stiffness,
+    tangential_update,
+)  # fmt: skip
 from .rigid_body import ConvexPart, RigidBody
 
 _LAWS = {"frictionless": FRICTIONLESS, "coulomb": COULOMB, "adhesion": ADHESION}
@@ -124,13 +131,12 @@ class NodalContact:
             )
             self._trial_slip[k] = g_e
             force = contact_forces(depth, n, area, self.eps) + (area * t)[:, None] * tau
-            active = (depth > 0.0).astype(float)
-            nn = np.einsum("ni,nj->nij", n, n)
-            # dF/du = A [eps_N n (x) dd/du + tau (x) (dt/ds tau + dt/dd dd/du)], dd/du = -n
-            dF = -(area * self.eps * active)[:, None, None] * nn
-            dF += (area * dt_ds)[:, None, None] * np.einsum("ni,nj->nij", tau, tau)
-            dF -= (area * dt_dd)[:, None, None] * np.einsum("ni,nj->nij", tau, n)
-            out.append((depth, force, -dF))
+            # dR/du = -dF/du, F = A (eps_N d n + t tau), dd/du = -n, ds/du = tau:
+            # normal block eps_N A n n, tangential -A dt/ds tau tau + A dt/dd tau n
+            K = contact_stiffness(depth, n, area, self.eps)
+            K -= (area * dt_ds)[:, None, None] * np.einsum("ni,nj->nij", tau, tau)
+            K += (area * dt_dd)[:, None, None] * np.einsum("ni,nj->nij", tau, n)
+            out.append((depth, force, K))
         return out
 
     def add_residual(self, x_local: np.ndarray, b_local: np.ndarray) -> None:
