@@ -40,19 +40,23 @@ def _run(case: str, sets: list[str]) -> dict:
         return summary
 
 
+def _row(problem: str, form: str, mesh: str, s: dict, scale: float = 1.0) -> dict:
+    """One table row from a run's summary (value scaled, e.g. m -> mm)."""
+    ref = s.get("reference", {})
+    return {"problem": problem, "formulation": form, "mesh": mesh, "dofs": s["dofs"],
+            "value": ref.get("computed", float("nan")) * scale,
+            "error": ref.get("relative_error", float("nan")), "wall_time_s": s["wall_time"],
+            "newton": s["newton_iterations"], "cutbacks": s["cutbacks"],
+            "oscillation": s.get("pressure_oscillation")}  # fmt: skip
+
+
 def cook(divisions) -> list[dict]:
     rows = []
     for form in FORMS:
         _run("verification/cook", [f"formulation={form}", "mesh.divisions=4"])  # warm the caches
         for n in divisions:
             s = _run("verification/cook", [f"formulation={form}", f"mesh.divisions={n}"])
-            ref = s.get("reference", {})
-            rows.append({"problem": "cook", "formulation": form, "mesh": f"{n} per side",
-                         "dofs": s["dofs"], "value": ref.get("computed", float("nan")) * 1e3,
-                         "error": ref.get("relative_error", float("nan")),
-                         "wall_time_s": s["wall_time"], "newton": s["newton_iterations"],
-                         "cutbacks": s["cutbacks"],
-                         "oscillation": s.get("pressure_oscillation")})  # fmt: skip
+            rows.append(_row("cook", form, f"{n} per side", s, scale=1e3))
             print(
                 f"  cook {form:6s} {n:3d}: {rows[-1]['value']:.4f} mm  err {rows[-1]['error']:.3e}"
                 f"  {s['wall_time']:.2f} s"
@@ -67,14 +71,7 @@ def prandtl(sizes) -> list[dict]:
         for h in sizes:
             sets = [f"formulation={form}", f"mesh.size_near={h}", f"mesh.size={8 * h}"]
             s = _run("verification/prandtl", sets)
-            ref = s.get("reference", {})
-            mesh = f"h = B/{round(1 / h)}"
-            rows.append({"problem": "prandtl", "formulation": form, "mesh": mesh,
-                         "dofs": s["dofs"], "value": ref.get("computed", float("nan")),
-                         "error": ref.get("relative_error", float("nan")),
-                         "wall_time_s": s["wall_time"], "newton": s["newton_iterations"],
-                         "cutbacks": s["cutbacks"],
-                         "oscillation": s.get("pressure_oscillation")})  # fmt: skip
+            rows.append(_row("prandtl", form, f"h = B/{round(1 / h)}", s))
             print(
                 f"  prandtl {form:6s} B/{round(1 / h):3d}: q/Su {rows[-1]['value']:.4f}"
                 f"  err {rows[-1]['error']:.3e}  {s['wall_time']:.2f} s"

@@ -10,6 +10,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 
+def _save(fig, path: Path, dpi: int = 120) -> Path:
+    """Lay out, write and close a figure."""
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
 def plot_history(
     rows: list[dict], x: str, ys: list[str], path: Path, title: str = ""
 ) -> Path | None:
@@ -26,11 +35,7 @@ def plot_history(
     ax.legend()
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_material_test(columns: dict, control: str, path: Path, title: str = "",
@@ -74,11 +79,7 @@ def plot_material_test(columns: dict, control: str, path: Path, title: str = "",
         a.grid(True, alpha=0.3)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_mesh_field(pieces, label: str, path: Path, title: str = "") -> Path:
@@ -99,8 +100,4 @@ def plot_mesh_field(pieces, label: str, path: Path, title: str = "") -> Path:
     fig.colorbar(coll, ax=ax, label=label)
     if title:
         ax.set_title(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=130)

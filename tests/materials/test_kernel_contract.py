@@ -12,30 +12,12 @@ import pytest
 from gpfem_fenicsx.case.schema import CamClay, Tresca, VonMises
 from gpfem_fenicsx.materials import bind
 
+CLAY = dict(kappa_star=0.016, lambda_star=0.1, alpha=23.5, G0=4e5, p0=1e4, sigma_v0=5e4, pc0=6e4)
 SPECS = {
     "von_mises": VonMises(E=1.0e4, nu=0.3, Su=10.0),
     "tresca": Tresca(E=1.0e4, nu=0.3, Su=10.0),
-    "cam_clay": CamClay(
-        kappa_star=0.016,
-        lambda_star=0.1,
-        alpha=23.5,
-        G0=4e5,
-        p0=1e4,
-        sigma_v0=5e4,
-        sigma_h0=5e4,
-        pc0=6e4,
-    ),
-    "cam_clay_sheng": CamClay(
-        kappa_star=0.016,
-        lambda_star=0.1,
-        alpha=23.5,
-        G0=4e5,
-        p0=1e4,
-        sigma_v0=5e4,
-        sigma_h0=4e4,
-        pc0=6e4,
-        lode="sheng",
-    ),
+    "cam_clay": CamClay(**CLAY, sigma_h0=5e4),
+    "cam_clay_sheng": CamClay(**CLAY, sigma_h0=4e4, lode="sheng"),
 }
 CASES = [(name, "explicit") for name in SPECS] + [("tresca", "implex"), ("cam_clay", "implex")]
 
