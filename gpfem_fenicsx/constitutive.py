@@ -76,14 +76,26 @@ class ConstitutiveBridge:
         self.evaluations += 1
         return self.failed_points == 0
 
-    def commit(self) -> None:
-        """Accept the trial state of the last evaluation as converged."""
+    def _evaluate_kinematic_history(self) -> None:
         scene = self.scene
         for expression, buffer in self._updates.values():  # all from the old values first
             expression.eval(scene.mesh, self._cells, buffer)
         for name, (_, buffer) in self._updates.items():
             scene.history[name][:, 0] = buffer.ravel()
-        scene.material_history[:] = self.history_trial
+
+    def commit(self) -> None:
+        """Accept the trial state of the last evaluation as converged."""
+        self._evaluate_kinematic_history()
+        self.scene.material_history[:] = self.history_trial
+
+    def sync_kinematic_history(self) -> None:
+        """Kinematic history consistent with the nodal fields at zero increment.
+
+        After a remesh the mixed volume ratio theta_n at the Gauss points must equal the
+        interpolated nodal theta (else the first step sees a spurious volume change
+        (theta / theta_n)^(1/3)); J_n and the material history stay as transferred.
+        """
+        self._evaluate_kinematic_history()
 
     def cauchy_stress(self) -> np.ndarray:
         """(n, 4) Cauchy stress of the kernel, tau / J (tau / theta in u-J), after commit."""

@@ -39,9 +39,20 @@ class DirichletData:
 class Scene:
     """Spaces, fields, measures, history and BCs of one mesh epoch."""
 
-    def __init__(self, tagged_mesh, case: Case, requirements: Requirements, material: Material):
+    def __init__(self, tagged_mesh, case: Case, requirements: Requirements, material: Material,
+                 reference_nodes: np.ndarray | None = None):  # fmt: skip
+        """Allocate the epoch's spaces, fields and history.
+
+        ``reference_nodes`` (local geometry nodes, 2) are the particles' original positions X:
+        the loading expressions are evaluated there.  Default: the mesh's own coordinates
+        (the first epoch); a remeshed epoch passes the transferred positions.
+        """
         self.case = case
         self.mesh = tagged_mesh.mesh
+        if reference_nodes is None:
+            reference_nodes = self.mesh.geometry.x[:, :2].copy()
+        self.reference_nodes = np.asarray(reference_nodes, dtype=np.float64)
+        self._node_blocks: dict[str, np.ndarray] = {}
         self.facet_tags = tagged_mesh.facet_tags
         self.boundary_ids = tagged_mesh.boundary_ids
         self.comm = self.mesh.comm
@@ -183,7 +194,7 @@ class Scene:
             expr = CompiledExpression(
                 f"loading.dirichlet.{i}.value", bc.value, names, ("x", "y", "t")
             )
-            coords = Vc.tabulate_dof_coordinates()[np.asarray(collapsed), :2].copy()
+            coords = self.reference_nodes[self._nodes_of_dofs(Vc)][np.asarray(collapsed)]
             self.dirichlet.append(DirichletData(bc.component, np.asarray(collapsed), coords, expr))
             per_component[bc.component].append((np.asarray(parent), np.asarray(collapsed)))
         self._loaded_condition = None
@@ -254,6 +265,21 @@ class Scene:
         return self._owned_mean(d, self.prescribed_displacement(t)[self._loaded_condition])
 
     # ------------------------------------------------------------------ helpers
+    def _nodes_of_dofs(self, V) -> np.ndarray:
+        """Geometry node of each dof block of a P1 space V."""
+        out = np.empty(V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts, np.int64)
+        out[V.dofmap.list.ravel()] = self.mesh.geometry.dofmaps[0].ravel()
+        return out
+
+    def node_blocks(self, name: str = "displacement") -> np.ndarray:
+        """Dof block of field ``name`` (its plain P1 space) at each local geometry node."""
+        if name not in self._node_blocks:
+            V = self.spaces[name]
+            blocks = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)
+            blocks[self.mesh.geometry.dofmaps[0].ravel()] = V.dofmap.list.ravel()
+            self._node_blocks[name] = blocks
+        return self._node_blocks[name]
+
     def boundary_dofs(self, boundary: str, component: int) -> np.ndarray:
         """Owned dofs of ``component`` on a named boundary, in the plain displacement space.
 
@@ -268,14 +294,15 @@ class Scene:
         return dofs[dofs < V.dofmap.index_map.size_local * 2]
 
     def nearest_node_dofs(self, x: float, y: float) -> tuple[int, int] | None:
-        """Displacement dofs (x, y) of the node nearest to (x, y) if this rank owns it.
+        """Displacement dofs (x, y) of the particle whose original position is nearest (x, y).
 
+        Returned on the rank that owns it, None elsewhere.
         The nearest owned node is found on every rank and the global minimum distance wins
         (ties to the lowest rank), so exactly one rank returns the dofs.
         """
         V = self.spaces["displacement"]
         owned = V.dofmap.index_map.size_local
-        coords = V.tabulate_dof_coordinates()[:owned, :2]
+        coords = self.reference_nodes[self._nodes_of_dofs(V)][:owned]
         dist = np.hypot(coords[:, 0] - x, coords[:, 1] - y) if owned else np.array([np.inf])
         k = int(np.argmin(dist))
         best = (float(dist[k]), self.comm.rank)
@@ -331,9 +358,6 @@ class Scene:
 
         ``increment`` is in the plain displacement space's layout (local + ghost dofs).
         """
-        V = self.spaces["displacement"]
-        geo_dofs = self.mesh.geometry.dofmaps[0].ravel()
-        node_to_block = np.empty(self.mesh.geometry.x.shape[0], dtype=np.int64)
-        node_to_block[geo_dofs] = V.dofmap.list.ravel()
-        self.mesh.geometry.x[:, :2] += increment.reshape(-1, 2)[node_to_block]
+        blocks = self.node_blocks("displacement")
+        self.mesh.geometry.x[:, :2] += increment.reshape(-1, 2)[blocks]
         self._update_centroids()

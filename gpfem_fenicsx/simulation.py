@@ -16,20 +16,19 @@ from pathlib import Path
 from gpfem_fenicsx.compat import MPI, dolfinx
 
 import numpy as np
-from dolfinx import fem
 
 from gpfem_fenicsx.case.loader import LoadedCase
 from gpfem_fenicsx.constitutive import ConstitutiveBridge
-from gpfem_fenicsx.diagnostics import cell_jump_indicator, minimum_angle
+from gpfem_fenicsx.diagnostics import minimum_angle
 from gpfem_fenicsx.formulations import get_formulation
 from gpfem_fenicsx.geometry import build_mesh
 from gpfem_fenicsx.materials import bind
 from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.log import get_logger
-from gpfem_fenicsx.output.plots import plot_history, plot_mesh_field
+from gpfem_fenicsx.output.plots import plot_history
 from gpfem_fenicsx.output.writers import HistoryWriter, write_case, write_summary
 from gpfem_fenicsx.scene import Scene
-from gpfem_fenicsx.solver import GaveUp, NonlinearSolver, StepController, petsc_options
+from gpfem_fenicsx.solver import GaveUp, StepController
 
 EXIT_OK, EXIT_INVALID, EXIT_GAVE_UP = 0, 2, 3
 
@@ -79,162 +78,42 @@ class _DerivedColumns:
         return {name: float(expr(**row)) for name, expr in self._compiled.items()}
 
 
-class _Predictor:
-    """Initial guess of a step: the last step's increment, scaled to the new step size.
+def _remesh_settings(case, initial_nodes: int):
+    """The particle manager's settings; ``max_nodes`` 0 means 4x the initial particles."""
+    from gpfem_fenicsx.particles import AdaptSettings, RemeshSettings
 
-    Incremental fields (displacement) start from r du_n, total fields (pressure, dilatation)
-    from w_n + r (w_n - w_{n-1}), r = dt / dt_n; the first step starts from zero increments.
-    """
-
-    def __init__(self, scene: Scene):
-        self.scene = scene
-        self.converged = scene.solution.x.array.copy()  # total fields at the last converged step
-        self.step = None  # last converged change of every entry
-        self.dt = None
-        self.extrapolated = False
-        self._incremental = np.zeros(self.converged.size, dtype=bool)
-        for name, inc in scene.incremental.items():
-            if inc:
-                self._incremental[scene.dof_maps[name]] = True
-
-    def guess(self, dt: float, extrapolate: bool = True) -> None:
-        x = self.scene.solution.x.array
-        base = np.where(self._incremental, 0.0, self.converged)
-        self.extrapolated = extrapolate and self.step is not None
-        x[:] = base + self.step * (dt / self.dt) if self.extrapolated else base
-
-    def accept(self, dt: float) -> None:
-        x = self.scene.solution.x.array
-        self.step = np.where(self._incremental, x, x - self.converged)
-        self.converged = np.where(self._incremental, 0.0, x)
-        self.dt = dt
+    r = case.remeshing
+    return RemeshSettings(
+        every=r.every,
+        min_angle=r.min_angle,
+        mapping=r.mapping,
+        adapt=AdaptSettings(
+            min_size=r.min_size,
+            refine_threshold=r.refine_threshold,
+            remove_fraction=r.remove_fraction,
+            boundary_clearance=r.boundary_clearance,
+            boundary_angle=r.boundary_angle,
+            max_nodes=r.max_nodes or 4 * initial_nodes,
+            refine_contact=r.refine_contact,
+        ),
+    )
 
 
-class _Recorder:
-    """Reactions, probes and field output for the current scene."""
-
-    def __init__(self, scene: Scene, bridge: ConstitutiveBridge, out_dir: Path, formulation,
-                 contact=None):  # fmt: skip
-        case = scene.case
-        self.scene = scene
-        self.bridge = bridge
-        self.contact = contact
-        # the formulation's mean-stress field replaces the kernel's mean in the output stress
-        self._mean_field = None
-        if formulation.mean_stress_field is not None:
-            self._mean_field = fem.Expression(
-                scene.parts[formulation.mean_stress_field], scene.quadrature_points
-            )
-        self.labels = ("r", "z") if scene.axisymmetric else ("x", "y")
-        to_solution = scene.dof_maps["displacement"]
-        self.reaction_dofs = {
-            b: [to_solution[scene.boundary_dofs(b, c)] for c in (0, 1)]
-            for b in case.output.reactions
-        }
-        self.probe_dofs = {
-            b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.probes
-        }
-        self.point_dofs = {
-            p.name: scene.nearest_node_dofs(p.x, p.y) for p in case.output.point_probes
-        }
-        self.fields = FieldWriter(out_dir / "fields", scene.comm)
-
-    def reactions(self, solver: NonlinearSolver) -> dict[str, float]:
-        """Reaction force on each listed boundary and each rigid body (N/m or N/rad)."""
-        out = {}
-        if self.contact is not None:  # force of each rigid body on the soil
-            x = self.scene.solution.x.array
-            for name, force in self.contact.body_forces(x).items():
-                for label, value in zip(self.labels, force):
-                    out[f"reaction_{name}_{label}"] = self.scene.comm.allreduce(float(value))
-        if not self.reaction_dofs:
-            return out
-        vec = solver.internal_force()
-        local = vec.array_r
-        for b, per_comp in self.reaction_dofs.items():
-            for label, dofs in zip(self.labels, per_comp):
-                out[f"reaction_{b}_{label}"] = self.scene.comm.allreduce(float(local[dofs].sum()))
-        vec.destroy()
-        return out
-
-    def probes(self, total: np.ndarray) -> dict[str, float]:
-        """Mean total displacement of each listed boundary (m)."""
-        comm, out = self.scene.comm, {}
-        for b, per_comp in self.probe_dofs.items():
-            for label, dofs in zip(self.labels, per_comp):
-                s = comm.allreduce(float(total[dofs].sum()))
-                n = comm.allreduce(int(dofs.size))
-                out[f"u_{b}_{label}"] = s / max(n, 1)
-        for name, dofs in self.point_dofs.items():
-            for label, c in zip(self.labels, (0, 1)):
-                value = float(total[dofs[c]]) if dofs is not None else 0.0
-                out[f"u_{name}_{label}"] = comm.allreduce(value)
-        return out
-
-    def cell_stress(self) -> np.ndarray:
-        """(cells, 4) Cauchy stress in equilibrium, cell averages (u-p: dev(kernel) + p 1)."""
-        scene = self.scene
-        npts = scene.quadrature_points.shape[0]
-        sigma = self.bridge.cauchy_stress().reshape(scene.num_cells, npts, 4)
-        if self._mean_field is not None:  # u-p, u-J-p: dev(sigma_kernel) + p 1
-            cells = np.arange(scene.num_cells, dtype=np.int32)
-            p = self._mean_field.eval(scene.mesh, cells).reshape(scene.num_cells, npts)
-            shift = p - (sigma[..., 0] + sigma[..., 1] + sigma[..., 3]) / 3.0
-            sigma = sigma.copy()
-            for k in (0, 1, 3):
-                sigma[..., k] += shift
-        return sigma.mean(axis=1)
-
-    def pressure_oscillation(self) -> float:
-        """Cell-jump indicator of the mean stress (``diagnostics.cell_jump_indicator``)."""
-        sigma = self.cell_stress()
-        return cell_jump_indicator(self.scene.mesh, (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3)
-
-    def plot_state(self, path: Path) -> None:
-        """Deformed mesh coloured by the plastic state (the first scalar history variable)."""
-        scene = self.scene
-        state = self.bridge.material.scalar_state(scene.material_history)
-        if not state:
-            return
-        name, values = next(iter(state.items()))
-        npts = scene.quadrature_points.shape[0]
-        ncells = scene.mesh.topology.index_map(scene.mesh.topology.dim).size_local
-        cell_values = values.reshape(scene.num_cells, npts).mean(axis=1)[:ncells]
-        cells = scene.mesh.geometry.dofmaps[0][:ncells]
-        gathered = scene.comm.gather((scene.mesh.geometry.x[:, :2].copy(), cells, cell_values))
-        if scene.comm.rank == 0:
-            plot_mesh_field(gathered, name.replace("_", " "), path, title=scene.case.name)
-
-    def write_fields(self, t: float, total: np.ndarray) -> None:
-        """Displacement (P1) and cell averages of stress and state.
-
-        Cells: Cauchy stress, volume ratio, mean stress, von Mises and the material's scalar
-        state (plastic multiplier or plastic volumetric strain, pc).
-        """
-        scene = self.scene
-        npts = scene.quadrature_points.shape[0]
-        sigma = self.cell_stress()
-        J = scene.history["volume_ratio"].reshape(scene.num_cells, npts).mean(axis=1)
-        tensor = np.zeros((scene.num_cells, 3, 3))
-        tensor[:, 0, 0], tensor[:, 1, 1], tensor[:, 2, 2] = sigma[:, 0], sigma[:, 1], sigma[:, 3]
-        tensor[:, 0, 1] = tensor[:, 1, 0] = sigma[:, 2]
-        mean = (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3.0
-        dev = tensor - mean[:, None, None] * np.eye(3)
-        von_mises = np.sqrt(1.5 * np.einsum("cij,cij->c", dev, dev))
-        cell = {"cauchy_stress": tensor, "volume_ratio": J, "mean_stress": mean,
-                "von_mises_stress": von_mises}  # fmt: skip
-        for name, values in self.bridge.material.scalar_state(scene.material_history).items():
-            cell[name] = values.reshape(scene.num_cells, npts).mean(axis=1)
-        nodal = {"displacement": (total, (2,))}
-        for name, space in scene.spaces.items():
-            if name != "displacement":
-                nodal[name] = (scene.field_values(name), space.value_shape)
-                cell.pop(name, None)  # the nodal unknown (u-p: mean_stress) takes the name
-        self.fields.write(scene.mesh, t, nodal=nodal, cell=cell)
+def _failure_reason(epoch) -> str:
+    bridge, scene = epoch.bridge, epoch.scene
+    if not bridge.failed_points:
+        return ""
+    cell, f_bad = bridge.failed_at
+    xc = scene.cell_centroid.x.array.reshape(-1, 2)[cell]
+    det = (f_bad[0] * f_bad[3] - f_bad[1] * f_bad[2]) * f_bad[4]
+    return (f"; kernel failed at {bridge.failed_points} point(s), e.g. cell at "
+            f"({xc[0]:.4g}, {xc[1]:.4g}), det f = {det:.3g}")  # fmt: skip
 
 
 def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResult:
     """Run a validated case, writing everything to ``out_dir``; never raises on solver failure."""
+    from gpfem_fenicsx.epoch import Epoch, initial_node_sizes, remesh_epoch
+
     log = get_logger()
     case = loaded.case
     rank = comm.rank
@@ -246,44 +125,41 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     comm.barrier()
     write_case(out_dir / "case.toml", case, loaded.source, rank)
 
-    scene, formulation, bridge = build_problem(case, comm)
-    residual = fem.form(formulation.residual)
-    jacobian = fem.form(formulation.jacobian)
-    options = petsc_options(case.solver, atol=case.solver.atol * scene.force_scale)
-    contact = None
-    if case.contact.bodies:  # no contact terms at all without a body
-        from gpfem_fenicsx.contact.nodal import NodalContact
+    material = bind(case.material)
+    fields = FieldWriter(out_dir / "fields", comm)
+    epoch = Epoch(case, material, build_mesh(case.geometry, case.mesh, comm), fields)
+    epoch.start_from_initial_state()
+    manager = None
+    if case.remeshing.enabled:  # no particle manager (and no gmsh after set-up) otherwise
+        from gpfem_fenicsx.particles import ParticleManager, RemeshError
 
-        contact = NodalContact(scene, case.contact, case.material.reference_modulus)
-    solver = NonlinearSolver(residual, jacobian, scene.solution, scene.bcs, bridge.update,
-                             options, scene.stiffness_scale, contact)  # fmt: skip
-    bridge.update()  # stress of the initial state
-    if formulation.mean_stress_field is not None:  # start p at the initial mean stress
-        tau0 = bridge.kirchhoff_stress
-        mean0 = (tau0[:, 0] + tau0[:, 1] + tau0[:, 3]) / 3.0
-        p0 = comm.allreduce(float(mean0.sum()), op=MPI.SUM) / comm.allreduce(mean0.size)
-        scene.solution.x.array[scene.dof_maps[formulation.mean_stress_field]] = p0
-    predictor = _Predictor(scene)
-    recorder = _Recorder(scene, bridge, out_dir, formulation, contact)
+        manager = ParticleManager(_remesh_settings(case, epoch.scene.num_nodes()))
+        initial_node_sizes(epoch)
     history = HistoryWriter(out_dir / "history.csv", rank)
     setup_time = time.perf_counter() - wall0
+    scene = epoch.scene
+    initial_counts = {"initial_nodes": scene.num_nodes(), "initial_cells": scene.num_global_cells()}
     log.info(
         f"{case.name}: {case.analysis}, formulation {case.formulation}, "
         f"material {case.material.model}; "
         f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, {scene.num_dofs()} dofs, "
         f"{comm.size} rank(s); set-up {setup_time:.2f} s"
+        + (f"; remeshing ({case.remeshing.mapping} mapping)" if manager else "")
     )
 
     total = np.zeros_like(scene.field_values("displacement"))
     columns = _DerivedColumns(case)
     stepping = StepController(case.loading.steps, case.loading.max_cuts, case.loading.growth)
     every = case.output.fields_every
-    recorder.write_fields(0.0, total)
+    epoch.recorder.write_fields(0.0, total)
     step, iterations, solve_time, status, exit_code = 0, 0, 0.0, "completed", EXIT_OK
-    cuts_before = 0
+    cuts_before, remeshes, remesh_time = 0, 0, 0.0
     message = ""
+    written_at = 0
     try:
         while not stepping.done:
+            scene, bridge, solver = epoch.scene, epoch.bridge, epoch.solver
+            contact, predictor, recorder = epoch.contact, epoch.predictor, epoch.recorder
             dt = stepping.next_increment()
             t_old, t_new = stepping.t, stepping.t + dt
             scene.set_load_step(t_old, t_new)
@@ -301,16 +177,10 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             solve_time += elapsed
             iterations += report.iterations
             if not report.converged:
-                why = ""
-                if bridge.failed_points:
-                    cell, f_bad = bridge.failed_at
-                    xc = scene.cell_centroid.x.array.reshape(-1, 2)[cell]
-                    det = (f_bad[0] * f_bad[3] - f_bad[1] * f_bad[2]) * f_bad[4]
-                    why = (f"; kernel failed at {bridge.failed_points} point(s), e.g. cell at "
-                           f"({xc[0]:.4g}, {xc[1]:.4g}), det f = {det:.3g}")  # fmt: skip
                 log.info(
                     f"  step {step + 1}: t = {t_new:.5g} not converged ({report.reason_name} after "
-                    f"{report.iterations} iterations{why}); cutting the step to {dt / 2:.3g}"
+                    f"{report.iterations} iterations{_failure_reason(epoch)}); "
+                    f"cutting the step to {dt / 2:.3g}"
                 )
                 cuts_before += 1
                 stepping.reject()
@@ -325,51 +195,85 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             predictor.accept(dt)
             stepping.accept(dt)
             step += 1
+            angle = minimum_angle(scene.mesh)
+            remeshed = 0
+            reason = manager.due(step, angle) if manager is not None and not stepping.done else None
+            if reason is not None:
+                tic_r = time.perf_counter()
+                try:
+                    new_epoch, new_total, info = remesh_epoch(epoch, manager, total, fields,
+                                                              reason, step)  # fmt: skip
+                except RemeshError as err:
+                    log.info(f"  remesh after step {step} failed ({err}); keeping the mesh")
+                    manager.last_step = step
+                else:
+                    before = epoch.imbalance(stepping.t)
+                    after = new_epoch.imbalance(stepping.t)
+                    log.info(f"  imbalance {before:.2e} -> {after:.2e}")
+                    epoch.destroy()
+                    epoch, total = new_epoch, new_total
+                    remeshed, remeshes = 1, remeshes + 1
+                    corrected = info.corrections[0]
+                    log.info(
+                        f"  {info.line()}"
+                        + (
+                            f", {corrected} state(s) returned to the yield surface"
+                            if corrected
+                            else ""
+                        )
+                    )
+                    angle = minimum_angle(epoch.scene.mesh)
+                remesh_time += time.perf_counter() - tic_r
+            scene = epoch.scene
             row = {
                 "step": step,
                 "time": stepping.t,
                 "imposed_displacement": scene.imposed_displacement(stepping.t),
                 **reactions,
-                **recorder.probes(total),
+                **epoch.recorder.probes(total),
                 "newton_iterations": report.iterations,
                 "residual_evaluations": report.residual_evaluations,
                 "cutbacks": cuts_before,
                 "step_wall_time": elapsed,
                 "nodes": scene.num_nodes(),
                 "cells": scene.num_global_cells(),
-                "remeshed": 0,
-                "min_angle": minimum_angle(scene.mesh),
+                "remeshed": remeshed,
+                "min_angle": angle,
             }
             row.update(columns(row))
             cuts_before = 0
             history.write(row)
             if (every and step % every == 0) or stepping.done:
-                recorder.write_fields(stepping.t, total)
+                epoch.recorder.write_fields(stepping.t, total)
+                written_at = step
             log.info(
                 f"  step {step:4d}  t = {stepping.t:.4f}  dt = {dt:.3g}"
                 f"  newton {report.iterations:2d}"
                 f"  |R| = {report.residual_norm:.2e}  {elapsed:.2f} s"
             )
-            if row["min_angle"] < case.output.stop_min_angle:
+            if angle < case.output.stop_min_angle:
                 status = "distorted"
-                message = (f"smallest cell angle {row['min_angle']:.2f} deg < "
+                message = (f"smallest cell angle {angle:.2f} deg < "
                            f"{case.output.stop_min_angle} at t = {stepping.t:.5g}")  # fmt: skip
-                log.info(f"mesh distorted: {message}; stopping (no remeshing)")
-                if not (every and step % every == 0):
-                    recorder.write_fields(stepping.t, total)
+                log.info(f"mesh distorted: {message}; stopping"
+                         + ("" if manager else " (no remeshing)"))  # fmt: skip
+                if written_at != step:
+                    epoch.recorder.write_fields(stepping.t, total)
+                    written_at = step
                 break
     except GaveUp as err:
         status, exit_code, message = "gave_up", EXIT_GAVE_UP, str(err)
         log.info(f"solver gave up: {err}; results up to t = {stepping.t:.5g} are kept in {out_dir}")
-        if step == 0 or (every and step % every != 0):
-            recorder.write_fields(stepping.t, total)
+        if written_at != step or step == 0:
+            epoch.recorder.write_fields(stepping.t, total)
     finally:
-        recorder.fields.close()
+        fields.close()
         history.close()
-        solver.destroy()
+        epoch.destroy()
     if case.output.plots and step > 0:
-        recorder.plot_state(out_dir / "plots" / "deformed_mesh.png")
+        epoch.recorder.plot_state(out_dir / "plots" / "deformed_mesh.png")
 
+    scene = epoch.scene
     wall = time.perf_counter() - wall0
     summary = {
         "case": case.name,
@@ -384,20 +288,22 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         "newton_iterations": iterations,
         "newton_iterations_per_step": iterations / step if step else None,
         "cutbacks": stepping.total_cuts,
-        "remeshes": 0,
+        "remeshes": remeshes,
+        "remesh_time": remesh_time,
         "wall_time": wall,
         "setup_time": setup_time,
         "solve_time": solve_time,
-        "kernel_evaluations": bridge.evaluations,
+        "kernel_evaluations": epoch.bridge.evaluations,
         "dofs": scene.num_dofs(),
         "cells": scene.num_global_cells(),
         "nodes": scene.num_nodes(),
+        **initial_counts,
         "ranks": comm.size,
         "dolfinx": dolfinx.__version__,
     }
     if history.rows:
         summary["final"] = {k: v for k, v in history.rows[-1].items() if isinstance(v, float)}
-        summary["pressure_oscillation"] = recorder.pressure_oscillation()
+        summary["pressure_oscillation"] = epoch.recorder.pressure_oscillation()
     if loaded.results is not None and history.rows:
         summary.update(loaded.results(case, history.rows))
     if loaded.reference is not None and exit_code == EXIT_OK:
@@ -412,7 +318,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         _plot(case, history.rows, out_dir)
     log.info(
         f"{status}: {step} steps, {iterations} Newton iterations, {stepping.total_cuts} cut-backs, "
-        f"{wall:.2f} s; results in {out_dir}"
+        f"{remeshes} remeshes, {wall:.2f} s; results in {out_dir}"
     )
     return RunResult(exit_code, summary, history.rows)
 

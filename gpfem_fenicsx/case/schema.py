@@ -708,16 +708,69 @@ class ContactSpec:
                 raise CaseError(f"{key}.tangential_penalty", "must be in (0, 1]")
 
 
+MAPPINGS: tuple[str, ...] = ("centroid", "least-squares")
+
+
 @dataclass(frozen=True)
 class RemeshingSpec:
-    """PFEM remeshing of the particle cloud (filled by the particle-manager issue)."""
+    """PFEM remeshing of the particle cloud (``particles``).
+
+    The mesh is rebuilt from the particles (constrained Delaunay inside the current boundary)
+    after a converged step when a trigger fires; nodes are inserted where the soil yields and
+    removed where they crowd or the soil is elastic; Gauss-point history is mapped.
+
+    Attributes:
+        enabled: remesh at all (off: gmsh is never called after set-up).
+        every: remesh every N converged steps (0: no schedule).
+        min_angle: remesh when the smallest cell angle falls below this (degrees; 0: off).
+        mapping: Gauss-point history transfer, ``centroid`` or ``least-squares``.
+        min_size: smallest cell size the refinement makes (m; 0: no insertion).
+        refine_threshold: increment of the accumulated plastic strain since the last remesh
+            above which a cell is refined (dimensionless).
+        remove_fraction: particles closer than this fraction of their target size to another
+            are removed (the target is min_size where the soil yields, the initial mesh size
+            elsewhere).
+        boundary_clearance: interior particles closer to a boundary edge than this fraction
+            of its length are removed (no slivers against the contour).
+        boundary_angle: crowded boundary particles where the contour turns by less than this
+            (degrees) are merged.
+        max_nodes: upper bound on the particle count (0: 4 times the initial count).
+        refine_contact: split boundary edges in contact longer than 2 min_size.
+    """
 
     enabled: bool = False
+    every: int = 0
+    min_angle: float = 0.0
+    mapping: str = "centroid"
+    min_size: float = 0.0
+    refine_threshold: float = 1e-3
+    remove_fraction: float = 0.5
+    boundary_clearance: float = 0.3
+    boundary_angle: float = 3.0
+    max_nodes: int = 0
+    refine_contact: bool = True
 
     def validate(self, prefix: str = "remeshing") -> None:
-        """Remeshing is not available yet."""
-        if self.enabled:
-            raise CaseError(f"{prefix}.enabled", "remeshing is not available yet")
+        """Check the triggers and thresholds."""
+        if not isinstance(self.enabled, bool):
+            raise CaseError(f"{prefix}.enabled", "must be true or false")
+        if not (isinstance(self.every, int) and self.every >= 0):
+            raise CaseError(f"{prefix}.every", "must be an integer >= 0")
+        if not 0.0 <= self.min_angle < 60.0:
+            raise CaseError(f"{prefix}.min_angle", "must be in [0, 60) degrees")
+        if self.enabled and self.every == 0 and self.min_angle == 0.0:
+            raise CaseError(f"{prefix}", "enabled needs a trigger: every > 0 or min_angle > 0")
+        _one_of(f"{prefix}.mapping", self.mapping, MAPPINGS)
+        _non_negative(f"{prefix}.min_size", self.min_size)
+        _non_negative(f"{prefix}.refine_threshold", self.refine_threshold)
+        if not 0.0 <= self.remove_fraction < 1.0:
+            raise CaseError(f"{prefix}.remove_fraction", "must be in [0, 1)")
+        if not 0.0 <= self.boundary_clearance < 1.0:
+            raise CaseError(f"{prefix}.boundary_clearance", "must be in [0, 1)")
+        if not 0.0 <= self.boundary_angle < 90.0:
+            raise CaseError(f"{prefix}.boundary_angle", "must be in [0, 90) degrees")
+        if not (isinstance(self.max_nodes, int) and self.max_nodes >= 0):
+            raise CaseError(f"{prefix}.max_nodes", "must be an integer >= 0")
 
 
 @dataclass(frozen=True)

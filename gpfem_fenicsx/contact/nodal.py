@@ -105,6 +105,18 @@ class NodalContact:
         self.faces = [body.entry_faces(self.positions, offset)
                       for body, offset in zip(self.bodies, self.previous_offsets)]  # fmt: skip
 
+    def continue_from(self, previous: NodalContact, slips: list[np.ndarray] | None) -> None:
+        """Take over the body positions of the last converged step (after a remesh).
+
+        ``slips``: per body, the transferred elastic slip of this object's nodes.
+        """
+        self.previous_offsets = [o.copy() for o in previous.previous_offsets]
+        self.offsets = [o.copy() for o in previous.offsets]
+        if slips is not None:
+            self.slip_elastic = [np.asarray(s, dtype=float).copy() for s in slips]
+            self._trial_slip = [s.copy() for s in self.slip_elastic]
+        self._freeze_faces()
+
     def commit(self) -> None:
         """Accept the last evaluation's tangential state and body positions (converged step)."""
         self.slip_elastic = [s.copy() for s in self._trial_slip]
@@ -119,10 +131,13 @@ class NodalContact:
         du = np.stack([x_local[self.rows[:, 0]], x_local[self.rows[:, 1]]], 1)
         current = self.positions + du
         out = []
+        #: nodes in contact with any body at the last evaluation (refinement near contact)
+        self.touching = np.zeros(self.nodes.size, dtype=bool)
         for k, (body, offset) in enumerate(zip(self.bodies, self.offsets)):
             depth, n = body.penetration(current, offset, self.faces[k])
             area = np.maximum(-np.einsum("ni,ni->n", self.area_vector, n), 0.0)
             depth = np.where(area > 0.0, depth, 0.0)  # a node facing away cannot touch
+            self.touching |= depth > 0.0
             tau = np.stack([-n[:, 1], n[:, 0]], 1)
             law, mu, adhesion, ratio = self._friction[k]
             slip = np.einsum("ni,ni->n", du - (offset - self.previous_offsets[k]), tau)

@@ -21,11 +21,15 @@ class FieldSpec:
 
 @dataclass(frozen=True)
 class KinematicHistory:
-    """Per-Gauss-point kinematic state a formulation keeps besides the material's."""
+    """Per-Gauss-point kinematic state a formulation keeps besides the material's.
+
+    ``kind`` says how it is mapped between meshes (``particles.transfer.KINDS``).
+    """
 
     name: str
     size: int
     initial: tuple[float, ...]
+    kind: str = "positive"
 
 
 @dataclass(frozen=True)

@@ -35,10 +35,15 @@ from .yield_surfaces import CAM_CLAY, TRESCA, VON_MISES
 
 @dataclass(frozen=True)
 class HistoryVariable:
-    """A named per-Gauss-point state variable."""
+    """A named per-Gauss-point state variable.
+
+    ``kind`` says how it is mapped between meshes: "tensor" (symmetric positive definite,
+    (11, 22, 12, 33)), "positive" or "plain" (``particles.transfer.KINDS``).
+    """
 
     name: str
     size: int
+    kind: str = "plain"
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,31 @@ class Material:
             out["preconsolidation_pressure"] = pc0 * np.exp(-history[:, 4] / (lam - kap))
         return out
 
+    def plastic_measure(self, history: np.ndarray) -> np.ndarray | None:
+        """Per-point accumulated plastic strain measure (None for an elastic material).
+
+        The accumulated plastic multiplier (von Mises, Tresca; the equivalent plastic
+        strain), or |eps_v^p| for Cam clay; its increment between remeshes drives the
+        refinement.
+        """
+        slices = self.history_slices()
+        if "accumulated_plastic_multiplier" in slices:
+            return history[:, slices["accumulated_plastic_multiplier"].start].copy()
+        if "plastic_volumetric_strain" in slices:
+            return np.abs(history[:, slices["plastic_volumetric_strain"].start])
+        return None
+
+    def restore_admissible(self, history: np.ndarray) -> tuple[int, int]:
+        """Bring transferred states with f > 0 back to the yield surface, in place.
+
+        Returns (corrected, uncorrectable) counts (``admissible.return_to_surface``).
+        """
+        if self.name == "hencky":
+            return 0, 0
+        from .admissible import return_to_surface
+
+        return return_to_surface(history, self.parameters)
+
     def history_slices(self) -> dict[str, slice]:
         """Column range of each history variable."""
         out, start = {}, 0
@@ -84,7 +114,7 @@ class Material:
         return out
 
 
-ELASTIC_LEFT_CAUCHY_GREEN = HistoryVariable("elastic_left_cauchy_green", 4)
+ELASTIC_LEFT_CAUCHY_GREEN = HistoryVariable("elastic_left_cauchy_green", 4, "tensor")
 PLASTIC_MULTIPLIER = HistoryVariable("accumulated_plastic_multiplier", 1)
 PLASTIC_VOLUMETRIC_STRAIN = HistoryVariable("plastic_volumetric_strain", 1)
 MULTIPLIER_RATE = HistoryVariable("plastic_multiplier_rate", 1)

@@ -146,6 +146,12 @@ class NonlinearSolver:
             reason_name=_reason_name(reason),
         )
 
+    def residual_norm(self) -> float:
+        """2-norm of the residual (with contact and Dirichlet rows) at the current unknown."""
+        fem_petsc.assign(self.u, self.x)
+        self._residual(None, self.x, self.b)
+        return float(self.b.norm())
+
     def internal_force(self) -> PETSc.Vec:
         """Assembled residual without boundary conditions: nodal reactions on Dirichlet dofs."""
         vec = fem_petsc.assemble_vector(self.residual)

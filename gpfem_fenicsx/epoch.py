@@ -1,0 +1,421 @@
+"""One mesh epoch of a run, and the passage from one epoch to the next (PFEM remeshing).
+
+An :class:`Epoch` holds everything tied to one mesh: the scene, the formulation's compiled
+forms (bound to the new mesh from the FFCx cache), the constitutive bridge, the contact
+object, the SNES solver, the step predictor and the recorder.  :func:`remesh_epoch` gathers
+the particles' state (nodal: total displacement, original position, the formulation's total
+fields, the predictor's last increment, contact slip; Gauss points: the material history and
+the kinematic history), lets the particle manager rebuild the cloud on rank 0, distributes
+the new mesh and builds the next epoch from the transferred arrays.  Only ``simulation``
+imports this module.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
+
+import numpy as np
+from dolfinx import fem
+
+from gpfem_fenicsx.constitutive import ConstitutiveBridge
+from gpfem_fenicsx.diagnostics import cell_jump_indicator
+from gpfem_fenicsx.formulations import get_formulation
+from gpfem_fenicsx.geometry import TaggedMesh
+from gpfem_fenicsx.output.fields import FieldWriter
+from gpfem_fenicsx.output.plots import plot_mesh_field
+from gpfem_fenicsx.particles import INITIAL_SIZE, distribute_cloud, gather_cloud
+from gpfem_fenicsx.particles.cloud import scatter_to_nodes
+from gpfem_fenicsx.particles.manager import initial_sizes
+from gpfem_fenicsx.scene import Scene
+from gpfem_fenicsx.solver import NonlinearSolver, petsc_options
+
+
+class Predictor:
+    """Initial guess of a step: the last step's increment, scaled to the new step size.
+
+    Incremental fields (displacement) start from r du_n, total fields (pressure, dilatation)
+    from w_n + r (w_n - w_{n-1}), r = dt / dt_n; the first step starts from zero increments.
+    """
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.converged = scene.solution.x.array.copy()  # total fields at the last converged step
+        self.step = None  # last converged change of every entry
+        self.dt = None
+        self.extrapolated = False
+        self._incremental = np.zeros(self.converged.size, dtype=bool)
+        for name, inc in scene.incremental.items():
+            if inc:
+                self._incremental[scene.dof_maps[name]] = True
+
+    def guess(self, dt: float, extrapolate: bool = True) -> None:
+        """Write the initial guess of a step of size dt into the solution."""
+        x = self.scene.solution.x.array
+        base = np.where(self._incremental, 0.0, self.converged)
+        self.extrapolated = extrapolate and self.step is not None
+        x[:] = base + self.step * (dt / self.dt) if self.extrapolated else base
+
+    def accept(self, dt: float) -> None:
+        """Record the converged step of size dt (its change is the next extrapolation)."""
+        x = self.scene.solution.x.array
+        self.step = np.where(self._incremental, x, x - self.converged)
+        self.converged = np.where(self._incremental, 0.0, x)
+        self.dt = dt
+
+
+class Recorder:
+    """Reactions, probes and field output for the current scene."""
+
+    def __init__(self, scene: Scene, bridge: ConstitutiveBridge, fields: FieldWriter,
+                 formulation, contact=None):  # fmt: skip
+        case = scene.case
+        self.scene = scene
+        self.bridge = bridge
+        self.contact = contact
+        # the formulation's mean-stress field replaces the kernel's mean in the output stress
+        self._mean_field = None
+        if formulation.mean_stress_field is not None:
+            self._mean_field = fem.Expression(
+                scene.parts[formulation.mean_stress_field], scene.quadrature_points
+            )
+        self.labels = ("r", "z") if scene.axisymmetric else ("x", "y")
+        to_solution = scene.dof_maps["displacement"]
+        self.reaction_dofs = {
+            b: [to_solution[scene.boundary_dofs(b, c)] for c in (0, 1)]
+            for b in case.output.reactions
+        }
+        self.probe_dofs = {
+            b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.probes
+        }
+        self.point_dofs = {
+            p.name: scene.nearest_node_dofs(p.x, p.y) for p in case.output.point_probes
+        }
+        self.fields = fields
+
+    def reactions(self, solver: NonlinearSolver) -> dict[str, float]:
+        """Reaction force on each listed boundary and each rigid body (N/m or N/rad)."""
+        out = {}
+        if self.contact is not None:  # force of each rigid body on the soil
+            x = self.scene.solution.x.array
+            for name, force in self.contact.body_forces(x).items():
+                for label, value in zip(self.labels, force):
+                    out[f"reaction_{name}_{label}"] = self.scene.comm.allreduce(float(value))
+        if not self.reaction_dofs:
+            return out
+        vec = solver.internal_force()
+        local = vec.array_r
+        for b, per_comp in self.reaction_dofs.items():
+            for label, dofs in zip(self.labels, per_comp):
+                out[f"reaction_{b}_{label}"] = self.scene.comm.allreduce(float(local[dofs].sum()))
+        vec.destroy()
+        return out
+
+    def probes(self, total: np.ndarray) -> dict[str, float]:
+        """Mean total displacement of each listed boundary (m)."""
+        comm, out = self.scene.comm, {}
+        for b, per_comp in self.probe_dofs.items():
+            for label, dofs in zip(self.labels, per_comp):
+                s = comm.allreduce(float(total[dofs].sum()))
+                n = comm.allreduce(int(dofs.size))
+                out[f"u_{b}_{label}"] = s / max(n, 1)
+        for name, dofs in self.point_dofs.items():
+            for label, c in zip(self.labels, (0, 1)):
+                value = float(total[dofs[c]]) if dofs is not None else 0.0
+                out[f"u_{name}_{label}"] = comm.allreduce(value)
+        return out
+
+    def cell_stress(self) -> np.ndarray:
+        """(cells, 4) Cauchy stress in equilibrium, cell averages (u-p: dev(kernel) + p 1)."""
+        scene = self.scene
+        npts = scene.quadrature_points.shape[0]
+        sigma = self.bridge.cauchy_stress().reshape(scene.num_cells, npts, 4)
+        if self._mean_field is not None:  # u-p, u-J-p: dev(sigma_kernel) + p 1
+            cells = np.arange(scene.num_cells, dtype=np.int32)
+            p = self._mean_field.eval(scene.mesh, cells).reshape(scene.num_cells, npts)
+            shift = p - (sigma[..., 0] + sigma[..., 1] + sigma[..., 3]) / 3.0
+            sigma = sigma.copy()
+            for k in (0, 1, 3):
+                sigma[..., k] += shift
+        return sigma.mean(axis=1)
+
+    def pressure_oscillation(self) -> float:
+        """Cell-jump indicator of the mean stress (``diagnostics.cell_jump_indicator``)."""
+        sigma = self.cell_stress()
+        return cell_jump_indicator(self.scene.mesh, (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3)
+
+    def plot_state(self, path: Path) -> None:
+        """Deformed mesh coloured by the plastic state (the first scalar history variable)."""
+        scene = self.scene
+        state = self.bridge.material.scalar_state(scene.material_history)
+        if not state:
+            return
+        name, values = next(iter(state.items()))
+        npts = scene.quadrature_points.shape[0]
+        ncells = scene.mesh.topology.index_map(scene.mesh.topology.dim).size_local
+        cell_values = values.reshape(scene.num_cells, npts).mean(axis=1)[:ncells]
+        cells = scene.mesh.geometry.dofmaps[0][:ncells]
+        gathered = scene.comm.gather((scene.mesh.geometry.x[:, :2].copy(), cells, cell_values))
+        if scene.comm.rank == 0:
+            plot_mesh_field(gathered, name.replace("_", " "), path, title=scene.case.name)
+
+    def write_fields(self, t: float, total: np.ndarray) -> None:
+        """Displacement (P1) and cell averages of stress and state.
+
+        Cells: Cauchy stress, volume ratio, mean stress, von Mises and the material's scalar
+        state (plastic multiplier or plastic volumetric strain, pc).
+        """
+        scene = self.scene
+        npts = scene.quadrature_points.shape[0]
+        sigma = self.cell_stress()
+        J = scene.history["volume_ratio"].reshape(scene.num_cells, npts).mean(axis=1)
+        tensor = np.zeros((scene.num_cells, 3, 3))
+        tensor[:, 0, 0], tensor[:, 1, 1], tensor[:, 2, 2] = sigma[:, 0], sigma[:, 1], sigma[:, 3]
+        tensor[:, 0, 1] = tensor[:, 1, 0] = sigma[:, 2]
+        mean = (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3.0
+        dev = tensor - mean[:, None, None] * np.eye(3)
+        von_mises = np.sqrt(1.5 * np.einsum("cij,cij->c", dev, dev))
+        cell = {"cauchy_stress": tensor, "volume_ratio": J, "mean_stress": mean,
+                "von_mises_stress": von_mises}  # fmt: skip
+        for name, values in self.bridge.material.scalar_state(scene.material_history).items():
+            cell[name] = values.reshape(scene.num_cells, npts).mean(axis=1)
+        nodal = {"displacement": (total, (2,))}
+        for name, space in scene.spaces.items():
+            if name != "displacement":
+                nodal[name] = (scene.field_values(name), space.value_shape)
+                cell.pop(name, None)  # the nodal unknown (u-p: mean_stress) takes the name
+        self.fields.write(scene.mesh, t, nodal=nodal, cell=cell)
+
+
+class Epoch:
+    """Scene, forms, bridge, contact, solver, predictor and recorder of one mesh."""
+
+    def __init__(self, case, material, tagged_mesh: TaggedMesh, fields: FieldWriter,
+                 reference_nodes: np.ndarray | None = None):  # fmt: skip
+        formulation_cls = get_formulation(case.formulation)
+        self.case = case
+        self.material = material
+        self.tagged_mesh = tagged_mesh
+        self.scene = scene = Scene(tagged_mesh, case, formulation_cls.requirements, material,
+                                   reference_nodes)  # fmt: skip
+        self.formulation = formulation = formulation_cls(scene)
+        self.bridge = bridge = ConstitutiveBridge(
+            scene, material, formulation.kinematic_input, formulation.history_update,
+            formulation.cauchy_divisor,
+        )  # fmt: skip
+        residual = fem.form(formulation.residual)
+        jacobian = fem.form(formulation.jacobian)
+        options = petsc_options(case.solver, atol=case.solver.atol * scene.force_scale)
+        self.contact = None
+        if case.contact.bodies:  # no contact terms at all without a body
+            from gpfem_fenicsx.contact.nodal import NodalContact
+
+            self.contact = NodalContact(scene, case.contact, case.material.reference_modulus)
+        self.solver = NonlinearSolver(residual, jacobian, scene.solution, scene.bcs,
+                                      bridge.update, options, scene.stiffness_scale,
+                                      self.contact)  # fmt: skip
+        self.predictor = Predictor(scene)
+        self.recorder = Recorder(scene, bridge, fields, formulation, self.contact)
+        #: accumulated plastic measure per Gauss point at the last remesh (refinement)
+        self.plastic_baseline = None
+        #: initial mesh size carried by each local geometry node (remeshing only)
+        self.initial_size = None
+
+    def start_from_initial_state(self) -> None:
+        """Stress of the initial state; the mixed pressure starts at its mean."""
+        scene, formulation = self.scene, self.formulation
+        self.bridge.update()
+        if formulation.mean_stress_field is not None:
+            tau0 = self.bridge.kirchhoff_stress
+            mean0 = (tau0[:, 0] + tau0[:, 1] + tau0[:, 3]) / 3.0
+            comm = scene.comm
+            p0 = comm.allreduce(float(mean0.sum())) / comm.allreduce(mean0.size)
+            scene.solution.x.array[scene.dof_maps[formulation.mean_stress_field]] = p0
+        self.predictor = Predictor(scene)
+
+    def destroy(self) -> None:
+        """Release the PETSc objects."""
+        self.solver.destroy()
+
+    def imbalance(self, t: float) -> float:
+        """Out-of-balance force of the current state at load factor t, relative to E L.
+
+        Zero displacement increment, the loads and bodies at t: the residual the next step
+        starts from (about the Newton tolerance after a converged step; the transfer error
+        after a remesh).
+        """
+        scene = self.scene
+        scene.set_load_step(t, t)
+        if self.contact is not None:
+            self.contact.begin_step(t)
+        x = scene.solution.x.array
+        saved = x.copy()
+        x[scene.dof_maps["displacement"]] = 0.0
+        norm = self.solver.residual_norm()
+        x[:] = saved
+        return norm / scene.force_scale
+
+    # ------------------------------------------------------------------ state in arrays
+    def plastic_indicator(self) -> np.ndarray:
+        """(local cells,) increment of the plastic measure since the last remesh."""
+        scene = self.scene
+        measure = self.material.plastic_measure(scene.material_history)
+        if measure is None:
+            return np.zeros(scene.num_cells)
+        measure = measure.reshape(scene.num_cells, -1)
+        base = 0.0 if self.plastic_baseline is None else self.plastic_baseline
+        return (measure - base).mean(axis=1)
+
+    def nodal_state(self, total: np.ndarray) -> dict[str, np.ndarray]:
+        """Particle values per local geometry node."""
+        scene = self.scene
+        blocks = scene.node_blocks("displacement")
+        out = {
+            "reference": scene.reference_nodes,
+            "total_displacement": total.reshape(-1, 2)[blocks],
+        }
+        if self.initial_size is not None:
+            out[INITIAL_SIZE] = self.initial_size
+        step = self.predictor.step
+        for name, incremental in scene.incremental.items():
+            bs = scene.spaces[name].dofmap.bs
+            nodes = scene.node_blocks(name)
+            if not incremental:
+                out[f"field:{name}"] = scene.field_values(name).reshape(-1, bs)[nodes]
+            if step is not None:
+                out[f"step:{name}"] = step[scene.dof_maps[name]].reshape(-1, bs)[nodes]
+        if self.contact is not None:
+            n = scene.reference_nodes.shape[0]
+            node_of = np.empty(scene.spaces["displacement"].dofmap.index_map.size_local
+                               + scene.spaces["displacement"].dofmap.index_map.num_ghosts,
+                               dtype=np.int64)  # fmt: skip
+            node_of[blocks] = np.arange(n)
+            touching = np.zeros(n)
+            touching[node_of[self.contact.nodes]] = getattr(self.contact, "touching", False)
+            out["in_contact"] = touching
+            for k, slip in enumerate(self.contact.slip_elastic):
+                values = np.zeros(n)
+                values[node_of[self.contact.nodes]] = slip
+                out[f"slip:{k}"] = values
+        return out
+
+    def cell_state(self) -> tuple[dict, dict]:
+        """(Gauss-point fields (local cells, q, c), their mapping kinds)."""
+        scene = self.scene
+        ncell = scene.num_cells
+        fields, kinds = {}, {}
+        for var in self.material.history:
+            sl = self.material.history_slices()[var.name]
+            fields[f"material:{var.name}"] = scene.material_history[:, sl].reshape(
+                ncell, -1, var.size
+            )
+            kinds[f"material:{var.name}"] = var.kind
+        for h in scene.requirements.kinematic_history:
+            fields[f"kinematic:{h.name}"] = scene.history[h.name].reshape(ncell, -1, h.size)
+            kinds[f"kinematic:{h.name}"] = h.kind
+        measure = self.material.plastic_measure(scene.material_history)
+        if measure is not None:
+            fields["plastic_measure"] = measure.reshape(ncell, -1, 1)
+        return fields, kinds
+
+    def restore(self, nodal: dict, cells: dict, dt: float | None) -> tuple[int, int]:
+        """Fill a new epoch from transferred arrays; returns the admissibility corrections."""
+        scene = self.scene
+        ncell = scene.num_cells
+        for var in self.material.history:
+            sl = self.material.history_slices()[var.name]
+            scene.material_history[:, sl] = cells[f"material:{var.name}"].reshape(-1, var.size)
+        for h in scene.requirements.kinematic_history:
+            scene.history[h.name][:] = cells[f"kinematic:{h.name}"].reshape(-1, h.size)
+        corrections = self.material.restore_admissible(scene.material_history)
+        if "plastic_measure" in cells:
+            self.plastic_baseline = self.material.plastic_measure(scene.material_history)
+            self.plastic_baseline = self.plastic_baseline.reshape(ncell, -1)
+        x = scene.solution.x.array
+        step = np.zeros_like(x)
+        have_step = False
+        for name in scene.incremental:
+            bs = scene.spaces[name].dofmap.bs
+            nodes = scene.node_blocks(name)
+            dofs = scene.dof_maps[name].reshape(-1, bs)
+            if f"field:{name}" in nodal:
+                x[dofs[nodes]] = nodal[f"field:{name}"].reshape(-1, bs)
+            if f"step:{name}" in nodal:
+                step[dofs[nodes]] = nodal[f"step:{name}"].reshape(-1, bs)
+                have_step = True
+        self.bridge.sync_kinematic_history()  # theta_n from the nodal theta (u-J forms)
+        self.predictor = Predictor(scene)
+        if have_step and dt is not None:
+            self.predictor.step, self.predictor.dt = step, dt
+        self.initial_size = nodal.get(INITIAL_SIZE)
+        return corrections
+
+    def continue_contact(self, previous: Epoch, nodal: dict) -> None:
+        """Contact history from the previous epoch: body positions, nodal elastic slips."""
+        if self.contact is None:
+            return
+        scene = self.scene
+        blocks = scene.node_blocks("displacement")
+        V = scene.spaces["displacement"]
+        node_of = np.empty(V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts,
+                           dtype=np.int64)  # fmt: skip
+        node_of[blocks] = np.arange(blocks.size)
+        slips = [nodal[f"slip:{k}"][node_of[self.contact.nodes]]
+                 for k in range(len(self.contact.bodies))]  # fmt: skip
+        self.contact.continue_from(previous.contact, slips)
+
+    def total_from_nodes(self, values: np.ndarray) -> np.ndarray:
+        """Plain displacement-space array of per-node (n, 2) values."""
+        scene = self.scene
+        out = np.zeros_like(scene.field_values("displacement"))
+        out.reshape(-1, 2)[scene.node_blocks("displacement")] = values
+        return out
+
+
+def initial_node_sizes(epoch: Epoch) -> None:
+    """Give each particle of the first epoch its initial mesh size (one gather at set-up)."""
+    scene = epoch.scene
+    cloud = gather_cloud(scene.mesh, scene.facet_tags, {}, {})
+    sizes = initial_sizes(cloud) if cloud is not None else None
+    epoch.initial_size = scatter_to_nodes(scene.mesh, cloud, sizes)
+
+
+def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, reason: str,
+                 step: int):  # fmt: skip
+    """Gather, remesh on rank 0, distribute: (the new epoch, its total displacement, report).
+
+    Raises ``particles.RemeshError`` (on every rank) when the remesh fails; the old epoch is
+    then untouched.
+    """
+    scene = epoch.scene
+    comm = scene.comm
+    nodal = epoch.nodal_state(total)
+    cells, kinds = epoch.cell_state()
+    cells["indicator"] = epoch.plastic_indicator()[:, None, None]
+    cloud = gather_cloud(scene.mesh, scene.facet_tags, nodal, cells)
+    outcome = None
+    if comm.rank == 0:
+        from gpfem_fenicsx.particles import RemeshError
+
+        indicator = cloud.cell_data.pop("indicator")[:, 0, 0]
+        in_contact = cloud.nodal.pop("in_contact", np.zeros(cloud.num_points)) > 0.5
+        try:
+            cloud, report = manager.remesh(cloud, scene.quadrature_points, kinds, indicator,
+                                           in_contact, reason, step)  # fmt: skip
+            outcome = report
+        except RemeshError as err:
+            outcome = err
+    outcome = comm.bcast(outcome, root=0)
+    if isinstance(outcome, Exception):
+        raise outcome
+    if comm.rank != 0:
+        manager.count += 1
+        manager.last_step = step
+        manager.angle_after_last = outcome.min_angle_after
+    msh, tags, nodal, cells = distribute_cloud(cloud if comm.rank == 0 else None, comm)
+    tagged = TaggedMesh(msh, tags, epoch.tagged_mesh.boundary_ids)
+    new = Epoch(epoch.case, epoch.material, tagged, fields, nodal["reference"])
+    outcome.corrections = new.restore(nodal, cells, epoch.predictor.dt)
+    new.continue_contact(epoch, nodal)
+    return new, new.total_from_nodes(nodal["total_displacement"]), outcome

@@ -1,0 +1,244 @@
+"""h-adaptivity of the node cloud: which particles to remove and where to insert new ones.
+
+Rules (G-PFEM, Monforte et al 2017; Kratos DelaunayMeshing), with the target size h_t of a
+particle = ``min_size`` where the soil yields (the plastic indicator of a cell around it is
+above the threshold) and its initial mesh size elsewhere:
+
+- removal of an interior particle closer than ``remove_fraction`` h_t to another particle
+  (crowding, and coarsening back in elastic regions), greedy from the shortest edge, never
+  two neighbours in one pass;
+- removal of an interior particle closer than ``boundary_clearance`` times a boundary edge's
+  length to that edge (it would make a sliver against the contour);
+- merging of crowded boundary particles between two edges of the same boundary tag that turn
+  by less than ``boundary_angle`` (degrees): straight walls, the symmetry axis;
+- insertion at the centroid of yielding cells larger than 1.5 ``min_size``, largest
+  indicator first, while the node count stays below ``max_nodes``;
+- splitting of boundary edges longer than 2 h_t into round(L / h_t) pieces (h_t =
+  ``min_size`` at particles touching a rigid body): the stretched contour beside a footing.
+
+New particles interpolate the nodal fields linearly (the mean of the parent cell's or
+edge's nodes), so nodal data never need a search.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+
+from .geometry import cell_sizes, directed_side_lookup, unique_edges
+
+
+@dataclass(frozen=True)
+class AdaptSettings:
+    """Thresholds of the node insertion and removal rules (see the module docstring)."""
+
+    min_size: float = 0.0  # m; 0 switches insertion off
+    refine_threshold: float = 1e-3  # plastic indicator above which a cell refines
+    remove_fraction: float = 0.5
+    boundary_clearance: float = 0.3
+    boundary_angle: float = 3.0  # degrees
+    max_nodes: int = 0  # 0: no limit
+    refine_contact: bool = True
+
+
+@dataclass
+class Adaptation:
+    """The result: kept old particles, new particles with their interpolation, new boundary."""
+
+    keep: np.ndarray  # (n_old,) bool
+    new_points: np.ndarray  # (n_new, 2)
+    interpolation: csr_matrix  # (n_new, n_old) weights of the new particles' nodal values
+    boundary: np.ndarray  # (k, 2) oriented edges, in the old particles' numbering + n_old + j
+    boundary_tags: np.ndarray
+    removed_interior: int = 0
+    removed_boundary: int = 0
+    inserted_interior: int = 0
+    inserted_boundary: int = 0
+
+
+def target_sizes(cells, num_points, plastic_cells, base_size, min_size):
+    """h_t per particle: ``min_size`` at the nodes of yielding cells, else ``base_size``."""
+    target = np.array(base_size, dtype=float, copy=True)
+    if min_size > 0 and np.any(plastic_cells):
+        nodes = np.unique(cells[plastic_cells].ravel())
+        target[nodes] = np.minimum(target[nodes], min_size)
+    return target
+
+
+def _boundary_neighbours(boundary: np.ndarray, n: int):
+    """For each boundary node: incoming edge index and outgoing edge index (-1 if none)."""
+    incoming = np.full(n, -1, dtype=np.int64)
+    outgoing = np.full(n, -1, dtype=np.int64)
+    incoming[boundary[:, 1]] = np.arange(boundary.shape[0])
+    outgoing[boundary[:, 0]] = np.arange(boundary.shape[0])
+    return incoming, outgoing
+
+
+def _turn_angle(points, boundary, incoming, outgoing, nodes):
+    """Angle (degrees) by which the boundary turns at each of ``nodes``."""
+    a = points[boundary[incoming[nodes], 0]]
+    b = points[nodes]
+    c = points[boundary[outgoing[nodes], 1]]
+    u, v = b - a, c - b
+    cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    dot = np.einsum("ij,ij->i", u, v)
+    return np.degrees(np.abs(np.arctan2(cross, dot)))
+
+
+def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
+          settings: AdaptSettings) -> Adaptation:  # fmt: skip
+    """Decide the removals and insertions for one remesh (see the module docstring).
+
+    Args:
+        points: (n, 2) particle positions.
+        cells: (m, 3) counter-clockwise triangles.
+        boundary: (k, 2) oriented boundary edges.
+        boundary_tags: (k,) their tags.
+        target: (n,) target size h_t of each particle.
+        indicator: (m,) plastic indicator of each cell (refinement where > threshold).
+        in_contact: (n,) bool, particles in contact with a rigid body.
+        settings: the thresholds.
+    """
+    n = points.shape[0]
+    on_boundary = np.zeros(n, dtype=bool)
+    on_boundary[boundary.ravel()] = True
+    edges, _ = unique_edges(cells)
+    length = np.linalg.norm(points[edges[:, 1]] - points[edges[:, 0]], axis=1)
+    adjacency = csr_matrix((np.ones(2 * edges.shape[0]),
+                            (edges.ravel(), edges[:, ::-1].ravel())), shape=(n, n))  # fmt: skip
+    removed = np.zeros(n, dtype=bool)
+    protected = np.zeros(n, dtype=bool)
+
+    def remove(node):
+        removed[node] = True
+        row = slice(adjacency.indptr[node], adjacency.indptr[node + 1])
+        protected[adjacency.indices[row]] = True
+
+    # interior particles crowding another particle
+    ratio = length / np.minimum(target[edges[:, 0]], target[edges[:, 1]])
+    for e in np.argsort(ratio, kind="stable"):
+        if ratio[e] >= settings.remove_fraction:
+            break
+        a, b = edges[e]
+        if removed[a] or removed[b]:
+            continue
+        choices = [v for v in (b, a) if not on_boundary[v] and not protected[v]]
+        if choices:
+            remove(choices[0])
+    removed_interior = int(removed.sum())
+
+    # interior particles too close to a boundary edge: the vertex opposite the edge
+    start, end = points[boundary[:, 0]], points[boundary[:, 1]]
+    chord = end - start
+    chord_length = np.linalg.norm(chord, axis=1)
+    side_cell, side_k = directed_side_lookup(cells, boundary, n)
+    for i in np.flatnonzero(side_cell >= 0):
+        opposite = int(cells[side_cell[i], (side_k[i] + 2) % 3])
+        if on_boundary[opposite] or removed[opposite]:
+            continue
+        r = points[opposite] - start[i]
+        distance = abs(chord[i, 0] * r[1] - chord[i, 1] * r[0]) / chord_length[i]
+        if distance < settings.boundary_clearance * chord_length[i]:
+            removed[opposite] = True
+            removed_interior += 1
+
+    # crowded boundary particles on straight stretches of one tag: merge their two edges
+    incoming, outgoing = _boundary_neighbours(boundary, n)
+    candidates = np.flatnonzero(on_boundary & (incoming >= 0) & (outgoing >= 0))
+    same_tag = boundary_tags[incoming[candidates]] == boundary_tags[outgoing[candidates]]
+    candidates = candidates[same_tag]
+    turn = _turn_angle(points, boundary, incoming, outgoing, candidates)
+    candidates = candidates[turn < settings.boundary_angle]
+    shortest = np.minimum(chord_length[incoming[candidates]], chord_length[outgoing[candidates]])
+    crowd = shortest / target[candidates]
+    keep_edge = np.ones(boundary.shape[0], dtype=bool)
+    new_boundary = boundary.copy()
+    removed_boundary = 0
+    for j in np.argsort(crowd, kind="stable"):
+        if crowd[j] >= settings.remove_fraction:
+            break
+        node = candidates[j]
+        e_in, e_out = incoming[node], outgoing[node]
+        prev, nxt = new_boundary[e_in, 0], new_boundary[e_out, 1]
+        if removed[prev] or removed[nxt] or protected[node] or prev == nxt:
+            continue
+        removed[node] = True
+        protected[[prev, nxt]] = True
+        removed_boundary += 1
+        new_boundary[e_in, 1] = nxt  # the incoming edge now ends at the next node
+        keep_edge[e_out] = False
+        outgoing[prev] = e_in
+        incoming[nxt] = e_in
+    new_boundary = new_boundary[keep_edge]
+    new_tags = boundary_tags[keep_edge]
+
+    # insertion at the centroids of yielding cells, largest indicator first
+    rows, cols, weights, new_points = [], [], [], []
+    inserted_interior = inserted_boundary = 0
+    budget = np.inf
+    if settings.max_nodes > 0:
+        budget = max(settings.max_nodes - (n - int(removed.sum())), 0)
+    # long boundary edges first (a stretched contour, the soil beside a footing): split into
+    # round(L / h_t) equal pieces, h_t the smaller target of the two ends (min_size where a
+    # particle touches a rigid body)
+    edge_target = target.copy()
+    if settings.refine_contact and settings.min_size > 0:
+        touching = np.asarray(in_contact, dtype=bool)
+        edge_target[touching] = np.minimum(edge_target[touching], settings.min_size)
+    edge_length = np.linalg.norm(points[new_boundary[:, 1]] - points[new_boundary[:, 0]], axis=1)
+    h_edge = np.minimum(edge_target[new_boundary[:, 0]], edge_target[new_boundary[:, 1]])
+    pieces = np.where(edge_length > 2.0 * h_edge, np.rint(edge_length / h_edge), 1).astype(int)
+    split_edges, split_tags = [], []
+    for e in np.flatnonzero(pieces > 1):
+        a, b = new_boundary[e]
+        chain = [a]
+        for i in range(1, pieces[e]):
+            if len(new_points) >= budget:
+                break
+            w = i / pieces[e]
+            j = n + len(new_points)
+            new_points.append((1.0 - w) * points[a] + w * points[b])
+            rows += [j - n, j - n]
+            cols += [a, b]
+            weights += [1.0 - w, w]
+            chain.append(j)
+            inserted_boundary += 1
+        chain.append(b)
+        new_boundary[e] = chain[:2]
+        for k in range(1, len(chain) - 1):
+            split_edges.append(chain[k : k + 2])
+            split_tags.append(new_tags[e])
+    if split_edges:
+        new_boundary = np.vstack([new_boundary, np.array(split_edges, dtype=np.int64)])
+        new_tags = np.concatenate([new_tags, np.array(split_tags, dtype=new_tags.dtype)])
+    if settings.min_size > 0:
+        sizes = cell_sizes(points, cells)
+        live = ~np.any(removed[cells], axis=1)
+        chosen = np.flatnonzero(
+            (indicator > settings.refine_threshold) & (sizes > 1.5 * settings.min_size) & live
+        )
+        chosen = chosen[np.argsort(-indicator[chosen], kind="stable")]
+        for c in chosen:
+            if len(new_points) >= budget:
+                break
+            j = n + len(new_points)
+            new_points.append(points[cells[c]].mean(axis=0))
+            rows += [j - n] * 3
+            cols += list(cells[c])
+            weights += [1.0 / 3.0] * 3
+            inserted_interior += 1
+    n_new = len(new_points)
+    interpolation = csr_matrix((weights, (rows, cols)), shape=(n_new, n))
+    return Adaptation(
+        keep=~removed,
+        new_points=np.array(new_points, dtype=float).reshape(n_new, 2),
+        interpolation=interpolation,
+        boundary=new_boundary,
+        boundary_tags=new_tags,
+        removed_interior=removed_interior,
+        removed_boundary=removed_boundary,
+        inserted_interior=inserted_interior,
+        inserted_boundary=inserted_boundary,
+    )

@@ -1,0 +1,171 @@
+"""The particle manager: when to remesh, and one remesh of the node cloud (arrays in and out).
+
+A remesh (rank 0, on the gathered :class:`NodeCloud`): target sizes, h-adaptive removal and
+insertion (``adapt``), constrained Delaunay triangulation of the particles inside the
+previous boundary (``triangulate``), nodal values of new particles by linear interpolation,
+Gauss-point history by the chosen mapping (``transfer``).  It never imports formulations or
+materials: the driver says which cells yield (the plastic indicator), which particles touch a
+rigid body and how each cell field is to be mapped.  Counters and timings follow Kratos
+DelaunayMeshing's remesh process.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .adapt import AdaptSettings, adapt, target_sizes
+from .cloud import NodeCloud
+from .geometry import mean_edge_length_at_nodes, minimum_angles, polygon_area, signed_areas
+from .transfer import transfer_cell_data
+from .triangulate import TriangulationError, constrained_triangulation
+
+#: nodal field holding each particle's initial mesh size (the coarsening target)
+INITIAL_SIZE = "initial_size"
+
+
+class RemeshError(RuntimeError):
+    """A remesh could not produce a valid mesh; the old mesh is kept."""
+
+
+@dataclass(frozen=True)
+class RemeshSettings:
+    """When and how to remesh (``case.remeshing``)."""
+
+    every: int = 0  # remesh every N converged steps (0: never on a schedule)
+    min_angle: float = 0.0  # degrees: remesh when the smallest cell angle falls below
+    mapping: str = "centroid"
+    adapt: AdaptSettings = field(default_factory=AdaptSettings)
+
+
+@dataclass
+class RemeshReport:
+    """What one remesh did."""
+
+    reason: str
+    nodes_before: int
+    nodes_after: int
+    cells_before: int
+    cells_after: int
+    min_angle_before: float
+    min_angle_after: float
+    removed: int
+    inserted: int
+    outside_points: int
+    area_change: float  # relative
+    seconds: float
+    #: (corrected, uncorrectable) Gauss points brought back to the yield surface
+    corrections: tuple = (0, 0)
+
+    def line(self) -> str:
+        """One log line."""
+        return (
+            f"remesh ({self.reason}): {self.nodes_before} -> {self.nodes_after} nodes, "
+            f"{self.cells_before} -> {self.cells_after} cells, -{self.removed} +{self.inserted}, "
+            f"min angle {self.min_angle_before:.1f} -> {self.min_angle_after:.1f} deg, "
+            f"{self.seconds * 1e3:.0f} ms"
+        )
+
+
+def initial_sizes(cloud: NodeCloud) -> np.ndarray:
+    """Mean edge length at each particle of the initial mesh (its coarsening target)."""
+    return mean_edge_length_at_nodes(cloud.points, cloud.cells)
+
+
+class ParticleManager:
+    """Decide when to remesh and rebuild the cloud's triangulation."""
+
+    def __init__(self, settings: RemeshSettings):
+        self.settings = settings
+        self.count = 0
+        self.last_step = 0
+        self.angle_after_last = 60.0
+        self.seconds = 0.0
+
+    def due(self, step: int, min_angle: float) -> str | None:
+        """The reason to remesh after converged step ``step``, or None.
+
+        The distortion trigger compares with the quality the last remesh reached, so a mesh
+        that a remesh cannot improve is not remeshed every step.
+        """
+        s = self.settings
+        if s.every and step - self.last_step >= s.every:
+            return "every"
+        if s.min_angle and min_angle < s.min_angle and min_angle < 0.9 * self.angle_after_last:
+            return "distortion"
+        return None
+
+    def remesh(self, cloud: NodeCloud, reference_points: np.ndarray, kinds: dict,
+               indicator: np.ndarray, in_contact: np.ndarray, reason: str = "",
+               step: int = 0) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
+        """One remesh of ``cloud`` (rank 0).
+
+        Args:
+            cloud: the gathered cloud; ``cloud.nodal[INITIAL_SIZE]`` must be present.
+            reference_points: (q, 2) Gauss points of the reference triangle.
+            kinds: cell field name -> mapping kind (``transfer.KINDS``).
+            indicator: (m,) plastic indicator per cell.
+            in_contact: (n,) bool per particle.
+            reason: for the report.
+            step: the converged step after which it happens (schedule counter).
+
+        Raises:
+            RemeshError: the boundary folded or the triangulation lost area.
+        """
+        tic = time.perf_counter()
+        s = self.settings
+        points, cells = cloud.points, cloud.cells
+        n = points.shape[0]
+        target = target_sizes(cells, n, indicator > s.adapt.refine_threshold,
+                              cloud.nodal[INITIAL_SIZE], s.adapt.min_size)  # fmt: skip
+        plan = adapt(points, cells, cloud.boundary, cloud.boundary_tags, target, indicator,
+                     np.asarray(in_contact, dtype=bool), s.adapt)  # fmt: skip
+        kept = np.flatnonzero(plan.keep)
+        renumber = np.full(n + plan.new_points.shape[0], -1, dtype=np.int64)
+        renumber[kept] = np.arange(kept.size)
+        renumber[n:] = kept.size + np.arange(plan.new_points.shape[0])
+        new_points = np.vstack([points[kept], plan.new_points])
+        boundary = renumber[plan.boundary]
+        if np.any(boundary < 0):
+            raise RemeshError("a boundary edge lost a particle")
+        try:
+            new_cells = constrained_triangulation(new_points, boundary)
+        except TriangulationError as err:
+            raise RemeshError(str(err)) from None
+        old_area = float(np.sum(signed_areas(points, cells)))
+        new_area = float(np.sum(signed_areas(new_points, new_cells)))
+        enclosed = polygon_area(new_points, boundary)
+        if abs(new_area - enclosed) > 1e-9 * abs(enclosed):
+            raise RemeshError(f"triangulated area {new_area:.6g} != enclosed {enclosed:.6g}")
+        nodal = {}
+        for name, values in cloud.nodal.items():
+            values = np.asarray(values)
+            flat = values.reshape(n, -1)
+            added = plan.interpolation @ flat
+            nodal[name] = np.vstack([flat[kept], added]).reshape((-1, *values.shape[1:]))
+        cell_data, outside = transfer_cell_data(points, cells, new_points, new_cells,
+                                                reference_points, cloud.cell_data, kinds,
+                                                s.mapping)  # fmt: skip
+        new = NodeCloud(new_points, new_cells, boundary, plan.boundary_tags, nodal, cell_data)
+        seconds = time.perf_counter() - tic
+        report = RemeshReport(
+            reason=reason,
+            nodes_before=n,
+            nodes_after=new.num_points,
+            cells_before=cells.shape[0],
+            cells_after=new_cells.shape[0],
+            min_angle_before=float(minimum_angles(points, cells).min()),
+            min_angle_after=float(minimum_angles(new_points, new_cells).min()),
+            removed=plan.removed_interior + plan.removed_boundary,
+            inserted=plan.inserted_interior + plan.inserted_boundary,
+            outside_points=outside,
+            area_change=(new_area - old_area) / old_area,
+            seconds=seconds,
+        )
+        self.count += 1
+        self.last_step = step
+        self.angle_after_last = report.min_angle_after
+        self.seconds += seconds
+        return new, report

@@ -1,0 +1,201 @@
+"""Particle manager on arrays (rank 0 work): triangulation, adaptivity, history transfer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gpfem_fenicsx.particles import (
+    INITIAL_SIZE,
+    AdaptSettings,
+    NodeCloud,
+    ParticleManager,
+    RemeshSettings,
+    transfer_cell_data,
+)
+from gpfem_fenicsx.particles.geometry import (
+    boundary_edges,
+    minimum_angles,
+    orient_counter_clockwise,
+    polygon_area,
+    signed_areas,
+)
+from gpfem_fenicsx.particles.manager import initial_sizes
+from gpfem_fenicsx.particles.triangulate import constrained_triangulation
+
+CENTROID = np.array([[1.0 / 3.0, 1.0 / 3.0]])
+
+
+def structured(nx: int, ny: int, width=1.0, height=1.0, jitter=0.0, seed=0):
+    """Right-diagonal structured triangulation of a rectangle, interior nodes jittered."""
+    x, y = np.meshgrid(np.linspace(0, width, nx + 1), np.linspace(0, height, ny + 1))
+    pts = np.stack([x.ravel(), y.ravel()], 1)
+    if jitter:
+        rng = np.random.default_rng(seed)
+        inner = (pts[:, 0] > 0) & (pts[:, 0] < width) & (pts[:, 1] > 0) & (pts[:, 1] < height)
+        pts[inner] += jitter * rng.uniform(-1, 1, (inner.sum(), 2)) * min(width / nx, height / ny)
+    idx = np.arange((nx + 1) * (ny + 1)).reshape(ny + 1, nx + 1)
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
+    c, d = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    cells = np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)])
+    return pts, orient_counter_clockwise(pts, cells)
+
+
+def deform(pts):
+    """A smooth large deformation with a curved top surface."""
+    x, y = pts[:, 0], pts[:, 1]
+    return np.stack([x + 0.2 * x * y**2, y - 0.15 * np.sin(np.pi * x) * y], 1)
+
+
+def cloud_of(pts, cells, **cell_data):
+    boundary = boundary_edges(cells)
+    cloud = NodeCloud(pts, cells, boundary, np.ones(boundary.shape[0], np.int32),
+                      {"value": pts[:, 0] ** 2 + pts[:, 1]}, cell_data)  # fmt: skip
+    cloud.nodal[INITIAL_SIZE] = initial_sizes(cloud)
+    return cloud
+
+
+def test_constrained_triangulation_keeps_a_nonconvex_boundary():
+    """An L-shaped domain: no cell outside, area exact, every boundary edge kept."""
+    pts, cells = structured(8, 8)
+    centre = pts[cells].mean(axis=1)
+    cells = cells[~((centre[:, 0] > 0.5) & (centre[:, 1] > 0.5))]  # remove a quadrant
+    used = np.unique(cells)
+    renumber = np.full(pts.shape[0], -1)
+    renumber[used] = np.arange(used.size)
+    pts, cells = pts[used], renumber[cells]
+    boundary = boundary_edges(cells)
+    new = constrained_triangulation(pts, boundary)
+    assert np.all(signed_areas(pts, new) > 0)
+    assert abs(signed_areas(pts, new).sum() - 0.75) < 1e-14
+    assert abs(polygon_area(pts, boundary) - 0.75) < 1e-14
+    assert set(map(tuple, boundary_edges(new))) == set(map(tuple, boundary))
+
+
+def test_remesh_of_a_deformed_mesh_keeps_area_and_nodal_fields():
+    """No adaptation: the same particles, the area to round-off, nodal values unchanged."""
+    pts, cells = structured(12, 10, jitter=0.3)
+    pts = deform(pts)
+    cloud = cloud_of(pts, cells, state=np.ones((cells.shape[0], 1, 1)))
+    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0))
+    new, report = ParticleManager(settings).remesh(
+        cloud, CENTROID, {}, np.zeros(cells.shape[0]), np.zeros(pts.shape[0], bool)
+    )
+    assert new.num_points == cloud.num_points
+    np.testing.assert_array_equal(new.points, cloud.points)
+    np.testing.assert_array_equal(new.nodal["value"], cloud.nodal["value"])
+    assert abs(report.area_change) < 1e-14
+    # Delaunay on the same particles improves the smallest angle
+    assert report.min_angle_after >= report.min_angle_before - 1e-12
+
+
+def test_adaptation_inserts_in_yielding_cells_and_interpolates_nodal_values():
+    pts, cells = structured(8, 8)
+    cloud = cloud_of(pts, cells)
+    centre = pts[cells].mean(axis=1)
+    indicator = np.where(np.hypot(centre[:, 0] - 0.5, centre[:, 1] - 1.0) < 0.45, 1.0, 0.0)
+    settings = RemeshSettings(adapt=AdaptSettings(min_size=0.125 / 3.0, refine_threshold=0.5,
+                                                  max_nodes=100))  # fmt: skip
+    new, report = ParticleManager(settings).remesh(
+        cloud, CENTROID, {}, indicator, np.zeros(pts.shape[0], bool)
+    )
+    assert report.inserted == 100 - 81
+    assert new.num_points == 100  # the node budget
+    assert abs(report.area_change) < 1e-14
+    # new particles carry the linear interpolation of x^2 + y: within its curvature error
+    x, y = new.points[:, 0], new.points[:, 1]
+    err = np.abs(new.nodal["value"] - (x**2 + y))
+    assert err[:81].max() == 0.0 and err.max() < 0.125**2 / 3
+
+
+def test_adaptation_removes_crowded_particles_and_merges_straight_boundaries():
+    """A cloud twice as fine as its target size loses particles, keeps its corners and area."""
+    pts, cells = structured(16, 16)
+    cloud = cloud_of(pts, cells)
+    cloud.nodal[INITIAL_SIZE][:] = 0.25  # coarsen: the target is 4x the spacing
+    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.5, boundary_angle=1.0))
+    manager, new, counts = ParticleManager(settings), cloud, [cloud.num_points]
+    for _ in range(4):  # one pass never removes two neighbours: coarsening takes a few
+        new, report = manager.remesh(new, CENTROID, {}, np.zeros(new.num_cells),
+                                     np.zeros(new.num_points, bool))  # fmt: skip
+        assert abs(report.area_change) < 1e-14  # straight sides: merging keeps the area
+        counts.append(new.num_points)
+    assert np.all(np.diff(counts) < 0) and counts[-1] < 0.4 * counts[0], counts
+    corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    for c in corners:
+        assert np.min(np.hypot(*(new.points - c).T)) == 0.0
+    assert minimum_angles(new.points, new.cells).min() > 10.0
+
+
+def _fields(pts, cells, fn):
+    centre = pts[cells].mean(axis=1)
+    return fn(centre[:, 0], centre[:, 1])[:, None, None]
+
+
+@pytest.mark.parametrize("mapping", ["least-squares"])
+def test_least_squares_transfer_is_exact_for_linear_fields(mapping):
+    pts, cells = structured(10, 10, jitter=0.3)
+    new_pts, new_cells = structured(7, 9, jitter=0.25, seed=3)
+
+    def linear(x, y):
+        return 2.0 + 3.0 * x - 1.5 * y
+
+    out, outside = transfer_cell_data(pts, cells, new_pts, new_cells, CENTROID,
+                                      {"f": _fields(pts, cells, linear)}, {}, mapping)  # fmt: skip
+    np.testing.assert_allclose(out["f"], _fields(new_pts, new_cells, linear), atol=1e-12)
+    assert outside == 0
+
+
+def _transfer_error(mapping, n):
+    pts, cells = structured(n, n, jitter=0.2)
+    new_pts, new_cells = structured(n + 3, n + 1, jitter=0.2, seed=5)
+
+    def smooth(x, y):
+        return np.sin(2.0 * x) * np.cos(1.5 * y)
+
+    out, _ = transfer_cell_data(pts, cells, new_pts, new_cells, CENTROID,
+                                {"f": _fields(pts, cells, smooth)}, {}, mapping)  # fmt: skip
+    return np.sqrt(np.mean((out["f"] - _fields(new_pts, new_cells, smooth)) ** 2))
+
+
+@pytest.mark.parametrize(("mapping", "order"), [("centroid", 1.0), ("least-squares", 2.0)])
+def test_transfer_of_a_smooth_field_converges_at_its_order(mapping, order):
+    """RMS error on h = 1/8 .. 1/32: centroid O(h), least squares O(h^2) (fitted, +-0.3)."""
+    sizes = np.array([8, 16, 32])
+    errors = np.array([_transfer_error(mapping, n) for n in sizes])
+    fitted = -np.polyfit(np.log(1.0 / sizes), np.log(errors), 1)[0] * -1
+    assert abs(fitted - order) < 0.3, (errors, fitted)
+
+
+def test_tensor_transfer_keeps_b_e_symmetric_positive_definite():
+    """Log-Euclidean least squares of a strongly varying b^e: SPD everywhere, exact if uniform."""
+    pts, cells = structured(10, 10, jitter=0.3)
+    new_pts, new_cells = structured(9, 11, jitter=0.3, seed=7)
+    centre = pts[cells].mean(axis=1)
+    stretch = np.exp(3.0 * np.sin(4.0 * centre[:, 0]))  # eigenvalues over e^-3 .. e^3
+    angle = 3.0 * centre[:, 1]
+    c, s = np.cos(angle), np.sin(angle)
+    be = np.stack([c * c * stretch + s * s / stretch, s * s * stretch + c * c / stretch,
+                   c * s * (stretch - 1.0 / stretch), np.exp(centre[:, 1])], 1)  # fmt: skip
+    out, _ = transfer_cell_data(pts, cells, new_pts, new_cells, CENTROID,
+                                {"be": be[:, None, :]}, {"be": "tensor"},
+                                "least-squares")  # fmt: skip
+    b = out["be"][:, 0]
+    assert np.all(b[:, 0] > 0) and np.all(b[:, 0] * b[:, 1] - b[:, 2] ** 2 > 0)
+    assert np.all(b[:, 3] > 0)
+    uniform = np.tile([[2.0, 0.7, 0.4, 1.3]], (cells.shape[0], 1))[:, None, :]
+    out, _ = transfer_cell_data(pts, cells, new_pts, new_cells, CENTROID, {"be": uniform},
+                                {"be": "tensor"}, "least-squares")  # fmt: skip
+    np.testing.assert_allclose(out["be"][:, 0], np.tile(uniform[0, 0], (new_cells.shape[0], 1)),
+                               rtol=1e-12)  # fmt: skip
+
+
+def test_points_outside_the_old_mesh_take_the_nearest_cell():
+    pts, cells = structured(4, 4)
+    query_pts, query_cells = structured(4, 4, width=1.2)  # sticks out by 0.2
+    field = _fields(pts, cells, lambda x, y: x)
+    out, outside = transfer_cell_data(pts, cells, query_pts, query_cells, CENTROID,
+                                      {"f": field}, {}, "centroid")  # fmt: skip
+    assert outside > 0
+    assert np.all(np.isfinite(out["f"]))
+    assert out["f"].max() == field.max()  # the last column of old cells
