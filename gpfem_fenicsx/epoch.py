@@ -238,8 +238,8 @@ class Epoch:
         """Release the PETSc objects."""
         self.solver.destroy()
 
-    def imbalance(self, t: float) -> float:
-        """Out-of-balance force of the current state at load factor t, relative to E L.
+    def imbalance(self, t: float) -> np.ndarray:
+        """Owned out-of-balance forces of the current state at load factor t.
 
         Zero displacement increment, the loads and bodies at t: the residual the next step
         starts from (about the Newton tolerance after a converged step; the transfer error
@@ -252,9 +252,34 @@ class Epoch:
         x = scene.solution.x.array
         saved = x.copy()
         x[scene.dof_maps["displacement"]] = 0.0
-        norm = self.solver.residual_norm()
+        residual = self.solver.residual_at_current()
         x[:] = saved
-        return norm / scene.force_scale
+        return residual
+
+    def relative_norm(self, vector: np.ndarray) -> float:
+        """Global 2-norm of an owned vector relative to the force scale E L."""
+        total = self.scene.comm.allreduce(float(np.dot(vector, vector)))
+        return float(np.sqrt(total)) / self.scene.force_scale
+
+    def start_relaxation(self, t: float, duration: float) -> float:
+        """Release the transfer imbalance over the load interval ``duration``.
+
+        The residual at load factor t' after the remesh at t is R(u) - w R_0 with
+        w = max(0, 1 - (t' - t) / duration) and R_0 the imbalance at zero increment: the
+        first step starts in balance and the transfer error is removed in proportion to the
+        load applied, so a cut step also releases less of it.  Returns |R_0| / (E L).
+        """
+        self._imbalance = self.imbalance(t)
+        self._relax_from, self._relax_duration = t, duration
+        return self.relative_norm(self._imbalance)
+
+    def set_relaxation(self, t_new: float) -> None:
+        """Residual offset of a step that ends at load factor t_new."""
+        if getattr(self, "_relax_duration", 0.0) <= 0.0:
+            self.solver.residual_offset = None
+            return
+        weight = 1.0 - (t_new - self._relax_from) / self._relax_duration
+        self.solver.residual_offset = weight * self._imbalance if weight > 0 else None
 
     # ------------------------------------------------------------------ state in arrays
     def plastic_indicator(self) -> np.ndarray:

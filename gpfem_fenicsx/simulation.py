@@ -87,6 +87,8 @@ def _remesh_settings(case, initial_nodes: int):
         every=r.every,
         min_angle=r.min_angle,
         mapping=r.mapping,
+        local=r.local,
+        quality_angle=r.quality_angle,
         adapt=AdaptSettings(
             min_size=r.min_size,
             refine_threshold=r.refine_threshold,
@@ -153,7 +155,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     every = case.output.fields_every
     epoch.recorder.write_fields(0.0, total)
     step, iterations, solve_time, status, exit_code = 0, 0, 0.0, "completed", EXIT_OK
-    cuts_before, remeshes, remesh_time = 0, 0, 0.0
+    cuts_before, remeshes, remesh_time, imbalances = 0, 0, 0.0, []
     message = ""
     written_at = 0
     try:
@@ -166,6 +168,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             bridge.set_time_increment(dt)
             if contact is not None:
                 contact.begin_step(t_new)
+            epoch.set_relaxation(t_new)
             predictor.guess(dt)
             tic = time.perf_counter()
             report = solver.solve()
@@ -207,9 +210,10 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                     log.info(f"  remesh after step {step} failed ({err}); keeping the mesh")
                     manager.last_step = step
                 else:
-                    before = epoch.imbalance(stepping.t)
-                    after = new_epoch.imbalance(stepping.t)
-                    log.info(f"  imbalance {before:.2e} -> {after:.2e}")
+                    imbalance = new_epoch.start_relaxation(
+                        stepping.t, case.remeshing.relaxation_steps / case.loading.steps
+                    )
+                    imbalances.append(imbalance)
                     epoch.destroy()
                     epoch, total = new_epoch, new_total
                     remeshed, remeshes = 1, remeshes + 1
@@ -290,6 +294,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         "cutbacks": stepping.total_cuts,
         "remeshes": remeshes,
         "remesh_time": remesh_time,
+        "remesh_imbalance_max": max(imbalances, default=0.0),
+        "remesh_imbalance_mean": float(np.mean(imbalances)) if imbalances else 0.0,
         "wall_time": wall,
         "setup_time": setup_time,
         "solve_time": solve_time,

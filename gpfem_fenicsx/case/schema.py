@@ -736,6 +736,13 @@ class RemeshingSpec:
             (degrees) are merged.
         max_nodes: upper bound on the particle count (0: 4 times the initial count).
         refine_contact: split boundary edges in contact longer than 2 min_size.
+        local: re-triangulate only the cells a remesh changes or finds poorly shaped, with one
+            layer of neighbours; the other cells keep their history untouched (false: the
+            whole cloud is re-triangulated and every cell mapped).
+        quality_angle: cells with a smaller angle (degrees) are rebuilt by every remesh.
+        relaxation_steps: the out-of-balance force the transfer leaves is released over the
+            load interval of this many nominal steps, in proportion to the load applied
+            (1: over one nominal step).
     """
 
     enabled: bool = False
@@ -749,6 +756,9 @@ class RemeshingSpec:
     boundary_angle: float = 3.0
     max_nodes: int = 0
     refine_contact: bool = True
+    local: bool = True
+    quality_angle: float = 20.0
+    relaxation_steps: int = 4
 
     def validate(self, prefix: str = "remeshing") -> None:
         """Check the triggers and thresholds."""
@@ -771,6 +781,10 @@ class RemeshingSpec:
             raise CaseError(f"{prefix}.boundary_angle", "must be in [0, 90) degrees")
         if not (isinstance(self.max_nodes, int) and self.max_nodes >= 0):
             raise CaseError(f"{prefix}.max_nodes", "must be an integer >= 0")
+        if not (isinstance(self.relaxation_steps, int) and self.relaxation_steps >= 1):
+            raise CaseError(f"{prefix}.relaxation_steps", "must be an integer >= 1")
+        if not 0.0 <= self.quality_angle < 60.0:
+            raise CaseError(f"{prefix}.quality_angle", "must be in [0, 60) degrees")
 
 
 @dataclass(frozen=True)

@@ -353,7 +353,69 @@ def _subincrements(u, be_n, bt):
 
 
 @numba.njit(cache=True)
+def _uniform_plan(plan_n, plan_dt, plan_drift):
+    """Turn an adaptive substep plan into a uniform one with a power-of-two count.
+
+    Error control picks substep sizes that vary smoothly with f, so the adaptive map
+    f -> tau has a derivative the replayed tangent misses (about sqrt(STOL) |tau|: enough
+    to stall Newton near a collapse mechanism).  A uniform plan whose count only changes in
+    powers of two is locally constant in f: the update and its replayed tangent are then
+    the same smooth map.  The count follows the error control: uniform substeps as small as
+    the smallest adaptive one, at most 4 times the adaptive count, rounded up to a power of
+    two.  Returns False if the plan does not fit.
+    """
+    total = 0
+    offset = 0
+    for k in range(plan_n[0]):
+        n = plan_n[1 + k]
+        if n > 0:
+            smallest = 1.0
+            for j in range(n):
+                smallest = min(smallest, plan_dt[offset + j])
+            # as fine as the smallest adaptive substep, at most 4x the adaptive count
+            target = min(int(math.ceil(1.0 / smallest - 1e-9)), 4 * n)
+            m = 1
+            while m < target:
+                m *= 2
+            plan_n[1 + k] = m
+            total += m
+        offset += n
+    if total > MAX_SUBSTEPS:
+        return False
+    offset = 0
+    for k in range(plan_n[0]):
+        m = plan_n[1 + k]
+        for j in range(m):
+            plan_dt[offset + j] = 1.0 / m
+            plan_drift[offset + j] = 1
+        if m > 0:
+            plan_drift[offset + m - 1] = DRIFT_ITERATIONS
+        offset += m
+    return True
+
+
+@numba.njit(cache=True)
 def plastic_point(f, hist_n, params, replay, plan_n, plan_dt, plan_drift, stress, hist_out,
+                  W, D, W5):  # fmt: skip
+    """One Gauss point along the step f: adaptive plan, then its uniform version.
+
+    The base run (replay False) finds the error-controlled plan, turns it into a uniform
+    plan (``_uniform_plan``) and returns the update along that plan, so that the replays of
+    the tangent differentiate exactly the map the residual sees.
+    """
+    if replay:
+        return _plastic_pass(f, hist_n, params, True, plan_n, plan_dt, plan_drift, stress,
+                             hist_out, W, D, W5)  # fmt: skip
+    ok, plastic, dlam = _plastic_pass(f, hist_n, params, False, plan_n, plan_dt, plan_drift,
+                                      stress, hist_out, W, D, W5)  # fmt: skip
+    if not ok or not _uniform_plan(plan_n, plan_dt, plan_drift):
+        return ok, plastic, dlam
+    return _plastic_pass(f, hist_n, params, True, plan_n, plan_dt, plan_drift, stress,
+                         hist_out, W, D, W5)  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _plastic_pass(f, hist_n, params, replay, plan_n, plan_dt, plan_drift, stress, hist_out,
                   W, D, W5):  # fmt: skip
     """One Gauss point along the step f from the state (b^e_n, internal_n).
 

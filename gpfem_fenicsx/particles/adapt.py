@@ -52,6 +52,8 @@ class Adaptation:
     interpolation: csr_matrix  # (n_new, n_old) weights of the new particles' nodal values
     boundary: np.ndarray  # (k, 2) oriented edges, in the old particles' numbering + n_old + j
     boundary_tags: np.ndarray
+    #: (m,) old cells the plan changes: a removed vertex, a centroid insertion, a split side
+    touched: np.ndarray | None = None
     removed_interior: int = 0
     removed_boundary: int = 0
     inserted_interior: int = 0
@@ -175,6 +177,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     new_tags = boundary_tags[keep_edge]
 
     # insertion at the centroids of yielding cells, largest indicator first
+    touched = np.any(removed[cells], axis=1)
     rows, cols, weights, new_points = [], [], [], []
     inserted_interior = inserted_boundary = 0
     budget = np.inf
@@ -190,9 +193,10 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     edge_length = np.linalg.norm(points[new_boundary[:, 1]] - points[new_boundary[:, 0]], axis=1)
     h_edge = np.minimum(edge_target[new_boundary[:, 0]], edge_target[new_boundary[:, 1]])
     pieces = np.where(edge_length > 2.0 * h_edge, np.rint(edge_length / h_edge), 1).astype(int)
-    split_edges, split_tags = [], []
+    split_edges, split_tags, split_sides = [], [], []
     for e in np.flatnonzero(pieces > 1):
         a, b = new_boundary[e]
+        split_sides.append((a, b))
         chain = [a]
         for i in range(1, pieces[e]):
             if len(new_points) >= budget:
@@ -223,12 +227,16 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
         for c in chosen:
             if len(new_points) >= budget:
                 break
+            touched[c] = True
             j = n + len(new_points)
             new_points.append(points[cells[c]].mean(axis=0))
             rows += [j - n] * 3
             cols += list(cells[c])
             weights += [1.0 / 3.0] * 3
             inserted_interior += 1
+    if split_sides:  # the old cells on a split boundary edge (merged edges: removed node)
+        side_cell, _ = directed_side_lookup(cells, np.array(split_sides, dtype=np.int64), n)
+        touched[side_cell[side_cell >= 0]] = True
     n_new = len(new_points)
     interpolation = csr_matrix((weights, (rows, cols)), shape=(n_new, n))
     return Adaptation(
@@ -237,6 +245,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
         interpolation=interpolation,
         boundary=new_boundary,
         boundary_tags=new_tags,
+        touched=touched,
         removed_interior=removed_interior,
         removed_boundary=removed_boundary,
         inserted_interior=inserted_interior,

@@ -19,8 +19,8 @@ import numpy as np
 from .adapt import AdaptSettings, adapt, target_sizes
 from .cloud import NodeCloud
 from .geometry import mean_edge_length_at_nodes, minimum_angles, polygon_area, signed_areas
-from .transfer import transfer_cell_data
-from .triangulate import TriangulationError, constrained_triangulation
+from .transfer import transfer_cell_data, vertex_patches
+from .triangulate import TriangulationError, cavity_triangulation
 
 #: nodal field holding each particle's initial mesh size (the coarsening target)
 INITIAL_SIZE = "initial_size"
@@ -38,6 +38,10 @@ class RemeshSettings:
     min_angle: float = 0.0  # degrees: remesh when the smallest cell angle falls below
     mapping: str = "centroid"
     adapt: AdaptSettings = field(default_factory=AdaptSettings)
+    #: re-triangulate only the changed and poorly shaped cells (and a layer around them)
+    local: bool = True
+    #: cells with a smaller angle (degrees) are rebuilt by every remesh
+    quality_angle: float = 20.0
 
 
 @dataclass
@@ -51,6 +55,7 @@ class RemeshReport:
     cells_after: int
     min_angle_before: float
     min_angle_after: float
+    remeshed_cells: int  # old cells re-triangulated (local remeshing)
     removed: int
     inserted: int
     outside_points: int
@@ -63,7 +68,8 @@ class RemeshReport:
         """One log line."""
         return (
             f"remesh ({self.reason}): {self.nodes_before} -> {self.nodes_after} nodes, "
-            f"{self.cells_before} -> {self.cells_after} cells, -{self.removed} +{self.inserted}, "
+            f"{self.cells_before} -> {self.cells_after} cells ({self.remeshed_cells} rebuilt), "
+            f"-{self.removed} +{self.inserted} nodes, "
             f"min angle {self.min_angle_before:.1f} -> {self.min_angle_after:.1f} deg, "
             f"{self.seconds * 1e3:.0f} ms"
         )
@@ -122,32 +128,47 @@ class ParticleManager:
                               cloud.nodal[INITIAL_SIZE], s.adapt.min_size)  # fmt: skip
         plan = adapt(points, cells, cloud.boundary, cloud.boundary_tags, target, indicator,
                      np.asarray(in_contact, dtype=bool), s.adapt)  # fmt: skip
-        kept = np.flatnonzero(plan.keep)
+        kept_nodes = np.flatnonzero(plan.keep)
         renumber = np.full(n + plan.new_points.shape[0], -1, dtype=np.int64)
-        renumber[kept] = np.arange(kept.size)
-        renumber[n:] = kept.size + np.arange(plan.new_points.shape[0])
-        new_points = np.vstack([points[kept], plan.new_points])
+        renumber[kept_nodes] = np.arange(kept_nodes.size)
+        renumber[n:] = kept_nodes.size + np.arange(plan.new_points.shape[0])
+        new_points = np.vstack([points[kept_nodes], plan.new_points])
         boundary = renumber[plan.boundary]
         if np.any(boundary < 0):
             raise RemeshError("a boundary edge lost a particle")
+        # local remeshing: the cells the plan changes, the poorly shaped ones and one layer of
+        # neighbours are re-triangulated; every other cell (and its history) is kept as it is
+        quality = minimum_angles(points, cells)
+        touched = plan.touched | (quality < s.quality_angle)
+        if s.local:
+            patches = vertex_patches(cells, n)
+            touched = (patches @ touched.astype(float)) > 0
+        else:
+            touched[:] = True
+        kept_cells = np.flatnonzero(~touched)
+        kept = renumber[cells[kept_cells]]
         try:
-            new_cells = constrained_triangulation(new_points, boundary)
+            cavity = cavity_triangulation(new_points, kept, boundary)
         except TriangulationError as err:
             raise RemeshError(str(err)) from None
+        new_cells = np.vstack([kept, cavity]).astype(np.int64)
         old_area = float(np.sum(signed_areas(points, cells)))
         new_area = float(np.sum(signed_areas(new_points, new_cells)))
         enclosed = polygon_area(new_points, boundary)
-        if abs(new_area - enclosed) > 1e-9 * abs(enclosed):
+        if abs(new_area - enclosed) > 1e-9 * abs(enclosed) or np.any(
+            signed_areas(new_points, new_cells) <= 0
+        ):
             raise RemeshError(f"triangulated area {new_area:.6g} != enclosed {enclosed:.6g}")
         nodal = {}
         for name, values in cloud.nodal.items():
             values = np.asarray(values)
             flat = values.reshape(n, -1)
             added = plan.interpolation @ flat
-            nodal[name] = np.vstack([flat[kept], added]).reshape((-1, *values.shape[1:]))
-        cell_data, outside = transfer_cell_data(points, cells, new_points, new_cells,
-                                                reference_points, cloud.cell_data, kinds,
-                                                s.mapping)  # fmt: skip
+            nodal[name] = np.vstack([flat[kept_nodes], added]).reshape((-1, *values.shape[1:]))
+        mapped, outside = transfer_cell_data(points, cells, new_points, cavity, reference_points,
+                                             cloud.cell_data, kinds, s.mapping)  # fmt: skip
+        cell_data = {name: np.concatenate([np.asarray(v)[kept_cells], mapped[name]])
+                     for name, v in cloud.cell_data.items()}  # fmt: skip
         new = NodeCloud(new_points, new_cells, boundary, plan.boundary_tags, nodal, cell_data)
         seconds = time.perf_counter() - tic
         report = RemeshReport(
@@ -156,7 +177,8 @@ class ParticleManager:
             nodes_after=new.num_points,
             cells_before=cells.shape[0],
             cells_after=new_cells.shape[0],
-            min_angle_before=float(minimum_angles(points, cells).min()),
+            remeshed_cells=int(touched.sum()),
+            min_angle_before=float(quality.min()),
             min_angle_after=float(minimum_angles(new_points, new_cells).min()),
             removed=plan.removed_interior + plan.removed_boundary,
             inserted=plan.inserted_interior + plan.inserted_boundary,

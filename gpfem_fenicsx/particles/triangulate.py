@@ -13,7 +13,12 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .geometry import directed_side_lookup, orient_counter_clockwise, unique_edges
+from .geometry import (
+    boundary_edges,
+    directed_side_lookup,
+    orient_counter_clockwise,
+    unique_edges,
+)
 
 
 class TriangulationError(RuntimeError):
@@ -86,3 +91,29 @@ def constrained_triangulation(points: np.ndarray, boundary: np.ndarray) -> np.nd
     if np.any(used[constrained] != 1):
         raise TriangulationError("a boundary edge does not bound exactly one interior triangle")
     return kept
+
+
+def _directed_keys(edges: np.ndarray, n: int) -> np.ndarray:
+    return edges[:, 0].astype(np.int64) * n + edges[:, 1]
+
+
+def cavity_triangulation(points: np.ndarray, kept_cells: np.ndarray,
+                         boundary: np.ndarray) -> np.ndarray:  # fmt: skip
+    """Triangulate the part of the domain that ``kept_cells`` leave uncovered.
+
+    The cavity is bounded by the domain boundary edges that no kept cell has and by the kept
+    region's inner edges, reversed (the cavity lies on their right).  Returns the cavity's
+    counter-clockwise cells (constrained Delaunay of ``points``); an empty cavity gives none.
+    """
+    n = points.shape[0]
+    if kept_cells.shape[0] == 0:
+        return constrained_triangulation(points, boundary)
+    kept_edges = boundary_edges(kept_cells)
+    domain = set(_directed_keys(boundary, n).tolist())
+    kept = set(_directed_keys(kept_edges, n).tolist())
+    outer = boundary[~np.isin(_directed_keys(boundary, n), list(kept))]
+    inner = kept_edges[~np.isin(_directed_keys(kept_edges, n), list(domain))][:, ::-1]
+    cavity = np.vstack([outer, inner]) if outer.size or inner.size else np.empty((0, 2), int)
+    if cavity.shape[0] == 0:
+        return np.empty((0, 3), dtype=np.int64)
+    return constrained_triangulation(points, np.ascontiguousarray(cavity, dtype=np.int64))

@@ -85,6 +85,8 @@ class NonlinearSolver:
         self.k = float(dirichlet_stiffness)
         #: nodal terms added after assembly (``contact.nodal.NodalContact``), or None
         self.contact = contact
+        #: owned entries subtracted from the residual (equilibrium relaxation), or None
+        self.residual_offset = None
         V = unknown.function_space
         self.A = fem_petsc.create_matrix(jacobian)
         self.b = fem_petsc.create_vector(V)
@@ -115,6 +117,9 @@ class NonlinearSolver:
         if self.contact is not None:
             with x.localForm() as xl, b.localForm() as bl:
                 self.contact.add_residual(xl.array_r, bl.array)
+        if self.residual_offset is not None:
+            owned = self.residual_offset.size
+            b.array[:owned] -= self.residual_offset
         fem_petsc.set_bc(b, self.bcs, x0=x, alpha=-self.k)
         if not ok:
             b.set(np.nan)
@@ -146,11 +151,13 @@ class NonlinearSolver:
             reason_name=_reason_name(reason),
         )
 
-    def residual_norm(self) -> float:
-        """2-norm of the residual (with contact and Dirichlet rows) at the current unknown."""
+    def residual_at_current(self) -> np.ndarray:
+        """Owned entries of the residual (contact, Dirichlet rows) at the current unknown."""
         fem_petsc.assign(self.u, self.x)
+        saved, self.residual_offset = self.residual_offset, None
         self._residual(None, self.x, self.b)
-        return float(self.b.norm())
+        self.residual_offset = saved
+        return self.b.array_r.copy()
 
     def internal_force(self) -> PETSc.Vec:
         """Assembled residual without boundary conditions: nodal reactions on Dirichlet dofs."""

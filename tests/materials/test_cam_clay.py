@@ -171,15 +171,19 @@ def test_drift_stays_below_the_tolerance_after_every_step():
 
 
 def test_substep_error_decreases_with_tolerance():
-    """One large undrained step (eps_a = 2 %): the error against STOL = 1e-8 falls with STOL."""
+    """One large undrained step (eps_a = 2 %): the error against STOL = 1e-8 falls with STOL.
+
+    The update runs the error-controlled count rounded up to a power of two, uniformly, so
+    neighbouring tolerances may share a plan: the error never grows and falls 100-fold.
+    """
     kw = dict(alpha=23.5, G0=4e5, p0=1e4, sigma_v0=5e4, sigma_h0=5e4, pc0=6e4)
     ref = run_material_test(_spec(**kw, tolerance=1e-8), "undrained_triaxial", [0.02], 1)
     errors = []
     for tol in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6):
         r = run_material_test(_spec(**kw, tolerance=tol), "undrained_triaxial", [0.02], 1)
         errors.append(abs(r["q"][-1] - ref["q"][-1]) / ref["q"][-1])
-    assert all(b < a for a, b in itertools.pairwise(errors)), errors
-    assert errors[-1] < 1e-5
+    assert all(b <= a for a, b in itertools.pairwise(errors)), errors
+    assert errors[-1] < 1e-2 * errors[0] and errors[-1] < 1e-5
 
 
 def test_lode_dependent_slope_in_extension():

@@ -86,8 +86,8 @@ def test_substep_error_decreases_with_tolerance(name):
     Fixed principal axes (diagonal f): yielded in in-plane compression, then a large
     out-of-plane compression turns the deviatoric stress in principal space.  Loose
     tolerances give the same answer (the substep cap SUBSTEP_ROTATION then sets the size),
-    so the error is non-increasing and falls by at least 5x over the range (Tresca,
-    whose path crosses a rounded corner, 4e4x).
+    so the error is non-increasing and falls by at least 2x over the range (the uniform
+    plan the update runs is already finer than the adaptive one at loose tolerances).
     """
     model, params = _kernel(name, tolerance=1e-7)
     h0 = model.initial_history(1)
@@ -100,7 +100,7 @@ def test_substep_error_decreases_with_tolerance(name):
         _, p = _kernel(name, tolerance=tol)
         errors.append(np.linalg.norm(_update(model, p, f, h0)[1] - ref) / np.linalg.norm(ref))
     assert all(b <= a for a, b in itertools.pairwise(errors)), errors
-    assert errors[-1] < errors[0] / 5 and errors[-1] < 1e-5, errors
+    assert errors[-1] < errors[0] / 2 and errors[-1] < 1e-5, errors
 
 
 @pytest.mark.parametrize("name", ["von_mises", "tresca"])
