@@ -20,7 +20,7 @@ from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
 import numpy as np
 from dolfinx import fem
 
-from gpfem_fenicsx.materials.layout import P_DT
+from gpfem_fenicsx.materials.layout import P_DT, P_TANGENT
 
 
 class ConstitutiveBridge:
@@ -57,9 +57,14 @@ class ConstitutiveBridge:
         """Time (load-factor) increment of the step being solved (IMPLEX extrapolation)."""
         self.parameters[P_DT] = dt
 
-    def update(self) -> bool:
-        """Kinematics -> kernel -> stress and tangent Functions.  False if any point failed."""
+    def update(self, tangent: bool = True) -> bool:
+        """Kinematics -> kernel -> stress (and tangent) Functions.  False if any point failed.
+
+        ``tangent=False`` (residual evaluations, line searches) skips the plastic points'
+        tangent, which costs five replays of their update.
+        """
         scene = self.scene
+        self.parameters[P_TANGENT] = 1.0 if tangent else 0.0
         self._kinematics.eval(scene.mesh, self._cells, self._f)
         f = self._f.reshape(-1, 5)
         self.failed_points = self.material.kernel(
@@ -72,9 +77,14 @@ class ConstitutiveBridge:
 
         inv_Jn = 1.0 / scene.history["volume_ratio"][:, 0]
         scene.quadrature["stress"].x.array[:] = (self.kirchhoff_stress * inv_Jn[:, None]).ravel()
-        scene.quadrature["tangent"].x.array[:] = (self.tangent * inv_Jn[:, None, None]).ravel()
+        if tangent:
+            scene.quadrature["tangent"].x.array[:] = (self.tangent * inv_Jn[:, None, None]).ravel()
         self.evaluations += 1
         return self.failed_points == 0
+
+    def residual_update(self) -> bool:
+        """Stress only (the SNES residual callback)."""
+        return self.update(tangent=False)
 
     def _evaluate_kinematic_history(self) -> None:
         scene = self.scene

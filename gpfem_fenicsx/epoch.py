@@ -213,8 +213,8 @@ class Epoch:
 
             self.contact = NodalContact(scene, case.contact, case.material.reference_modulus)
         self.solver = NonlinearSolver(residual, jacobian, scene.solution, scene.bcs,
-                                      bridge.update, options, scene.stiffness_scale,
-                                      self.contact)  # fmt: skip
+                                      bridge.residual_update, options, scene.stiffness_scale,
+                                      self.contact, before_jacobian=bridge.update)  # fmt: skip
         self.predictor = Predictor(scene)
         self.recorder = Recorder(scene, bridge, fields, formulation, self.contact)
         #: accumulated plastic measure per Gauss point at the last remesh (refinement)
@@ -426,8 +426,9 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
         indicator = cloud.cell_data.pop("indicator")[:, 0, 0]
         in_contact = cloud.nodal.pop("in_contact", np.zeros(cloud.num_points)) > 0.5
         try:
+            forbidden = epoch.contact.inside_bodies if epoch.contact is not None else None
             cloud, report = manager.remesh(cloud, scene.quadrature_points, kinds, indicator,
-                                           in_contact, reason, step)  # fmt: skip
+                                           in_contact, reason, step, forbidden)  # fmt: skip
             outcome = report
         except RemeshError as err:
             outcome = err

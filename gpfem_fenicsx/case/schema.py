@@ -736,6 +736,8 @@ class RemeshingSpec:
             (degrees) are merged.
         max_nodes: upper bound on the particle count (0: 4 times the initial count).
         refine_contact: split boundary edges in contact longer than 2 min_size.
+        sliver_angle: the obtuse vertex of a cell flatter than this (degrees) is removed (an
+            interior particle) or merged (a boundary particle between edges of one tag).
         local: re-triangulate only the cells a remesh changes or finds poorly shaped, with one
             layer of neighbours; the other cells keep their history untouched (false: the
             whole cloud is re-triangulated and every cell mapped).
@@ -756,6 +758,7 @@ class RemeshingSpec:
     boundary_angle: float = 3.0
     max_nodes: int = 0
     refine_contact: bool = True
+    sliver_angle: float = 10.0
     local: bool = True
     quality_angle: float = 20.0
     relaxation_steps: int = 4
@@ -783,6 +786,8 @@ class RemeshingSpec:
             raise CaseError(f"{prefix}.max_nodes", "must be an integer >= 0")
         if not (isinstance(self.relaxation_steps, int) and self.relaxation_steps >= 1):
             raise CaseError(f"{prefix}.relaxation_steps", "must be an integer >= 1")
+        if not 0.0 <= self.sliver_angle < 60.0:
+            raise CaseError(f"{prefix}.sliver_angle", "must be in [0, 60) degrees")
         if not 0.0 <= self.quality_angle < 60.0:
             raise CaseError(f"{prefix}.quality_angle", "must be in [0, 60) degrees")
 

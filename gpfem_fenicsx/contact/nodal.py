@@ -105,6 +105,14 @@ class NodalContact:
         self.faces = [body.entry_faces(self.positions, offset)
                       for body, offset in zip(self.bodies, self.previous_offsets)]  # fmt: skip
 
+    def inside_bodies(self, points: np.ndarray) -> np.ndarray:
+        """True for points inside any body at its last converged position."""
+        inside = np.zeros(points.shape[0], dtype=bool)
+        for body, offset in zip(self.bodies, self.previous_offsets):
+            depth, _ = body.penetration(points, offset)
+            inside |= depth > 0.0
+        return inside
+
     def continue_from(self, previous: NodalContact, slips: list[np.ndarray] | None) -> None:
         """Take over the body positions of the last converged step (after a remesh).
 

@@ -28,6 +28,7 @@ from .layout import (
     P_INTEGRATION,
     P_MODEL,
     P_STOL,
+    P_TANGENT,
     P_YIELD,
 )  # fmt: skip
 from .yield_surfaces import CAM_CLAY, TRESCA, VON_MISES
@@ -128,6 +129,7 @@ def parameter_vector(spec) -> np.ndarray:
     p = np.zeros(N_PARAMS)
     p[P_MODEL] = MODEL_IDS[spec.model]
     p[P_DT] = 1.0
+    p[P_TANGENT] = 1.0
     if spec.model == "cam_clay":
         p[P_ELASTIC : P_ELASTIC + 4] = (spec.kappa_star, spec.alpha, spec.G0, spec.p0)
         p[P_YIELD : P_YIELD + 4] = (

@@ -56,7 +56,7 @@ import numpy as np
 
 from .elasticity import HENCKY, HOULSBY, elastic_modulus, elastic_stress
 from .hencky import hyperelastic_point
-from .layout import P_FTOL, P_MODEL, P_STOL, P_YIELD
+from .layout import P_FTOL, P_MODEL, P_STOL, P_TANGENT, P_YIELD
 from .tensors import eig_sym2, from_principal, polar_rotation, push_forward, rotate_sym
 from .yield_surfaces import CAM_CLAY, preconsolidation, yield_function, yield_scale
 
@@ -543,6 +543,8 @@ def elastoplastic_update(f, history_n, params, stress, tangent, history_trial):
             bad += 1
             stress[i, :] = np.nan
             tangent[i, :, :] = np.nan
+            continue
+        if params[P_TANGENT] < 0.5:  # stress only (a residual evaluation)
             continue
         for k in range(5):  # forward differences of the replayed map
             for j in range(5):

@@ -13,12 +13,14 @@ index   meaning
 5-8     elasticity: Hencky (lambda, G, -, -); Houlsby (kappa*, alpha, G0, p0)
 9-13    yield/hardening: J2/Tresca (Su, H, theta_T, -, -);
         Cam clay (M, lambda*, pc0, Lode flag, -)
+14      1: compute the tangent, 0: stress only (residual evaluations; set by the bridge)
 ======  ==========================================================================
 """
 
 P_MODEL, P_STOL, P_FTOL, P_INTEGRATION, P_DT = 0, 1, 2, 3, 4
 P_ELASTIC = 5
 P_YIELD = 9
-N_PARAMS = 14
+P_TANGENT = 14
+N_PARAMS = 15
 
 EXPLICIT, IMPLEX = 0, 1

@@ -9,6 +9,8 @@ above the threshold) and its initial mesh size elsewhere:
   two neighbours in one pass;
 - removal of an interior particle closer than ``boundary_clearance`` times a boundary edge's
   length to that edge (it would make a sliver against the contour);
+- removal of the obtuse vertex of every cell flatter than ``sliver_angle``: an interior
+  particle, or a boundary particle between two edges of one tag (its edges merge);
 - merging of crowded boundary particles between two edges of the same boundary tag that turn
   by less than ``boundary_angle`` (degrees): straight walls, the symmetry axis;
 - insertion at the centroid of yielding cells larger than 1.5 ``min_size``, largest
@@ -27,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import csr_matrix
 
-from .geometry import cell_sizes, directed_side_lookup, unique_edges
+from .geometry import cell_angles, cell_sizes, directed_side_lookup, unique_edges
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,7 @@ class AdaptSettings:
     boundary_angle: float = 3.0  # degrees
     max_nodes: int = 0  # 0: no limit
     refine_contact: bool = True
+    sliver_angle: float = 10.0  # degrees: the obtuse vertex of a flatter cell is removed
 
 
 @dataclass
@@ -90,7 +93,7 @@ def _turn_angle(points, boundary, incoming, outgoing, nodes):
 
 
 def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
-          settings: AdaptSettings) -> Adaptation:  # fmt: skip
+          settings: AdaptSettings, forbidden=None) -> Adaptation:  # fmt: skip
     """Decide the removals and insertions for one remesh (see the module docstring).
 
     Args:
@@ -102,6 +105,8 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
         indicator: (m,) plastic indicator of each cell (refinement where > threshold).
         in_contact: (n,) bool, particles in contact with a rigid body.
         settings: the thresholds.
+        forbidden: optional ``points (k, 2) -> bool (k,)``, True where no particle may be
+            inserted (inside a rigid body: a chord across a footing corner).
     """
     n = points.shape[0]
     on_boundary = np.zeros(n, dtype=bool)
@@ -146,15 +151,30 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
             removed[opposite] = True
             removed_interior += 1
 
+    # slivers: the vertex at the obtuse angle of a flat cell goes (interior ones here, the
+    # boundary ones with the merges below)
+    angles = cell_angles(points, cells)
+    slivers = np.flatnonzero(angles.min(axis=1) < settings.sliver_angle)
+    obtuse = cells[slivers, np.argmax(angles[slivers], axis=1)]
+    for v in obtuse:
+        if not on_boundary[v] and not removed[v]:
+            removed[v] = True
+            removed_interior += 1
+    sliver_boundary = np.zeros(n, dtype=bool)
+    sliver_boundary[obtuse[on_boundary[obtuse]]] = True
+
     # crowded boundary particles on straight stretches of one tag: merge their two edges
     incoming, outgoing = _boundary_neighbours(boundary, n)
     candidates = np.flatnonzero(on_boundary & (incoming >= 0) & (outgoing >= 0))
     same_tag = boundary_tags[incoming[candidates]] == boundary_tags[outgoing[candidates]]
     candidates = candidates[same_tag]
     turn = _turn_angle(points, boundary, incoming, outgoing, candidates)
-    candidates = candidates[turn < settings.boundary_angle]
+    # a particle touching a rigid body is merged only on a straight stretch (the footing base)
+    flat_sliver = sliver_boundary[candidates] & (turn < 45.0) & ~in_contact[candidates]
+    candidates, flat_sliver = (candidates[(turn < settings.boundary_angle) | flat_sliver],
+                               flat_sliver[(turn < settings.boundary_angle) | flat_sliver])  # fmt: skip
     shortest = np.minimum(chord_length[incoming[candidates]], chord_length[outgoing[candidates]])
-    crowd = shortest / target[candidates]
+    crowd = np.where(flat_sliver, 0.0, shortest / target[candidates])
     keep_edge = np.ones(boundary.shape[0], dtype=bool)
     new_boundary = boundary.copy()
     removed_boundary = 0
@@ -196,6 +216,10 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     split_edges, split_tags, split_sides = [], [], []
     for e in np.flatnonzero(pieces > 1):
         a, b = new_boundary[e]
+        w = np.arange(1, pieces[e]) / pieces[e]
+        candidates = (1.0 - w)[:, None] * points[a] + w[:, None] * points[b]
+        if forbidden is not None and np.any(forbidden(candidates)):
+            continue
         split_sides.append((a, b))
         chain = [a]
         for i in range(1, pieces[e]):
@@ -224,6 +248,8 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
             (indicator > settings.refine_threshold) & (sizes > 1.5 * settings.min_size) & live
         )
         chosen = chosen[np.argsort(-indicator[chosen], kind="stable")]
+        if forbidden is not None and chosen.size:
+            chosen = chosen[~forbidden(points[cells[chosen]].mean(axis=1))]
         for c in chosen:
             if len(new_points) >= budget:
                 break

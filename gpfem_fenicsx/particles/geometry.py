@@ -38,6 +38,20 @@ def minimum_angles(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return np.min(angles, axis=0)
 
 
+def cell_angles(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """(m, 3) interior angle (degrees) at each vertex of each cell."""
+    p = points[cells]
+    out = np.empty(cells.shape, dtype=float)
+    for k in range(3):
+        a = p[:, (k + 1) % 3] - p[:, k]
+        b = p[:, (k + 2) % 3] - p[:, k]
+        cos = np.einsum("ij,ij->i", a, b) / np.maximum(
+            np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300
+        )
+        out[:, k] = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return out
+
+
 def cell_sizes(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """Equilateral-equivalent edge length h = sqrt(4 A / sqrt 3) of each cell."""
     return np.sqrt(4.0 * np.abs(signed_areas(points, cells)) / np.sqrt(3.0))

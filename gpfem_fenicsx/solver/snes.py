@@ -76,12 +76,15 @@ class NonlinearSolver:
         options: dict,
         dirichlet_stiffness: float = 1.0,
         contact=None,
+        before_jacobian: Callable[[], bool] | None = None,
     ):
         self.residual = residual
         self.jacobian = jacobian
         self.u = unknown
         self.bcs = bcs
         self.before_residual = before_residual
+        #: called at the iterate before the Jacobian is assembled (the kernel's tangent)
+        self.before_jacobian = before_jacobian
         self.k = float(dirichlet_stiffness)
         #: nodal terms added after assembly (``contact.nodal.NodalContact``), or None
         self.contact = contact
@@ -126,6 +129,10 @@ class NonlinearSolver:
         b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
 
     def _jacobian(self, _snes, x, A, _P) -> None:
+        if self.before_jacobian is not None:
+            x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            fem_petsc.assign(x, self.u)
+            self.before_jacobian()
         A.zeroEntries()
         fem_petsc.assemble_matrix(A, self.jacobian, self.bcs, diag=self.k)
         A.assemble()

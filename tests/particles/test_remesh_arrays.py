@@ -77,7 +77,8 @@ def test_remesh_of_a_deformed_mesh_keeps_area_and_nodal_fields():
     pts, cells = structured(12, 10, jitter=0.3)
     pts = deform(pts)
     cloud = cloud_of(pts, cells, state=np.ones((cells.shape[0], 1, 1)))
-    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0))
+    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0,
+                                                  sliver_angle=0.0))  # fmt: skip
     new, report = ParticleManager(settings).remesh(
         cloud, CENTROID, {}, np.zeros(cells.shape[0]), np.zeros(pts.shape[0], bool)
     )
