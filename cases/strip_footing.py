@@ -5,10 +5,21 @@ soil 10 B wide and 5 B deep modelled as a half (5 B x 5 B, symmetry on the left)
 the far side, fixed base; weightless uniform Tresca, E = 100 kPa, nu = 0.495, Su = 1 kPa
 (G = 33.4 kPa, Ir = 33.4).  The footing is a rigid body in penalty contact, smooth
 (frictionless, default) or rough (``--set contact.bodies.0.friction=adhesion``, alpha = 1),
-pushed down by ``penetration`` (default 1 B).  Without remeshing the run stops when the
-smallest cell angle falls below ``output.stop_min_angle`` (5 degrees): ``summary.json``
-reports that depth.  Ir = 500 variant: ``--set material.E=1495e3`` (failure at small
-displacement, ``--set parameters.penetration=0.05``).
+pushed down by ``penetration`` (default 1 B).
+PFEM (default): the particles are remeshed every 4 steps and whenever a cell angle falls below
+15 degrees; yielding cells larger than ``remeshing.min_size`` get a particle at their centroid,
+crowded and sliver-making particles are removed, the Gauss-point history is mapped by
+``remeshing.mapping`` (centroid, or ``least-squares``) and the transfer imbalance is released
+over 4 steps.  Default resolution: the seed's extra-coarse mesh, h = B/8 at the footing edge
+(542 cells); coarse: ``--set mesh.size_near=0.0625 --set remeshing.min_size=0.0625``.
+Without remeshing (``--set remeshing.enabled=false``) the run stops when the smallest cell
+angle falls below ``output.stop_min_angle`` (5 degrees): ``summary.json`` reports that depth.
+Ir = 500 variant: ``--set material.E=1495e3`` (failure at small displacement,
+``--set parameters.penetration=0.05``).
+Newton tolerance: residual below 1e-6 E L (0.5 N/m, 1e-4 of the footing load): the
+elasto-plastic residual with its yield and contact kinks stalls at 1e-5 to 1e-4 of the load
+near the collapse mechanism, and stricter tolerances only cut steps.  Substepping tolerance
+STOL = 1e-4 (the stress error it leaves is far below that residual).
 history.csv: ``displacement`` (m, the footing's) and ``force`` (N/m, whole footing = 2 x the
 half model); summary.json: ``bearing_factor`` Nc = F / (B Su) at the final depth and
 ``peak_bearing_factor``.
@@ -22,13 +33,14 @@ from gpfem_fenicsx.case import (
     MeshSpec,
     OutputSpec,
     Rectangle,
+    RemeshingSpec,
     RigidBodySpec,
     SolverSpec,
 )  # fmt: skip
 from gpfem_fenicsx.case.schema import Tresca
 
 B = 1.0
-EDGE = B / 64  # the corner a quarter cell beyond the edge node of the default mesh (B/16)
+EDGE = B / 64  # the corner beyond the edge node of the initial mesh (B/8 or B/16 there)
 
 
 def case() -> Case:
@@ -45,8 +57,8 @@ def case() -> Case:
         name="strip_footing",
         description="rigid strip footing into Tresca clay (Ir = 33), contact, no remeshing",
         geometry=Rectangle(width=5.0 * B, height=5.0 * B, footing_width=0.5 * B),
-        mesh=MeshSpec(generator="gmsh", size=0.5 * B, size_near=B / 16, near_radius=0.75 * B),
-        material=Tresca(E=100.0e3, nu=0.495, Su=1.0e3),
+        mesh=MeshSpec(generator="gmsh", size=0.5 * B, size_near=B / 8, near_radius=0.75 * B),
+        material=Tresca(E=100.0e3, nu=0.495, Su=1.0e3, tolerance=1e-4),
         formulation="u-J",
         loading=Loading(
             steps=100,
@@ -60,7 +72,8 @@ def case() -> Case:
         contact=ContactSpec(bodies=(footing,), penalty=100.0),
         # the l2 line search keeps Newton off inverted iterates beside the footing: with the
         # full step, locked P1 `u` gave up at z/B = 0.135 and u-p took 3x longer
-        solver=SolverSpec(max_iterations=15, line_search="l2"),
+        solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-6),
+        remeshing=RemeshingSpec(enabled=True, every=4, min_angle=15.0, min_size=B / 8),
         output=OutputSpec(
             fields_every=10,
             columns={"displacement": "penetration * time", "force": "-2 * reaction_footing_y"},

@@ -5,7 +5,7 @@ import pytest
 from tests.conftest import run_case
 
 SHORT = ["parameters.penetration=0.04", "loading.steps=8", "mesh.size_near=0.125",
-         "mesh.size=1.0", "output.fields_every=0"]  # fmt: skip
+         "mesh.size=1.0", "output.fields_every=0", "remeshing.enabled=false"]  # fmt: skip
 
 
 @pytest.mark.parametrize("friction", ["frictionless", "adhesion"])
@@ -75,7 +75,9 @@ def test_every_form_reaches_the_distortion_limit_on_two_ranks(form, tmp_path):
 
     for np_ in (1, 2):
         res = gpfem("run", "strip_footing", "--out", str(tmp_path / str(np_)),
-                    "--set", f"formulation={form}", np=np_)  # fmt: skip
+                    "--set", f"formulation={form}", "--set", "remeshing.enabled=false",
+                    "--set", "mesh.size_near=0.0625", "--set", "material.tolerance=1e-6",
+                    "--set", "solver.atol=1e-11", np=np_)  # fmt: skip
         assert res.returncode == 0, res.stderr
     s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
     assert s1["status"] == s2["status"] == "distorted"
