@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
+from gpfem_fenicsx.compat import MPI, dolfinx  # noqa: F401  (import guard first)
 
 import numpy as np
 from dolfinx import fem
@@ -102,6 +102,8 @@ class Recorder:
             for name, force in self.contact.body_forces(x).items():
                 for label, value in zip(self.labels, force):
                     out[f"reaction_{name}_{label}"] = self.scene.comm.allreduce(float(value))
+            touching = int(np.count_nonzero(self.contact.touching))
+            out["contact_nodes"] = self.scene.comm.allreduce(touching)
         if not self.reaction_dofs:
             return out
         vec = solver.internal_force()
@@ -272,6 +274,21 @@ class Epoch:
         self._imbalance = self.imbalance(t)
         self._relax_from, self._relax_duration = t, duration
         return self.relative_norm(self._imbalance)
+
+    def imbalance_location(self) -> tuple[float, float]:
+        """Position of the particle with the largest transfer imbalance (all ranks agree)."""
+        scene = self.scene
+        owned = self._imbalance.size
+        disp = scene.dof_maps["displacement"]
+        disp = disp[disp < owned]
+        force = np.abs(self._imbalance[disp])
+        k = int(np.argmax(force)) if force.size else 0
+        value = float(force[k]) if force.size else -1.0
+        V = scene.spaces["displacement"]
+        blocks = np.flatnonzero(scene.dof_maps["displacement"] < owned)
+        xy = V.tabulate_dof_coordinates()[blocks[k] // 2, :2] if force.size else np.zeros(2)
+        best = scene.comm.allreduce((value, scene.comm.rank), op=MPI.MAX)
+        return tuple(scene.comm.bcast(xy, root=best[1]))
 
     def set_relaxation(self, t_new: float) -> None:
         """Residual offset of a step that ends at load factor t_new."""

@@ -219,8 +219,10 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                     epoch, total = new_epoch, new_total
                     remeshed, remeshes = 1, remeshes + 1
                     corrected = info.corrections[0]
+                    where = new_epoch.imbalance_location()
                     log.info(
-                        f"  {info.line()}"
+                        f"  {info.line()}; imbalance {imbalance:.2e} E L, largest at "
+                        f"({where[0]:.3g}, {where[1]:.3g})"
                         + (
                             f", {corrected} state(s) returned to the yield surface"
                             if corrected
@@ -243,6 +245,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                 "nodes": scene.num_nodes(),
                 "cells": scene.num_global_cells(),
                 "remeshed": remeshed,
+                "remesh_imbalance": imbalances[-1] if remeshed else 0.0,
                 "min_angle": angle,
             }
             row.update(columns(row))

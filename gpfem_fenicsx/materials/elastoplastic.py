@@ -373,7 +373,7 @@ def _uniform_plan(plan_n, plan_dt, plan_drift):
             for j in range(n):
                 smallest = min(smallest, plan_dt[offset + j])
             # as fine as the smallest adaptive substep, at most 4x the adaptive count
-            target = min(int(math.ceil(1.0 / smallest - 1e-9)), 4 * n)
+            target = min(math.ceil(1.0 / smallest - 1e-9), 4 * n)
             m = 1
             while m < target:
                 m *= 2

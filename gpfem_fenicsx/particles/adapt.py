@@ -171,8 +171,8 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     turn = _turn_angle(points, boundary, incoming, outgoing, candidates)
     # a particle touching a rigid body is merged only on a straight stretch (the footing base)
     flat_sliver = sliver_boundary[candidates] & (turn < 45.0) & ~in_contact[candidates]
-    candidates, flat_sliver = (candidates[(turn < settings.boundary_angle) | flat_sliver],
-                               flat_sliver[(turn < settings.boundary_angle) | flat_sliver])  # fmt: skip
+    eligible = (turn < settings.boundary_angle) | flat_sliver
+    candidates, flat_sliver = candidates[eligible], flat_sliver[eligible]
     shortest = np.minimum(chord_length[incoming[candidates]], chord_length[outgoing[candidates]])
     crowd = np.where(flat_sliver, 0.0, shortest / target[candidates])
     keep_edge = np.ones(boundary.shape[0], dtype=bool)

@@ -163,6 +163,10 @@ def transfer_cell_data(old_points, old_cells, new_points, new_cells, reference_p
     """
     if mapping not in MAPPINGS:
         raise ValueError(f"mapping must be one of {MAPPINGS}, got {mapping!r}")
+    q = reference_points.shape[0]
+    if new_cells.shape[0] == 0:  # nothing to map (a local remesh that rebuilt no cell)
+        empty = {k: np.empty((0, q, np.asarray(v).shape[-1])) for k, v in fields.items()}
+        return empty, 0
     old_gp = gauss_points(old_points, old_cells, reference_points)
     new_gp = gauss_points(new_points, new_cells, reference_points).reshape(-1, 2)
     cell, inside = locate(old_points, old_cells, new_gp)
@@ -172,7 +176,6 @@ def transfer_cell_data(old_points, old_cells, new_points, new_cells, reference_p
         p = old_points[old_cells]
         scale = np.max(np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2), axis=1)
     out = {}
-    q = reference_points.shape[0]
     for name, values in fields.items():
         kind = kinds.get(name, "plain")
         if kind not in KINDS:

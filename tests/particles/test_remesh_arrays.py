@@ -200,3 +200,11 @@ def test_points_outside_the_old_mesh_take_the_nearest_cell():
     assert outside > 0
     assert np.all(np.isfinite(out["f"]))
     assert out["f"].max() == field.max()  # the last column of old cells
+
+
+def test_transfer_to_no_cells_is_empty():
+    pts, cells = structured(3, 3)
+    out, outside = transfer_cell_data(pts, cells, pts, np.empty((0, 3), np.int64), CENTROID,
+                                      {"f": np.ones((cells.shape[0], 1, 2))}, {},
+                                      "least-squares")  # fmt: skip
+    assert out["f"].shape == (0, 1, 2) and outside == 0
