@@ -38,17 +38,21 @@ from gpfem_fenicsx.case import (
     SolverSpec,
 )  # fmt: skip
 from gpfem_fenicsx.case.schema import Tresca
+from gpfem_fenicsx.contact.shapes import footing as footing_shape
 
 B = 1.0
 EDGE = B / 64  # the corner beyond the edge node of the initial mesh (B/8 or B/16 there)
+#: radius of a rounded footing edge (0: sharp, the seed's footing).  B/32 removed the 20-35 %
+#: one-step drops of Nc when a particle passes the sharp edge, but raised Nc at z/B = 1 from
+#: 7.3 to 8.6 and stalled the B/16 mesh at z/B = 0.04 (benchmarks/results/*rounded_corner*)
+CORNER = 0.0
 
 
 def case() -> Case:
     top = 5.0 * B
     footing = RigidBodySpec(
         name="footing",
-        parts=((-0.5 * B, top, 0.5 * B + EDGE, top, 0.5 * B + EDGE, top + 2 * B,
-                -0.5 * B, top + 2 * B),),
+        parts=footing_shape(B + EDGE, 2 * B, -0.5 * B, top, corner_radius=CORNER),
         displacement_y="-penetration * t",
         friction="frictionless",
         adhesion_factor=1.0,

@@ -19,9 +19,21 @@ def _flat(points) -> tuple[float, ...]:
     return tuple(float(v) for v in part.vertices.ravel())
 
 
-def footing(width: float, height: float, x0: float, y0: float) -> tuple[tuple[float, ...], ...]:
-    """Rectangle [x0, x0 + width] x [y0, y0 + height] (a strip footing, or its half)."""
-    return (_flat([(x0, y0), (x0 + width, y0), (x0 + width, y0 + height), (x0, y0 + height)]),)
+def footing(width: float, height: float, x0: float, y0: float, corner_radius: float = 0.0,
+            arc_points: int = 4) -> tuple[tuple[float, ...], ...]:  # fmt: skip
+    """Rectangle [x0, x0 + width] x [y0, y0 + height] (a strip footing, or its half).
+
+    ``corner_radius`` > 0 rounds the bottom-right corner with ``arc_points`` segments (still
+    one convex part): the contact normal then turns in steps of 90 / arc_points degrees as
+    soil particles pass the edge, instead of switching from the base to the side at once.
+    """
+    if corner_radius <= 0.0:
+        return (_flat([(x0, y0), (x0 + width, y0), (x0 + width, y0 + height),
+                       (x0, y0 + height)]),)  # fmt: skip
+    cx, cy = x0 + width - corner_radius, y0 + corner_radius
+    arc = [(cx + corner_radius * math.sin(a), cy - corner_radius * math.cos(a))
+           for a in np.linspace(0.0, 0.5 * math.pi, arc_points + 1)]  # fmt: skip
+    return (_flat([(x0, y0), *arc, (x0 + width, y0 + height), (x0, y0 + height)]),)
 
 
 def cone(radius: float, apex_angle: float, shaft_length: float, tip_y: float):
