@@ -329,10 +329,7 @@ class Epoch:
                 out[f"step:{name}"] = step[scene.dof_maps[name]].reshape(-1, bs)[nodes]
         if self.contact is not None:
             n = scene.reference_nodes.shape[0]
-            node_of = np.empty(scene.spaces["displacement"].dofmap.index_map.size_local
-                               + scene.spaces["displacement"].dofmap.index_map.num_ghosts,
-                               dtype=np.int64)  # fmt: skip
-            node_of[blocks] = np.arange(n)
+            node_of = self._node_of_blocks()
             touching = np.zeros(n)
             touching[node_of[self.contact.nodes]] = getattr(self.contact, "touching", False)
             out["in_contact"] = touching
@@ -341,6 +338,15 @@ class Epoch:
                 values[node_of[self.contact.nodes]] = slip
                 out[f"slip:{k}"] = values
         return out
+
+    def _node_of_blocks(self) -> np.ndarray:
+        """Local geometry node of each displacement dof block (contact nodes are blocks)."""
+        scene = self.scene
+        blocks = scene.node_blocks("displacement")
+        im = scene.spaces["displacement"].dofmap.index_map
+        node_of = np.empty(im.size_local + im.num_ghosts, dtype=np.int64)
+        node_of[blocks] = np.arange(blocks.size)
+        return node_of
 
     def cell_state(self) -> tuple[dict, dict]:
         """(Gauss-point fields (local cells, q, c), their mapping kinds)."""
@@ -397,12 +403,7 @@ class Epoch:
         """Contact history from the previous epoch: body positions, nodal elastic slips."""
         if self.contact is None:
             return
-        scene = self.scene
-        blocks = scene.node_blocks("displacement")
-        V = scene.spaces["displacement"]
-        node_of = np.empty(V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts,
-                           dtype=np.int64)  # fmt: skip
-        node_of[blocks] = np.arange(blocks.size)
+        node_of = self._node_of_blocks()
         slips = [nodal[f"slip:{k}"][node_of[self.contact.nodes]]
                  for k in range(len(self.contact.bodies))]  # fmt: skip
         self.contact.continue_from(previous.contact, slips)

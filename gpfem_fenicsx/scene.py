@@ -296,9 +296,8 @@ class Scene:
     def nearest_node_dofs(self, x: float, y: float) -> tuple[int, int] | None:
         """Displacement dofs (x, y) of the particle whose original position is nearest (x, y).
 
-        Returned on the rank that owns it, None elsewhere.
-        The nearest owned node is found on every rank and the global minimum distance wins
-        (ties to the lowest rank), so exactly one rank returns the dofs.
+        The nearest owned particle is found on every rank and the global minimum distance
+        wins (ties to the lowest rank): exactly one rank returns the dofs, the others None.
         """
         V = self.spaces["displacement"]
         owned = V.dofmap.index_map.size_local
