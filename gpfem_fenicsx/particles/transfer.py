@@ -88,21 +88,13 @@ def _sym2_log_exp(t: np.ndarray, fn) -> np.ndarray:
     return out
 
 
-def _forward(values: np.ndarray, kind: str) -> np.ndarray:
-    flat = values.reshape(-1, values.shape[-1])
+def _transform(values: np.ndarray, kind: str, fn) -> np.ndarray:
+    """Apply fn (log before mapping, exp after) as the field's kind asks."""
     if kind == "tensor":
-        return _sym2_log_exp(flat, np.log).reshape(values.shape)
+        flat = values.reshape(-1, values.shape[-1])
+        return _sym2_log_exp(flat, fn).reshape(values.shape)
     if kind == "positive":
-        return np.log(values)
-    return values
-
-
-def _backward(values: np.ndarray, kind: str) -> np.ndarray:
-    flat = values.reshape(-1, values.shape[-1])
-    if kind == "tensor":
-        return _sym2_log_exp(flat, np.exp).reshape(values.shape)
-    if kind == "positive":
-        return np.exp(values)
+        return fn(values)
     return values
 
 
@@ -180,10 +172,12 @@ def transfer_cell_data(old_points, old_cells, new_points, new_cells, reference_p
         kind = kinds.get(name, "plain")
         if kind not in KINDS:
             raise ValueError(f"kind of {name} must be one of {KINDS}, got {kind!r}")
-        source = _forward(np.asarray(values, dtype=float), kind)
+        source = _transform(np.asarray(values, dtype=float), kind, np.log)
         if mapping == "centroid":
             mapped = _centroid_map(old_gp, source, cell, new_gp)
         else:
             mapped = _least_squares_map(old_gp, source, cell, new_gp, patches, scale)
-        out[name] = _backward(mapped, kind).reshape(new_cells.shape[0], q, source.shape[-1])
+        out[name] = _transform(mapped, kind, np.exp).reshape(
+            new_cells.shape[0], q, source.shape[-1]
+        )
     return out, int(np.count_nonzero(~inside))
