@@ -6,6 +6,8 @@ from gpfem_fenicsx.compat import MPI
 
 import numpy as np
 
+from gpfem_fenicsx.particles.geometry import minimum_angles, shape_quality
+
 
 def cell_jump_indicator(mesh, values: np.ndarray) -> float:
     """Oscillation of a cell field: RMS jump across interior facets over its RMS variation.
@@ -41,21 +43,25 @@ def cell_jump_indicator(mesh, values: np.ndarray) -> float:
     return float(np.sqrt(jump / variation))
 
 
+def _owned_triangles(mesh):
+    x = mesh.geometry.x[:, :2]
+    ncells = mesh.topology.index_map(mesh.topology.dim).size_local
+    return x, mesh.geometry.dofmaps[0][:ncells]
+
+
 def minimum_angle(mesh) -> float:
     """Smallest interior angle (degrees) of all triangles, over all ranks."""
-    x = mesh.geometry.x[:, :2]
-    cells = mesh.geometry.dofmaps[0]
-    ncells = mesh.topology.index_map(mesh.topology.dim).size_local
-    p = x[cells[:ncells]]  # (n, 3, 2)
-    smallest = 180.0
-    if ncells:
-        angles = []
-        for k in range(3):
-            a = p[:, (k + 1) % 3] - p[:, k]
-            b = p[:, (k + 2) % 3] - p[:, k]
-            cos = np.einsum("ni,ni->n", a, b) / (
-                np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
-            )
-            angles.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-        smallest = float(np.min(angles))
+    x, cells = _owned_triangles(mesh)
+    smallest = float(minimum_angles(x, cells).min()) if cells.shape[0] else 180.0
+    return mesh.comm.allreduce(smallest, op=MPI.MIN)
+
+
+def minimum_shape_quality(mesh) -> float:
+    """Smallest shape quality 4 sqrt(3) A / sum(l^2) of all triangles (1 equilateral, 0 flat).
+
+    The P1 analogue of a Jacobian ratio: the cell Jacobian's determinant against the one of
+    the equilateral triangle with the same edge lengths squared.
+    """
+    x, cells = _owned_triangles(mesh)
+    smallest = float(shape_quality(x, cells).min()) if cells.shape[0] else 1.0
     return mesh.comm.allreduce(smallest, op=MPI.MIN)

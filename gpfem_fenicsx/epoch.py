@@ -457,6 +457,7 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
         manager.count += 1
         manager.last_step = step
         manager.angle_after_last = outcome.min_angle_after
+        manager.quality_after_last = outcome.min_quality_after
     msh, tags, nodal, cells = distribute_cloud(cloud if comm.rank == 0 else None, comm)
     tagged = TaggedMesh(msh, tags, epoch.tagged_mesh.boundary_ids)
     new = Epoch(epoch.case, epoch.material, tagged, fields, nodal["reference"])

@@ -19,7 +19,7 @@ import numpy as np
 
 from gpfem_fenicsx.case.loader import LoadedCase
 from gpfem_fenicsx.constitutive import ConstitutiveBridge
-from gpfem_fenicsx.diagnostics import minimum_angle
+from gpfem_fenicsx.diagnostics import minimum_angle, minimum_shape_quality
 from gpfem_fenicsx.formulations import get_formulation
 from gpfem_fenicsx.geometry import build_mesh
 from gpfem_fenicsx.materials import bind
@@ -86,6 +86,7 @@ def _remesh_settings(case, initial_nodes: int):
     return RemeshSettings(
         every=r.every,
         min_angle=r.min_angle,
+        min_quality=r.min_quality,
         mapping=r.mapping,
         local=r.local,
         quality_angle=r.quality_angle,
@@ -201,7 +202,10 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             step += 1
             angle = minimum_angle(scene.mesh)
             remeshed = 0
-            reason = manager.due(step, angle) if manager is not None and not stepping.done else None
+            reason = None
+            if manager is not None and not stepping.done:
+                quality = minimum_shape_quality(scene.mesh) if case.remeshing.min_quality else 1.0
+                reason = manager.due(step, angle, quality)
             if reason is not None:
                 tic_r = time.perf_counter()
                 try:

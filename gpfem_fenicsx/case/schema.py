@@ -723,6 +723,8 @@ class RemeshingSpec:
         enabled: remesh at all (off: gmsh is never called after set-up).
         every: remesh every N converged steps (0: no schedule).
         min_angle: remesh when the smallest cell angle falls below this (degrees; 0: off).
+        min_quality: remesh when the smallest shape quality 4 sqrt(3) A / sum(l^2) (the P1
+            Jacobian ratio: 1 equilateral, 0 flat) falls below this (0: off).
         mapping: Gauss-point history transfer, ``centroid`` or ``least-squares``.
         min_size: smallest cell size the refinement makes (m; 0: no insertion).
         refine_threshold: increment of the accumulated plastic strain since the last remesh
@@ -750,6 +752,7 @@ class RemeshingSpec:
     enabled: bool = False
     every: int = 0
     min_angle: float = 0.0
+    min_quality: float = 0.0
     mapping: str = "centroid"
     min_size: float = 0.0
     refine_threshold: float = 1e-3
@@ -771,8 +774,10 @@ class RemeshingSpec:
             raise CaseError(f"{prefix}.every", "must be an integer >= 0")
         if not 0.0 <= self.min_angle < 60.0:
             raise CaseError(f"{prefix}.min_angle", "must be in [0, 60) degrees")
-        if self.enabled and self.every == 0 and self.min_angle == 0.0:
-            raise CaseError(f"{prefix}", "enabled needs a trigger: every > 0 or min_angle > 0")
+        if not 0.0 <= self.min_quality < 1.0:
+            raise CaseError(f"{prefix}.min_quality", "must be in [0, 1)")
+        if self.enabled and not (self.every or self.min_angle or self.min_quality):
+            raise CaseError(f"{prefix}", "enabled needs a trigger: every, min_angle or min_quality")
         _one_of(f"{prefix}.mapping", self.mapping, MAPPINGS)
         _non_negative(f"{prefix}.min_size", self.min_size)
         _non_negative(f"{prefix}.refine_threshold", self.refine_threshold)

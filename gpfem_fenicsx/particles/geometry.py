@@ -38,6 +38,13 @@ def minimum_angles(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return np.min(angles, axis=0)
 
 
+def shape_quality(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Q = 4 sqrt(3) A / (l_1^2 + l_2^2 + l_3^2) per cell: 1 equilateral, 0 degenerate."""
+    p = points[cells]
+    squares = sum(np.sum((p[:, (k + 1) % 3] - p[:, k]) ** 2, axis=1) for k in range(3))
+    return 4.0 * np.sqrt(3.0) * np.abs(signed_areas(points, cells)) / np.maximum(squares, 1e-300)
+
+
 def cell_angles(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """(m, 3) interior angle (degrees) at each vertex of each cell."""
     p = points[cells]

@@ -18,7 +18,13 @@ import numpy as np
 
 from .adapt import AdaptSettings, adapt, target_sizes
 from .cloud import NodeCloud
-from .geometry import mean_edge_length_at_nodes, minimum_angles, polygon_area, signed_areas
+from .geometry import (
+    mean_edge_length_at_nodes,
+    minimum_angles,
+    polygon_area,
+    shape_quality,
+    signed_areas,
+)
 from .transfer import transfer_cell_data, vertex_patches
 from .triangulate import TriangulationError, cavity_triangulation
 
@@ -36,6 +42,7 @@ class RemeshSettings:
 
     every: int = 0  # remesh every N converged steps (0: never on a schedule)
     min_angle: float = 0.0  # degrees: remesh when the smallest cell angle falls below
+    min_quality: float = 0.0  # remesh when the smallest 4 sqrt(3) A / sum(l^2) falls below
     mapping: str = "centroid"
     adapt: AdaptSettings = field(default_factory=AdaptSettings)
     #: re-triangulate only the changed and poorly shaped cells (and a layer around them)
@@ -55,6 +62,7 @@ class RemeshReport:
     cells_after: int
     min_angle_before: float
     min_angle_after: float
+    min_quality_after: float
     remeshed_cells: int  # old cells re-triangulated (local remeshing)
     removed: int
     inserted: int
@@ -88,9 +96,10 @@ class ParticleManager:
         self.count = 0
         self.last_step = 0
         self.angle_after_last = 60.0
+        self.quality_after_last = 1.0
         self.seconds = 0.0
 
-    def due(self, step: int, min_angle: float) -> str | None:
+    def due(self, step: int, min_angle: float, min_quality: float = 1.0) -> str | None:
         """The reason to remesh after converged step ``step``, or None.
 
         The distortion trigger compares with the quality the last remesh reached, so a mesh
@@ -101,6 +110,9 @@ class ParticleManager:
             return "every"
         if s.min_angle and min_angle < s.min_angle and min_angle < 0.9 * self.angle_after_last:
             return "distortion"
+        if (s.min_quality and min_quality < s.min_quality
+                and min_quality < 0.9 * self.quality_after_last):  # fmt: skip
+            return "quality"
         return None
 
     def remesh(self, cloud: NodeCloud, reference_points: np.ndarray, kinds: dict,
@@ -181,6 +193,7 @@ class ParticleManager:
             remeshed_cells=int(touched.sum()),
             min_angle_before=float(quality.min()),
             min_angle_after=float(minimum_angles(new_points, new_cells).min()),
+            min_quality_after=float(shape_quality(new_points, new_cells).min()),
             removed=plan.removed_interior + plan.removed_boundary,
             inserted=plan.inserted_interior + plan.inserted_boundary,
             outside_points=outside,
@@ -190,5 +203,6 @@ class ParticleManager:
         self.count += 1
         self.last_step = step
         self.angle_after_last = report.min_angle_after
+        self.quality_after_last = report.min_quality_after
         self.seconds += seconds
         return new, report

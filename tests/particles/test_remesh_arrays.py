@@ -208,3 +208,21 @@ def test_transfer_to_no_cells_is_empty():
                                       {"f": np.ones((cells.shape[0], 1, 2))}, {},
                                       "least-squares")  # fmt: skip
     assert out["f"].shape == (0, 1, 2) and outside == 0
+
+
+def test_shape_quality_trigger():
+    """q = 4 sqrt(3) A / sum l^2 is 1 for an equilateral cell; the trigger fires below
+    min_quality and not again until the quality falls 10 % under what the remesh reached."""
+    from gpfem_fenicsx.particles.geometry import shape_quality
+
+    tri = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, np.sqrt(3.0) / 2]])
+    assert shape_quality(tri, np.array([[0, 1, 2]]))[0] == pytest.approx(1.0, abs=1e-15)
+    flat = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.01]])
+    assert shape_quality(flat, np.array([[0, 1, 2]]))[0] == pytest.approx(
+        4 * np.sqrt(3) * 0.005 / (1.0 + 2 * (0.25 + 1e-4)), rel=1e-12
+    )
+    manager = ParticleManager(RemeshSettings(min_quality=0.3))
+    assert manager.due(1, 30.0, 0.5) is None
+    assert manager.due(1, 30.0, 0.2) == "quality"
+    manager.quality_after_last = 0.25
+    assert manager.due(2, 30.0, 0.24) is None and manager.due(2, 30.0, 0.2) == "quality"
