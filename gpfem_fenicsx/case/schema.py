@@ -35,6 +35,18 @@ def _non_negative(key: str, value: float) -> None:
         raise CaseError(key, f"must be >= 0, got {value}")
 
 
+def _in_range(key: str, value: float, low: float, high: float, unit: str = "") -> None:
+    """Low <= value < high, else a one-line error naming the half-open range."""
+    if not low <= value < high:
+        raise CaseError(key, f"must be in [{low:g}, {high:g}){unit}")
+
+
+def _count(key: str, value, least: int) -> None:
+    """An integer >= least."""
+    if not (isinstance(value, int) and not isinstance(value, bool) and value >= least):
+        raise CaseError(key, f"must be an integer >= {least}")
+
+
 def _one_of(key: str, value: str, allowed: tuple[str, ...]) -> None:
     if value not in allowed:
         raise CaseError(key, f"must be one of {', '.join(allowed)}; got {value!r}")
@@ -770,31 +782,20 @@ class RemeshingSpec:
         """Check the triggers and thresholds."""
         if not isinstance(self.enabled, bool):
             raise CaseError(f"{prefix}.enabled", "must be true or false")
-        if not (isinstance(self.every, int) and self.every >= 0):
-            raise CaseError(f"{prefix}.every", "must be an integer >= 0")
-        if not 0.0 <= self.min_angle < 60.0:
-            raise CaseError(f"{prefix}.min_angle", "must be in [0, 60) degrees")
-        if not 0.0 <= self.min_quality < 1.0:
-            raise CaseError(f"{prefix}.min_quality", "must be in [0, 1)")
+        _count(f"{prefix}.every", self.every, 0)
+        _count(f"{prefix}.max_nodes", self.max_nodes, 0)
+        _count(f"{prefix}.relaxation_steps", self.relaxation_steps, 1)
+        for name, high, unit in (("min_angle", 60, " degrees"), ("min_quality", 1, ""),
+                                 ("remove_fraction", 1, ""), ("boundary_clearance", 1, ""),
+                                 ("boundary_angle", 90, " degrees"),
+                                 ("sliver_angle", 60, " degrees"),
+                                 ("quality_angle", 60, " degrees")):  # fmt: skip
+            _in_range(f"{prefix}.{name}", getattr(self, name), 0, high, unit)
         if self.enabled and not (self.every or self.min_angle or self.min_quality):
             raise CaseError(f"{prefix}", "enabled needs a trigger: every, min_angle or min_quality")
         _one_of(f"{prefix}.mapping", self.mapping, MAPPINGS)
         _non_negative(f"{prefix}.min_size", self.min_size)
         _non_negative(f"{prefix}.refine_threshold", self.refine_threshold)
-        if not 0.0 <= self.remove_fraction < 1.0:
-            raise CaseError(f"{prefix}.remove_fraction", "must be in [0, 1)")
-        if not 0.0 <= self.boundary_clearance < 1.0:
-            raise CaseError(f"{prefix}.boundary_clearance", "must be in [0, 1)")
-        if not 0.0 <= self.boundary_angle < 90.0:
-            raise CaseError(f"{prefix}.boundary_angle", "must be in [0, 90) degrees")
-        if not (isinstance(self.max_nodes, int) and self.max_nodes >= 0):
-            raise CaseError(f"{prefix}.max_nodes", "must be an integer >= 0")
-        if not (isinstance(self.relaxation_steps, int) and self.relaxation_steps >= 1):
-            raise CaseError(f"{prefix}.relaxation_steps", "must be an integer >= 1")
-        if not 0.0 <= self.sliver_angle < 60.0:
-            raise CaseError(f"{prefix}.sliver_angle", "must be in [0, 60) degrees")
-        if not 0.0 <= self.quality_angle < 60.0:
-            raise CaseError(f"{prefix}.quality_angle", "must be in [0, 60) degrees")
 
 
 @dataclass(frozen=True)
