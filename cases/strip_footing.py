@@ -18,8 +18,11 @@ Ir = 500 variant: ``--set material.E=1495e3`` (failure at small displacement,
 ``--set parameters.penetration=0.05``).
 Newton tolerance: residual below 1e-6 E L (0.5 N/m, 1e-4 of the footing load): the
 elasto-plastic residual with its yield and contact kinks stalls at 1e-5 to 1e-4 of the load
-near the collapse mechanism, and stricter tolerances only cut steps.  Substepping tolerance
-STOL = 1e-4 (the stress error it leaves is far below that residual).
+near the collapse mechanism, and stricter tolerances only cut steps.  Stress update: the
+implicit return in principal log strains (``material.integration = "implicit"``; exact on
+Tresca's flat sides, where plane-strain flow sits; consistent tangent), 2.5x faster
+than the explicit Sloan substepping (``--set material.integration=explicit``, STOL = 1e-4)
+on this run.
 history.csv: ``displacement`` (m, the footing's) and ``force`` (N/m, whole footing = 2 x the
 half model); summary.json: ``bearing_factor`` Nc = F / (B Su) at the final depth and
 ``peak_bearing_factor``.
@@ -62,7 +65,7 @@ def case() -> Case:
         description="rigid strip footing into Tresca clay (Ir = 33), contact, no remeshing",
         geometry=Rectangle(width=5.0 * B, height=5.0 * B, footing_width=0.5 * B),
         mesh=MeshSpec(generator="gmsh", size=0.5 * B, size_near=B / 8, near_radius=0.75 * B),
-        material=Tresca(E=100.0e3, nu=0.495, Su=1.0e3, tolerance=1e-4),
+        material=Tresca(E=100.0e3, nu=0.495, Su=1.0e3, integration="implicit", tolerance=1e-4),
         formulation="u-J",
         loading=Loading(
             steps=100,

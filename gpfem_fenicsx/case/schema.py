@@ -209,7 +209,7 @@ class MeshSpec:
 
 
 # --------------------------------------------------------------------------- materials
-INTEGRATIONS: tuple[str, ...] = ("explicit", "implex")
+INTEGRATIONS: tuple[str, ...] = ("explicit", "implex", "implicit")
 
 
 @dataclass(frozen=True)
@@ -307,8 +307,10 @@ class _PerfectlyPlastic(Hencky):
     Attributes:
         Su: undrained shear strength (Pa), > 0.
         H: linear hardening dSu/dkappa (Pa), kappa the accumulated plastic multiplier; >= 0.
-        integration: ``explicit`` (Sloan et al 2001 substepping) or ``implex`` (Oliver et al
-            2008: the step's stress uses the extrapolated plastic multiplier).
+        integration: ``explicit`` (Sloan et al 2001 substepping), ``implex`` (Oliver et al
+            2008: the step's stress uses the extrapolated plastic multiplier) or ``implicit``
+            (backward-Euler return in principal log strains, Simo 1992; no substeps, exact
+            on Tresca's flat sides; ``tolerance`` unused).
         tolerance: relative local error of the substepping (STOL), in (0, 0.1].
         yield_tolerance: |f| / Su accepted after drift correction (FTOL).
     """

@@ -16,11 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import elastoplastic, hencky, implex
+from . import elastoplastic, hencky, implex, return_mapping
 from .elasticity import HENCKY, HOULSBY, invert_elastic_stress
 from .layout import (
     EXPLICIT,
     IMPLEX,
+    IMPLICIT,
     N_PARAMS,
     P_DT,
     P_ELASTIC,
@@ -144,7 +145,7 @@ def parameter_vector(spec) -> np.ndarray:
     if spec.model != "hencky":
         p[P_STOL] = spec.tolerance
         p[P_FTOL] = spec.yield_tolerance
-        p[P_INTEGRATION] = IMPLEX if spec.integration == "implex" else EXPLICIT
+        p[P_INTEGRATION] = {"implex": IMPLEX, "implicit": IMPLICIT}.get(spec.integration, EXPLICIT)
     return p
 
 
@@ -174,4 +175,6 @@ def bind(spec) -> Material:
         history += (MULTIPLIER_RATE,)
         kernel = implex.implex_update
         row = np.concatenate([row, [0.0]])
+    elif spec.integration == "implicit":
+        kernel = return_mapping.implicit_update
     return Material(spec.model, history, kernel, params, row)

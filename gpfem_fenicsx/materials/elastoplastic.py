@@ -55,7 +55,7 @@ import numba
 import numpy as np
 
 from .elasticity import HENCKY, HOULSBY, elastic_modulus, elastic_stress
-from .hencky import hyperelastic_point
+from .hencky import hyperelastic_point, point_workspace
 from .layout import P_FTOL, P_MODEL, P_STOL, P_TANGENT, P_YIELD
 from .tensors import eig_sym2, from_principal, polar_rotation, push_forward, rotate_sym
 from .yield_surfaces import CAM_CLAY, preconsolidation, yield_function, yield_scale
@@ -526,11 +526,12 @@ def elastoplastic_update(f, history_n, params, stress, tangent, history_trial):
     sp = s4[0]
     fp = W5[W_FP]
     elastic_tangent = np.empty((4, 5))
+    pws = point_workspace()
     bad = 0
     for i in range(n):
         if trial_is_elastic(f[i], history_n[i], params, W, W5):
             ok = hyperelastic_point(law, f[i], history_n[i, :4], params, stress[i], tangent[i],
-                                    history_trial[i, :4])  # fmt: skip
+                                    history_trial[i, :4], pws)  # fmt: skip
             history_trial[i, 4:] = history_n[i, 4:]
             if not ok:
                 bad += 1
@@ -554,7 +555,7 @@ def elastoplastic_update(f, history_n, params, stress, tangent, history_trial):
                                       plan_drift, sp, hp, W, D, W5)  # fmt: skip
             if not okp:  # a perturbed run failed: elastic column instead
                 hyperelastic_point(law, f[i], history_n[i, :4], params, sp, elastic_tangent,
-                                   hp[:4])  # fmt: skip
+                                   hp[:4], pws)  # fmt: skip
                 for r in range(4):
                     tangent[i, r, k] = elastic_tangent[r, k]
                 continue

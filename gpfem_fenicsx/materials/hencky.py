@@ -11,6 +11,8 @@ with x_i, n_i the principal values/directions of b^e and tau_i(eps) the principa
 sec 14.2).  Tangent: exact (analytic) d tau / d f, ``tensors.isotropic_tangent``.
 """
 
+import math
+
 import numba
 import numpy as np
 
@@ -28,18 +30,26 @@ def spin_modulus(eps, tau, D):
 
 
 @numba.njit(cache=True)
-def hyperelastic_point(law, f, be_n, params, stress, tangent, be_trial):
-    """Elastic update of one point; False if det f <= 0 or b^e is not positive definite."""
+def point_workspace():
+    """Scratch rows of ``hyperelastic_point``: x, eps, tau and the 3x3 modulus."""
+    return np.empty((6, 3))
+
+
+@numba.njit(cache=True)
+def hyperelastic_point(law, f, be_n, params, stress, tangent, be_trial, ws):
+    """Elastic update of one point; False if det f <= 0 or b^e is not positive definite.
+
+    ``ws`` is a ``point_workspace()`` (no allocation per point).
+    """
     if (f[0] * f[3] - f[1] * f[2]) * f[4] <= 0.0:
         return False
     push_forward(f, be_n, be_trial)
     x1, x2, c, s = eig_sym2(be_trial[0], be_trial[1], be_trial[2])
     if x2 <= 0.0 or be_trial[3] <= 0.0:
         return False
-    x = np.array([x1, x2, be_trial[3]])
-    eps = 0.5 * np.log(x)
-    tau = np.empty(3)
-    D = np.empty((3, 3))
+    x, eps, tau, D = ws[0], ws[1], ws[2], ws[3:6]
+    x[0], x[1], x[2] = x1, x2, be_trial[3]
+    eps[0], eps[1], eps[2] = 0.5 * math.log(x1), 0.5 * math.log(x2), 0.5 * math.log(x[2])
     elastic_stress(law, eps, params, tau)
     elastic_modulus(law, eps, params, D)
     from_principal(tau[0], tau[1], tau[2], c, s, stress)
@@ -63,9 +73,10 @@ def hencky_update(f, history_n, params, stress, tangent, history_trial):
         Number of points with det f <= 0 (their outputs are NaN).
     """
     bad = 0
+    ws = point_workspace()
     for i in range(f.shape[0]):
         if not hyperelastic_point(
-            HENCKY, f[i], history_n[i], params, stress[i], tangent[i], history_trial[i]
+            HENCKY, f[i], history_n[i], params, stress[i], tangent[i], history_trial[i], ws
         ):
             bad += 1
             stress[i, :] = np.nan

@@ -24,7 +24,7 @@ import numpy as np
 
 from .elasticity import elastic_stress
 from .elastoplastic import elastic_law, plastic_point, trial_is_elastic, workspace
-from .hencky import hyperelastic_point
+from .hencky import hyperelastic_point, point_workspace
 from .layout import P_DT, P_MODEL
 from .tensors import eig_sym2, from_principal, push_forward
 from .yield_surfaces import yield_function
@@ -59,10 +59,11 @@ def implex_update(f, history_n, params, stress, tangent, history_trial):
     b_star = np.empty(4)
     scratch = np.empty(4)
     sink = np.empty(4)
+    pws = point_workspace()
     bad = 0
     for i in range(n):
         extrapolated_state(history_n[i], params, b_star)
-        ok = hyperelastic_point(law, f[i], b_star, params, stress[i], tangent[i], scratch)
+        ok = hyperelastic_point(law, f[i], b_star, params, stress[i], tangent[i], scratch, pws)
         if ok:
             if trial_is_elastic(f[i], history_n[i], params, W, W5):
                 push_forward(f[i], history_n[i, :4], history_trial[i, :4])

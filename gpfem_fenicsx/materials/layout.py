@@ -8,7 +8,7 @@ index   meaning
 0       model id: VON_MISES, TRESCA, CAM_CLAY (``yield_surfaces``)
 1       STOL, relative local error of the Sloan substepping
 2       FTOL, |f| / scale accepted after drift correction (scale Su, or pc^2 for MCC)
-3       integration: EXPLICIT or IMPLEX
+3       integration: EXPLICIT, IMPLEX or IMPLICIT
 4       time increment of the current step (set by the constitutive bridge; IMPLEX)
 5-8     elasticity: Hencky (lambda, G, -, -); Houlsby (kappa*, alpha, G0, p0)
 9-13    yield/hardening: J2/Tresca (Su, H, theta_T, -, -);
@@ -23,4 +23,4 @@ P_YIELD = 9
 P_TANGENT = 14
 N_PARAMS = 15
 
-EXPLICIT, IMPLEX = 0, 1
+EXPLICIT, IMPLEX, IMPLICIT = 0, 1, 2

@@ -116,7 +116,6 @@ def isotropic_tangent(f, be_n, x, c, s, D, spin_modulus, tangent):
     E2_11, E2_22, E2_12 = s * s, c * c, -c * s
     S11, S22, S12 = -2.0 * c * s, 2.0 * c * s, c * c - s * s
     spin = 0.5 * spin_modulus * log_divided_difference(x[0], x[1])
-    dx = np.empty(3)
     for k in range(5):
         d11 = 1.0 if k == 0 else 0.0
         d12 = 1.0 if k == 1 else 0.0
@@ -128,12 +127,12 @@ def isotropic_tangent(f, be_n, x, c, s, D, spin_modulus, tangent):
         h21 = d21 * g11 + d22 * g12
         h22 = d21 * g21 + d22 * g22
         db11, db22, db12 = 2.0 * h11, 2.0 * h22, h12 + h21
-        dx[0] = (c * c * db11 + 2.0 * c * s * db12 + s * s * db22) / (2.0 * x[0])
-        dx[1] = (s * s * db11 - 2.0 * c * s * db12 + c * c * db22) / (2.0 * x[1])
-        dx[2] = 2.0 * f33 * d33 * n33 / (2.0 * x[2])
-        dt1 = D[0, 0] * dx[0] + D[0, 1] * dx[1] + D[0, 2] * dx[2]
-        dt2 = D[1, 0] * dx[0] + D[1, 1] * dx[1] + D[1, 2] * dx[2]
-        dt3 = D[2, 0] * dx[0] + D[2, 1] * dx[1] + D[2, 2] * dx[2]
+        dx0 = (c * c * db11 + 2.0 * c * s * db12 + s * s * db22) / (2.0 * x[0])
+        dx1 = (s * s * db11 - 2.0 * c * s * db12 + c * c * db22) / (2.0 * x[1])
+        dx2 = 2.0 * f33 * d33 * n33 / (2.0 * x[2])
+        dt1 = D[0, 0] * dx0 + D[0, 1] * dx1 + D[0, 2] * dx2
+        dt2 = D[1, 0] * dx0 + D[1, 1] * dx1 + D[1, 2] * dx2
+        dt3 = D[2, 0] * dx0 + D[2, 1] * dx1 + D[2, 2] * dx2
         q = -c * s * db11 + (c * c - s * s) * db12 + c * s * db22
         tangent[0, k] = dt1 * E1_11 + dt2 * E2_11 + spin * q * S11
         tangent[1, k] = dt1 * E1_22 + dt2 * E2_22 + spin * q * S22

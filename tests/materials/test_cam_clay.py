@@ -239,7 +239,7 @@ def test_initial_stress_and_ocr():
         ({"OCR": 0.5, "pc0": 0.0}, "material.OCR"),
         ({"G0": 0.0, "alpha": 1.0}, "material.G0"),
         ({"K0": 0.5}, "material.K0"),
-        ({"integration": "implicit"}, "material.integration"),
+        ({"integration": "runge_kutta"}, "material.integration"),
     ],
 )
 def test_bad_parameters_name_the_key(changes, key):

@@ -1,7 +1,7 @@
 """Properties every elastoplastic kernel must have: objectivity and a consistent tangent.
 
-Run for von Mises, Tresca and Cam clay, explicit and IMPLEX, from a yielded state whose b^e is
-not isotropic (so that a superposed rotation is a real test).
+Run for von Mises, Tresca and Cam clay, explicit, IMPLEX and implicit, from a yielded state
+whose b^e is not isotropic (so that a superposed rotation is a real test).
 """
 
 import math
@@ -19,7 +19,11 @@ SPECS = {
     "cam_clay": CamClay(**CLAY, sigma_h0=5e4),
     "cam_clay_sheng": CamClay(**CLAY, sigma_h0=4e4, lode="sheng"),
 }
-CASES = [(name, "explicit") for name in SPECS] + [("tresca", "implex"), ("cam_clay", "implex")]
+CASES = (
+    [(name, "explicit") for name in SPECS]
+    + [("tresca", "implex"), ("cam_clay", "implex")]
+    + [(name, "implicit") for name in SPECS]
+)
 
 
 def _material(name, integration, **changes):

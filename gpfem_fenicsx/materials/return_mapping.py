@@ -1,0 +1,282 @@
+"""Implicit (backward-Euler) return mapping in principal elastic log strains.
+
+The exponential-map closest-point projection of Simo (1992) and Borja & Tamagnini (1998)
+(de Souza Neto et al 2008, sec 14.4).  With the trial b_tr = f b^e_n f^T and its principal
+log strains eps_tr = 1/2 ln x_tr, associated flow coaxial with b_tr gives one implicit step
+in the three principal values, whatever the rotation of the step:
+
+    eps = eps_tr - dlambda a(tau(eps), q),      a = df/dtau
+    q   = q_n + dlambda h(tau(eps), q)
+    f(tau(eps), q) = 0
+
+then tau = sum_i tau_i(eps) n_i (x) n_i and b^e = sum_i exp(2 eps_i) n_i (x) n_i with the
+trial directions n_i.  The five equations in x = (eps, q, dlambda) are solved by Newton
+with a backtracking line search on |R|; the Jacobian dR/dx is formed by forward differences
+of R (the same code path for Hencky and Houlsby elasticity and every surface of
+``yield_surfaces``).  The consistent tangent follows from the implicit function theorem:
+d eps / d eps_tr = [J^-1]_(0:3, 0:3), so the algorithmic principal modulus is
+D_alg = D(eps) [J^-1]_(0:3, 0:3), and d tau / d f is the isotropic tensor-function
+derivative (``tensors.isotropic_tangent``) with D_alg and the trial eigenvalues.
+
+For Tresca's flat sides (plane strain) and von Mises with linear hardening the projection is
+exact for the whole step; elsewhere it is first order in the step, like any backward-Euler
+update.  A point whose Newton iteration fails (no convergence, dlambda < 0) falls back to the
+explicit Sloan update of ``elastoplastic``.
+"""
+
+import math
+
+import numba
+import numpy as np
+
+from .elasticity import elastic_modulus, elastic_stress
+from .elastoplastic import (
+    FD_STEP,
+    W_FP,
+    elastic_law,
+    plastic_point,
+    trial_is_elastic,
+    workspace,
+)
+from .hencky import hyperelastic_point, point_workspace, spin_modulus
+from .layout import P_FTOL, P_MODEL, P_TANGENT
+from .tensors import eig_sym2, from_principal, isotropic_tangent, push_forward
+from .yield_surfaces import yield_function, yield_scale
+
+MAX_ITERATIONS = 40
+JACOBIAN_STEP = 1.0e-8  # forward-difference step relative to the unknown's scale
+
+
+@numba.njit(cache=True)
+def _residual(model, x, eps_tr, q_n, params, f_scale, tau, a, r):
+    """R(x) of the backward-Euler return (module docstring), f scaled by f_scale."""
+    eps = x[:3]
+    elastic_stress(elastic_law(model), eps, params, tau)
+    f, _, h = yield_function(model, tau, x[3], params, a)
+    for i in range(3):
+        r[i] = eps[i] - eps_tr[i] + x[4] * a[i]
+    r[3] = x[3] - q_n - x[4] * h
+    r[4] = f / f_scale
+
+
+@numba.njit(cache=True)
+def _norm(r):
+    return math.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2 + r[3] ** 2 + r[4] ** 2)
+
+
+@numba.njit(cache=True)
+def _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J):
+    """dR/dx by forward differences from R(x) = r (column k uses the step ``steps[k]``)."""
+    for k in range(5):
+        for i in range(5):
+            xp[i] = x[i]
+        xp[k] = x[k] + steps[k]
+        _residual(model, xp, eps_tr, q_n, params, f_scale, tau, a, rp)
+        for i in range(5):
+            J[i, k] = (rp[i] - r[i]) / steps[k]
+
+
+@numba.njit(cache=True)
+def _solve5(J, b, out, A):
+    """Solve J out = b by Gaussian elimination with partial pivoting; False if singular/NaN."""
+    for i in range(5):
+        for j in range(5):
+            A[i, j] = J[i, j]
+        out[i] = b[i]
+    for k in range(5):
+        p = k
+        for i in range(k + 1, 5):
+            if abs(A[i, k]) > abs(A[p, k]):
+                p = i
+        pivot = A[p, k]
+        if not (abs(pivot) > 1e-300) or not math.isfinite(pivot):
+            return False
+        if p != k:
+            for j in range(5):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+            out[k], out[p] = out[p], out[k]
+        for i in range(k + 1, 5):
+            m = A[i, k] / pivot
+            for j in range(k, 5):
+                A[i, j] -= m * A[k, j]
+            out[i] -= m * out[k]
+    for k in range(4, -1, -1):
+        acc = out[k]
+        for j in range(k + 1, 5):
+            acc -= A[k, j] * out[j]
+        out[k] = acc / A[k, k]
+    for k in range(5):
+        if not math.isfinite(out[k]):
+            return False
+    return True
+
+
+# rows of the (N_VECTORS, 5) workspace of one batch
+(V_TAU, V_A, V_R, V_RP, V_XP, V_XT, V_STEPS, V_DX, V_RHS, V_X, V_EPS_TR, V_XTR, V_COL,
+ V_BT) = range(14)  # fmt: skip
+N_VECTORS = 14
+
+
+@numba.njit(cache=True)
+def projection_workspace():
+    """Scratch of the return mapping: vector rows, J, its elimination copy, three 3x3 matrices."""
+    return np.empty((N_VECTORS, 5)), np.empty((2, 5, 5)), np.empty((3, 3, 3))
+
+
+@numba.njit(cache=True)
+def project(model, eps_tr, q_n, params, x, J, V, M):
+    """Solve the return equations from the trial state; x = (eps, q, dlambda) on exit.
+
+    Returns the Newton iterations used on convergence with dlambda >= 0 (J, dR/dx at the
+    solution, filled), or -1.  V, M: ``projection_workspace()`` rows and matrices.
+    """
+    ftol = params[P_FTOL]
+    f_scale = yield_scale(model, q_n, params)
+    tau, a, r, rp, xp, xt = V[V_TAU, :3], V[V_A, :3], V[V_R], V[V_RP], V[V_XP], V[V_XT]
+    steps, dx, rhs, A = V[V_STEPS], V[V_DX], V[V_RHS], M[1]
+    for i in range(3):
+        x[i] = eps_tr[i]
+    x[3] = q_n
+    x[4] = 0.0
+    strain_scale = max(abs(eps_tr[0]), abs(eps_tr[1]), abs(eps_tr[2]), 1e-3)
+    steps[0] = steps[1] = steps[2] = JACOBIAN_STEP * strain_scale
+    steps[3] = JACOBIAN_STEP * max(abs(q_n), strain_scale)
+    steps[4] = JACOBIAN_STEP * strain_scale
+    _residual(model, x, eps_tr, q_n, params, f_scale, tau, a, r)
+    norm = _norm(r)
+    for iteration in range(MAX_ITERATIONS):
+        _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J)
+        for i in range(5):
+            rhs[i] = -r[i]
+        if not _solve5(J, rhs, dx, A):
+            return -1
+        step = 1.0
+        trial_norm = norm
+        for _ls in range(12):
+            for i in range(5):
+                xt[i] = x[i] + step * dx[i]
+            _residual(model, xt, eps_tr, q_n, params, f_scale, tau, a, rp)
+            trial_norm = _norm(rp)
+            if trial_norm < (1.0 - 1e-4 * step) * norm or trial_norm == 0.0:
+                break
+            step *= 0.5
+        for i in range(5):
+            x[i] = xt[i]
+            r[i] = rp[i]
+        norm = trial_norm
+        if not math.isfinite(norm):
+            return -1
+        strain_residual = max(abs(r[0]), abs(r[1]), abs(r[2]))
+        if (abs(r[4]) <= ftol and strain_residual <= 1e-12 * strain_scale
+                and abs(r[3]) <= 1e-12 * max(abs(x[3]), strain_scale)):  # fmt: skip
+            if x[4] < 0.0:
+                return -1
+            _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J)
+            return iteration + 1
+    return -1
+
+
+@numba.njit(cache=True)
+def implicit_point(f, hist_n, params, stress, tangent, hist_out, want_tangent, V, M, M3):
+    """Backward-Euler update of one plastic point; False if the projection fails."""
+    model = int(params[P_MODEL])
+    law = elastic_law(model)
+    for k in range(5):
+        if not math.isfinite(f[k]):
+            return False
+    bt = V[V_BT, :4]
+    push_forward(f, hist_n[:4], bt)
+    x1, x2, c, s = eig_sym2(bt[0], bt[1], bt[2])
+    if x2 <= 0.0 or bt[3] <= 0.0:
+        return False
+    xtr, eps_tr, x = V[V_XTR, :3], V[V_EPS_TR, :3], V[V_X]
+    xtr[0], xtr[1], xtr[2] = x1, x2, bt[3]
+    for i in range(3):
+        eps_tr[i] = 0.5 * math.log(xtr[i])
+    J = M[0]
+    if project(model, eps_tr, hist_n[4], params, x, J, V, M) < 0:
+        return False
+    eps, tau = x[:3], V[V_TAU, :3]
+    elastic_stress(law, eps, params, tau)
+    from_principal(tau[0], tau[1], tau[2], c, s, stress)
+    from_principal(math.exp(2.0 * eps[0]), math.exp(2.0 * eps[1]), math.exp(2.0 * eps[2]), c, s,
+                   hist_out[:4])  # fmt: skip
+    hist_out[4] = x[3]
+    if want_tangent:
+        D, deps, D_alg = M3[0], M3[1], M3[2]
+        elastic_modulus(law, eps, params, D)
+        column, e = V[V_COL], V[V_RHS]
+        for k in range(3):  # d eps / d eps_tr: the first three columns of J^-1
+            for i in range(5):
+                e[i] = 1.0 if i == k else 0.0
+            if not _solve5(J, e, column, M[1]):
+                return False
+            for i in range(3):
+                deps[i, k] = column[i]
+        for i in range(3):
+            for k in range(3):
+                D_alg[i, k] = D[i, 0] * deps[0, k] + D[i, 1] * deps[1, k] + D[i, 2] * deps[2, k]
+        isotropic_tangent(f, hist_n[:4], xtr, c, s, D_alg, spin_modulus(eps_tr, tau, D_alg),
+                          tangent)  # fmt: skip
+        for r in range(4):
+            for k in range(5):
+                if not math.isfinite(tangent[r, k]):
+                    return False
+    return True
+
+
+@numba.njit(cache=True)
+def implicit_update(f, history_n, params, stress, tangent, history_trial):
+    """Batched backward-Euler update (contract of ``hencky_update``); history (b^e, q).
+
+    Points whose projection fails take the explicit Sloan update and its replayed
+    finite-difference tangent (``elastoplastic``).
+    """
+    n = f.shape[0]
+    model = int(params[P_MODEL])
+    law = elastic_law(model)
+    want_tangent = params[P_TANGENT] >= 0.5
+    plan_n, plan_dt, plan_drift, W, D, W5, s4, hp = workspace(history_n.shape[1])
+    fp = W5[W_FP]
+    elastic_tangent = np.empty((4, 5))
+    pws = point_workspace()
+    V, M, M3 = projection_workspace()
+    bad = 0
+    for i in range(n):
+        finite = True
+        for k in range(5):
+            finite = finite and math.isfinite(f[i, k])
+        if not finite:
+            ok = False
+        elif trial_is_elastic(f[i], history_n[i], params, W, W5):
+            ok = hyperelastic_point(law, f[i], history_n[i, :4], params, stress[i], tangent[i],
+                                    history_trial[i, :4], pws)  # fmt: skip
+            history_trial[i, 4:] = history_n[i, 4:]
+        else:
+            ok = implicit_point(f[i], history_n[i], params, stress[i], tangent[i],
+                                history_trial[i], want_tangent, V, M, M3)  # fmt: skip
+            if not ok:  # explicit fallback
+                ok, _, _ = plastic_point(f[i], history_n[i], params, False, plan_n, plan_dt,
+                                         plan_drift, stress[i], history_trial[i], W, D,
+                                         W5)  # fmt: skip
+                if ok and want_tangent:
+                    for k in range(5):
+                        for j in range(5):
+                            fp[j] = f[i, j]
+                        fp[k] += FD_STEP
+                        okp, _, _ = plastic_point(fp, history_n[i], params, True, plan_n,
+                                                  plan_dt, plan_drift, s4[0], hp, W, D,
+                                                  W5)  # fmt: skip
+                        if not okp:
+                            hyperelastic_point(law, f[i], history_n[i, :4], params, s4[0],
+                                               elastic_tangent, hp[:4], pws)  # fmt: skip
+                            for r in range(4):
+                                tangent[i, r, k] = elastic_tangent[r, k]
+                            continue
+                        for r in range(4):
+                            tangent[i, r, k] = (s4[0, r] - stress[i, r]) / FD_STEP
+        if not ok:
+            bad += 1
+            stress[i, :] = np.nan
+            tangent[i, :, :] = np.nan
+    return bad

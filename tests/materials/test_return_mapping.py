@@ -1,0 +1,142 @@
+"""The implicit (backward-Euler) return mapping in principal log strains.
+
+Closed forms: Tresca's plane-strain flow (flat side: (tau_1 - tau_2)/2 = Su, exact in one
+step), von Mises radial return with linear hardening (exact in one step against the explicit
+integration at STOL 1e-10), the Cam clay undrained critical state of references.md (alpha = 0,
+independent of the integrator because f = 0 and eps_v^e + eps_v^p = const hold exactly), and
+first-order convergence of the stress path with the step size.  The projection itself must
+converge (no explicit fallback) on every state used here.
+"""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from gpfem_fenicsx.case.schema import CamClay, Tresca, VonMises
+from gpfem_fenicsx.material_test import run_material_test
+from gpfem_fenicsx.materials import bind
+from gpfem_fenicsx.materials.elastoplastic import trial_is_elastic, workspace
+from gpfem_fenicsx.materials.return_mapping import implicit_point, projection_workspace
+from gpfem_fenicsx.materials.yield_surfaces import yield_function, yield_scale
+
+SU = 10.0
+KAP, LAM, M = 0.016, 0.1, 1.0
+
+
+def _material(spec):
+    spec.validate()
+    return bind(spec)
+
+
+def _update(m, f, h):
+    s, t, ht = np.zeros((1, 4)), np.zeros((1, 4, 5)), np.zeros_like(h)
+    assert m.kernel(f, h, m.parameters, s, t, ht) == 0
+    return s, t, ht
+
+
+def _principal(s):
+    w = np.linalg.eigvalsh(np.array([[s[0], s[2]], [s[2], s[1]]]))
+    return np.array([w[1], w[0], s[3]])
+
+
+@pytest.mark.parametrize("dgamma", [0.01, 0.05, 0.3])
+def test_tresca_plane_strain_shear_is_on_the_flat_side_in_one_step(dgamma):
+    """One large simple-shear step: (tau_1 - tau_2)/2 = Su to 1e-9, the projection converges."""
+    m = _material(Tresca(E=1.0e4, nu=0.3, Su=SU, integration="implicit"))
+    h = m.initial_history(1)
+    f = np.array([1.0, dgamma, 0.0, 1.0, 1.0])
+    s, t, ht = np.zeros(4), np.zeros((4, 5)), np.zeros(5)
+    assert implicit_point(f, h[0], m.parameters, s, t, ht, True, *projection_workspace())
+    tau = _principal(s)
+    assert 0.5 * (tau[0] - tau[1]) == pytest.approx(SU, rel=1e-9)
+    assert tau[0] >= tau[2] >= tau[1]  # the out-of-plane stress is the intermediate one
+    assert ht[4] > 0.0
+
+
+def test_von_mises_radial_return_matches_the_explicit_integration():
+    """J2 + linear hardening, one large step from the virgin state (a radial deviatoric path):
+    the radial return is exact, so it matches the explicit integration (STOL 1e-8) to 1e-6.
+    """
+    kw = dict(E=1.0e4, nu=0.3, Su=SU, H=200.0)
+    implicit = _material(VonMises(**kw, integration="implicit"))
+    explicit = _material(VonMises(**kw, tolerance=1e-8))
+    h = implicit.initial_history(1)
+    for f in ([1.0, 0.02, 0.0, 1.0, 1.0], [1.01, 0.004, -0.002, 0.985, 1.003]):
+        f = np.array([f])
+        s_i, _, h_i = _update(implicit, f, h)
+        s_e, _, h_e = _update(explicit, f, h)
+        assert h_i[0, 4] > 0.0
+        assert np.allclose(s_i, s_e, rtol=0, atol=1e-6 * np.abs(s_e).max())
+        assert h_i[0, 4] == pytest.approx(h_e[0, 4], rel=1e-6)
+
+
+def _clay(**changes):
+    values = dict(kappa_star=KAP, lambda_star=LAM, G0=4.0e6, p0=1.0e5, M=M, alpha=0.0,
+                  sigma_v0=1.0e5, sigma_h0=1.0e5, pc0=1.0e5, integration="implicit")  # fmt: skip
+    values.update(changes)
+    spec = CamClay(**values)
+    spec.validate()
+    return spec
+
+
+@pytest.mark.parametrize("R0", [1.0, 1.5, 4.0])
+def test_cam_clay_undrained_critical_state(R0):
+    """p'_f = p'_0 (R0/2)^L, q_f = M p'_f; on the surface q/p' = M sqrt(R0 (p0/p)^(1/L) - 1).
+
+    Same closed form and tolerances as the explicit kernel's test; 40 steps instead of 400
+    (backward Euler stays on the surface and on the undrained constraint at any step size).
+    """
+    r = run_material_test(_clay(pc0=R0 * 1e5), "undrained_triaxial", [0.6], 40)
+    Lam = 1.0 - KAP / LAM
+    p_f = 1e5 * (R0 / 2.0) ** Lam
+    assert r["p"][-1] == pytest.approx(p_f, rel=1e-6)
+    assert r["q"][-1] == pytest.approx(M * p_f, rel=1e-6)
+    plastic = r["plastic_volumetric_strain"] != 0
+    p, q = r["p"][plastic], r["q"][plastic]
+    assert np.max(np.abs(q / p - M * np.sqrt(R0 * (1e5 / p) ** (1.0 / Lam) - 1.0))) < 1e-8
+
+
+def test_cam_clay_path_converges_at_first_order():
+    """Error in q at eps_a = 0.05 (reference: explicit STOL 1e-8, 1000 steps) halves per halving.
+
+    Backward Euler is first order: the ratio of successive errors must be in [1.6, 2.6].
+    """
+    kw = dict(alpha=23.5, G0=4e5, p0=1e4, sigma_v0=5e4, sigma_h0=5e4, pc0=6e4)
+    reference = _clay(**kw, integration="explicit", tolerance=1e-8)
+    ref = run_material_test(reference, "undrained_triaxial", [0.05], 1000)["q"][-1]
+    errors = []
+    for steps in (10, 20, 40, 80):
+        r = run_material_test(_clay(**kw), "undrained_triaxial", [0.05], steps)
+        errors.append(abs(r["q"][-1] - ref) / ref)
+    rates = [a / b for a, b in itertools.pairwise(errors)]
+    assert all(1.6 < k < 2.6 for k in rates), (errors, rates)
+
+
+@pytest.mark.parametrize("model", ["tresca", "von_mises", "cam_clay"])
+def test_projection_converges_on_random_plastic_steps(model):
+    """Random non-proportional plastic steps: the Newton projection converges, f = 0 after."""
+    if model == "cam_clay":
+        spec = _clay(alpha=23.5, G0=4e5, p0=1e4, sigma_v0=5e4, sigma_h0=4e4, pc0=6e4)
+    else:
+        spec = {"tresca": Tresca, "von_mises": VonMises}[model](
+            E=1.0e4, nu=0.3, Su=SU, integration="implicit"
+        )
+    m = _material(spec)
+    rng = np.random.default_rng(3)
+    h0 = m.initial_history(1)[0]
+    _, _, _, W, _, W5, _, _ = workspace(5)
+    model_id = int(m.parameters[0])
+    plastic = 0
+    for _ in range(60):
+        g = 0.03 * rng.standard_normal(5)
+        f = np.array([1 + g[0], g[1], g[2], 1 + g[3], 1 + 0.3 * g[4]])
+        if trial_is_elastic(f, h0, m.parameters, W, W5):
+            continue
+        plastic += 1
+        s, t, ht = np.zeros(4), np.zeros((4, 5)), np.zeros(5)
+        assert implicit_point(f, h0, m.parameters, s, t, ht, True, *projection_workspace()), f
+        fval = yield_function(model_id, _principal(s), ht[4], m.parameters, np.zeros(3))[0]
+        assert abs(fval) <= 1e-8 * yield_scale(model_id, ht[4], m.parameters)
+        assert np.isfinite(t).all()
+    assert plastic >= 30
