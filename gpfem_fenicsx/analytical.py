@@ -138,3 +138,89 @@ def hencky_cylinder_expansion(a0: float, b0: float, a: float, E: float, nu: floa
         "R": R,
         "sigma_r": sigma_r,
     }
+
+
+# --------------------------------------------------------------------------- consolidation
+def terzaghi_pressure(depth_ratio, Tv: float, terms: int = 200) -> np.ndarray:
+    """Terzaghi's excess pore pressure u / u0 at Z = z / H_dr from the drained face.
+
+    u / u0 = sum_m (2 / M) sin(M Z) exp(-M^2 Tv), M = pi (2 m + 1) / 2 (references.md).
+    """
+    Z = np.asarray(depth_ratio, dtype=float)
+    m = np.arange(terms)
+    M = np.pi * (2 * m + 1) / 2
+    return np.sum(2.0 / M * np.sin(np.multiply.outer(Z, M)) * np.exp(-(M**2) * Tv), axis=-1)
+
+
+def terzaghi_degree(Tv: float, terms: int = 200) -> float:
+    """Average degree of consolidation U = 1 - sum_m (2 / M^2) exp(-M^2 Tv)."""
+    M = np.pi * (2 * np.arange(terms) + 1) / 2
+    return float(1.0 - np.sum(2.0 / M**2 * np.exp(-(M**2) * Tv)))
+
+
+def poroelastic_constants(E: float, nu: float, porosity: float, water_modulus: float) -> dict:
+    """Skeleton and undrained constants for incompressible grains (Biot alpha = 1).
+
+    Biot modulus M_B = K_w / n; Skempton B = M_B / (K + M_B); undrained bulk modulus
+    K_u = K + M_B; nu_u = (3 K_u - 2 G) / (2 (3 K_u + G)).
+    """
+    K = E / (3 * (1 - 2 * nu))
+    G = E / (2 * (1 + nu))
+    MB = water_modulus / porosity
+    Ku = K + MB
+    return {"K": K, "G": G, "B": MB / (K + MB), "Ku": Ku,
+            "nu_u": (3 * Ku - 2 * G) / (2 * (3 * Ku + G))}  # fmt: skip
+
+
+def mandel_roots(nu: float, nu_u: float, n: int = 60) -> np.ndarray:
+    """The first n positive roots of tan(a) = (1 - nu) / (nu_u - nu) a (Cheng & Detournay 1988).
+
+    One root lies in each interval (k pi, k pi + pi / 2) for k >= 0 when the slope exceeds 1
+    (nu_u > nu); found by bisection on sin(a) - c a cos(a).
+    """
+    c = (1 - nu) / (nu_u - nu)
+    roots = []
+    for k in range(n):
+        lo, hi = k * np.pi + 1e-12, k * np.pi + np.pi / 2 - 1e-12
+        g = lambda a: np.sin(a) - c * a * np.cos(a)  # noqa: E731
+        glo = g(lo)
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if np.sign(g(mid)) == np.sign(glo):
+                lo, glo = mid, g(mid)
+            else:
+                hi = mid
+        roots.append(0.5 * (lo + hi))
+    return np.array(roots)
+
+
+def mandel_pressure(x_over_a, t_star: float, sigma: float, B: float, nu: float, nu_u: float,
+                    n: int = 60) -> np.ndarray:  # fmt: skip
+    """Mandel's pore pressure p(x, t) (compression positive), t* = c t / a^2.
+
+    p = (2 sigma B (1 + nu_u) / 3) sum_n [sin a_n / (a_n - sin a_n cos a_n)]
+        (cos(a_n x / a) - cos a_n) exp(-a_n^2 t*)   (references.md; sigma the platen stress).
+    """
+    a = mandel_roots(nu, nu_u, n)
+    X = np.asarray(x_over_a, dtype=float)
+    coef = np.sin(a) / (a - np.sin(a) * np.cos(a)) * np.exp(-(a**2) * t_star)
+    terms = coef * (np.cos(np.multiply.outer(X, a)) - np.cos(a))
+    return 2 * sigma * B * (1 + nu_u) / 3 * np.sum(terms, axis=-1)
+
+
+def mandel_vertical_strain_terms(nu: float, nu_u: float, n: int = 60):
+    """Mandel's platen strain as (constant, coefficients, roots), per unit sigma / G.
+
+    eps_yy = -sigma (1 - nu) / (2 G) + sigma (1 - nu_u) / G sum_n
+    [sin a_n cos a_n / (a_n - sin a_n cos a_n)] exp(-a_n^2 t*) (sigma > 0 compressive), so
+    eps_yy G / sigma = constant + sum_n coef_n exp(-a_n^2 t*).
+    """
+    a = mandel_roots(nu, nu_u, n)
+    coef = (1 - nu_u) * np.sin(a) * np.cos(a) / (a - np.sin(a) * np.cos(a))
+    return -(1 - nu) / 2, coef, a
+
+
+def mandel_consolidation_coefficient(mobility: float, B: float, G: float, nu: float,
+                                     nu_u: float) -> float:  # fmt: skip
+    """Mandel's c = 2 k B^2 G (1 - nu)(1 + nu_u)^2 / (9 (1 - nu_u)(nu_u - nu)), k = k/gamma_w."""
+    return 2 * mobility * B**2 * G * (1 - nu) * (1 + nu_u) ** 2 / (9 * (1 - nu_u) * (nu_u - nu))

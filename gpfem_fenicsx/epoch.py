@@ -92,6 +92,13 @@ class Recorder:
         self.point_dofs = {
             p.name: scene.nearest_node_dofs(p.x, p.y) for p in case.output.point_probes
         }
+        #: pore pressure at the point probes (hydro-mechanical scenes only)
+        self.point_pressure_dofs = {}
+        if scene.flow is not None:
+            self.point_pressure_dofs = {
+                p.name: scene.nearest_node_dofs(p.x, p.y, "pore_pressure")
+                for p in case.output.point_probes
+            }
         self.fields = fields
 
     def reactions(self, solver: NonlinearSolver) -> dict[str, float]:
@@ -115,7 +122,10 @@ class Recorder:
         return out
 
     def probes(self, total: np.ndarray) -> dict[str, float]:
-        """Mean total displacement of each listed boundary (m)."""
+        """Mean total displacement of each listed boundary (m) and the point probes.
+
+        Point probes: their displacement and, with pore pressure, their pw (Pa).
+        """
         comm, out = self.scene.comm, {}
         for b, per_comp in self.probe_dofs.items():
             for label, dofs in zip(self.labels, per_comp):
@@ -126,6 +136,10 @@ class Recorder:
             for label, c in zip(self.labels, (0, 1)):
                 value = float(total[dofs[c]]) if dofs is not None else 0.0
                 out[f"u_{name}_{label}"] = comm.allreduce(value)
+        if self.point_pressure_dofs:
+            pw = self.scene.field_values("pore_pressure")
+            for name, dof in self.point_pressure_dofs.items():
+                out[f"pw_{name}"] = comm.allreduce(float(pw[dof]) if dof is not None else 0.0)
         return out
 
     def cell_stress(self) -> np.ndarray:
@@ -225,8 +239,11 @@ class Epoch:
         self.initial_size = None
 
     def start_from_initial_state(self) -> None:
-        """Stress of the initial state; the mixed pressure starts at its mean."""
+        """Stress of the initial state; the mixed pressure starts at its mean; initial pw."""
         scene, formulation = self.scene, self.formulation
+        if scene.flow is not None:
+            scene.solution.x.array[scene.dof_maps["pore_pressure"]] = scene.initial_pore_pressure()
+            scene.commit_fields()
         self.bridge.update()
         if formulation.mean_stress_field is not None:
             tau0 = self.bridge.kirchhoff_stress
@@ -393,6 +410,7 @@ class Epoch:
                 step[dofs[nodes]] = nodal[f"step:{name}"].reshape(-1, bs)
                 have_step = True
         self.bridge.sync_kinematic_history()  # theta_n from the nodal theta (u-J forms)
+        scene.commit_fields()  # pw_n from the transferred pw
         self.predictor = Predictor(scene)
         if have_step and dt is not None:
             self.predictor.step, self.predictor.dt = step, dt

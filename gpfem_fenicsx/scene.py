@@ -36,6 +36,28 @@ class DirichletData:
     expression: CompiledExpression
 
 
+class FlowConstants:
+    """Pore-water constants of a hydro-mechanical scene as UFL constants.
+
+    Mobility k / gamma_w, 1 / K_w, gamma_w, gamma_sat, FPL factor and the physical time
+    increment of the step (set by ``Scene.set_load_step``); constants, so that a new value
+    needs no recompilation.
+    """
+
+    def __init__(self, mesh, hyd):
+        def constant(value):
+            return fem.Constant(mesh, default_scalar_type(value))
+
+        self.mobility = constant(hyd.mobility)
+        self.inverse_water_modulus = constant(1.0 / hyd.water_bulk_modulus)
+        self.water_unit_weight = constant(hyd.water_unit_weight)
+        self.saturated_unit_weight = constant(hyd.saturated_unit_weight)
+        self.fpl = constant(hyd.fpl)
+        self.time_increment = constant(0.0)
+        self.initial_porosity = hyd.porosity
+        self.gravity = hyd.gravity
+
+
 class Scene:
     """Spaces, fields, measures, history and BCs of one mesh epoch."""
 
@@ -125,6 +147,55 @@ class Scene:
         self.history.update(views)
 
         self._build_loading()
+        #: converged values of the total nodal fields the forms difference (pw_n)
+        self.previous: dict[str, fem.Function] = {}
+        #: pore-water constants (hydro-mechanical formulations only; None otherwise)
+        self.flow = None
+        if requirements.hydro_mechanical:
+            self._build_flow()
+
+    # ------------------------------------------------------------------ pore water
+    def _build_flow(self) -> None:
+        """Flow constants, pw_n, the drained-boundary conditions and the initial pw."""
+        hyd = self.case.hydraulics
+        self.flow = FlowConstants(self.mesh, hyd)
+        V = self.spaces["pore_pressure"]
+        self.previous["pore_pressure"] = fem.Function(V, name="pore_pressure_previous")
+        names = namespace(self.case)
+        fdim = self.mesh.topology.dim - 1
+        index = [s.name for s in self.requirements.unknowns].index("pore_pressure")
+        W = self.unknown_space.sub(index)
+        self._drained = []
+        per_dof = []
+        g = fem.Function(V, name="drained_pore_pressure")
+        coords = self.reference_nodes[self._nodes_of_dofs(V)]
+        for i, bc in enumerate(hyd.drained):
+            facets = self.facet_tags.find(self.boundary_ids[bc.boundary])
+            parent, plain = fem.locate_dofs_topological((W, V), fdim, facets)
+            expr = CompiledExpression(f"hydraulics.drained.{i}.value", bc.value, names,
+                                      ("x", "y", "t", "time"))  # fmt: skip
+            plain = np.asarray(plain)
+            self._drained.append((plain, coords[plain], expr))
+            per_dof.append(np.stack([np.asarray(parent), plain], 1))
+        self._drained_values = g
+        if per_dof:
+            pairs = np.unique(np.concatenate(per_dof), axis=0)
+            dofs = [pairs[:, 0].astype(np.int32), pairs[:, 1].astype(np.int32)]
+            self.bcs.append(fem.dirichletbc(g, dofs, W))
+        initial = CompiledExpression("hydraulics.initial_pore_pressure",
+                                     hyd.initial_pore_pressure, names, ("x", "y"))  # fmt: skip
+        self._initial_pore_pressure = np.broadcast_to(
+            initial(x=coords[:, 0], y=coords[:, 1]), (coords.shape[0],)
+        ).astype(float)
+
+    def initial_pore_pressure(self) -> np.ndarray:
+        """Initial pw at the local dofs of the plain pore-pressure space (Pa)."""
+        return self._initial_pore_pressure.copy()
+
+    def commit_fields(self) -> None:
+        """pw_n := pw after a converged step (or a new epoch); no-op without pore pressure."""
+        for name, fn in self.previous.items():
+            fn.x.array[:] = self.field_values(name)
 
     # ------------------------------------------------------------------ unknowns
     def _build_unknowns(self, requirements: Requirements) -> None:
@@ -192,7 +263,7 @@ class Scene:
             facets = self.facet_tags.find(self.boundary_ids[bc.boundary])
             parent, collapsed = fem.locate_dofs_topological((V.sub(bc.component), Vc), fdim, facets)
             expr = CompiledExpression(
-                f"loading.dirichlet.{i}.value", bc.value, names, ("x", "y", "t")
+                f"loading.dirichlet.{i}.value", bc.value, names, ("x", "y", "t", "time")
             )
             coords = self.reference_nodes[self._nodes_of_dofs(Vc)][np.asarray(collapsed)]
             self.dirichlet.append(DirichletData(bc.component, np.asarray(collapsed), coords, expr))
@@ -218,7 +289,7 @@ class Scene:
         for i, load in enumerate(case.loading.pressure):
             self.pressures[load.boundary] = fem.Constant(self.mesh, default_scalar_type(0.0))
             self._pressure_expr[load.boundary] = CompiledExpression(
-                f"loading.pressure.{i}.value", load.value, names, ("t",)
+                f"loading.pressure.{i}.value", load.value, names, ("t", "time")
             )
         self.tractions: dict[str, fem.Constant] = {}
         self._traction_expr = {}
@@ -227,15 +298,19 @@ class Scene:
                 self.mesh, np.zeros(2, dtype=default_scalar_type)
             )
             self._traction_expr[load.boundary] = tuple(
-                CompiledExpression(f"loading.traction.{i}.{c}", getattr(load, c), names, ("t",))
+                CompiledExpression(
+                    f"loading.traction.{i}.{c}", getattr(load, c), names, ("t", "time")
+                )
                 for c in ("x", "y")
             )
 
     def prescribed_displacement(self, t: float) -> list[np.ndarray]:
         """Total prescribed displacement of each Dirichlet condition at load factor t."""
+        time = self.case.loading.physical_time(t)
         return [
             np.broadcast_to(
-                d.expression(x=d.coordinates[:, 0], y=d.coordinates[:, 1], t=t), d.dofs.shape
+                d.expression(x=d.coordinates[:, 0], y=d.coordinates[:, 1], t=t, time=time),
+                d.dofs.shape,
             )
             for d in self.dirichlet
         ]
@@ -247,10 +322,18 @@ class Scene:
         for d, new, old in zip(self.dirichlet, self.prescribed_displacement(t_new),
                                self.prescribed_displacement(t_old)):  # fmt: skip
             self.dirichlet_increment[d.component].x.array[d.dofs] = new - old
+        time = self.case.loading.physical_time(t_new)
         for boundary, const in self.pressures.items():
-            const.value = float(self._pressure_expr[boundary](t=t_new))
+            const.value = float(self._pressure_expr[boundary](t=t_new, time=time))
         for boundary, const in self.tractions.items():
-            const.value = [float(e(t=t_new)) for e in self._traction_expr[boundary]]
+            const.value = [float(e(t=t_new, time=time)) for e in self._traction_expr[boundary]]
+        if self.flow is not None:
+            loading = self.case.loading
+            self.flow.time_increment.value = (loading.physical_time(t_new)
+                                              - loading.physical_time(t_old))  # fmt: skip
+            values = self._drained_values.x.array
+            for dofs, coords, expr in self._drained:
+                values[dofs] = expr(x=coords[:, 0], y=coords[:, 1], t=t_new, time=time)
 
     def _owned_mean(self, d: DirichletData, values: np.ndarray) -> float:
         owned = d.dofs < self._component_spaces[d.component][0].dofmap.index_map.size_local
@@ -293,8 +376,10 @@ class Scene:
         )
         return dofs[dofs < V.dofmap.index_map.size_local * 2]
 
-    def nearest_node_dofs(self, x: float, y: float) -> tuple[int, int] | None:
-        """Displacement dofs (x, y) of the particle whose original position is nearest (x, y).
+    def nearest_node_dofs(self, x: float, y: float, field: str = "displacement"):
+        """Dofs of ``field`` at the particle whose original position is nearest (x, y).
+
+        Plain-space dofs: (dof_x, dof_y) for the displacement, one dof for a scalar field.
 
         The nearest owned particle is found on every rank and the global minimum distance
         wins (ties to the lowest rank): exactly one rank returns the dofs, the others None.
@@ -308,7 +393,10 @@ class Scene:
         winner = self.comm.allreduce(best, op=MPI.MIN)
         if winner[1] != self.comm.rank:
             return None
-        return 2 * k, 2 * k + 1
+        if field == "displacement":
+            return 2 * k, 2 * k + 1
+        node = int(np.flatnonzero(self.node_blocks("displacement") == k)[0])
+        return int(self.node_blocks(field)[node])
 
     @property
     def force_scale(self) -> float:

@@ -153,7 +153,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
 
     total = np.zeros_like(scene.field_values("displacement"))
     columns = _DerivedColumns(case)
-    stepping = StepController(case.loading.steps, case.loading.max_cuts, case.loading.growth)
+    stepping = StepController(case.loading.total_steps, case.loading.max_cuts, case.loading.growth)
     every = case.output.fields_every
     epoch.recorder.write_fields(0.0, total)
     step, iterations, solve_time, status, exit_code = 0, 0, 0.0, "completed", EXIT_OK
@@ -192,6 +192,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                 continue
             reactions = recorder.reactions(solver)
             bridge.commit()
+            scene.commit_fields()
             if contact is not None:
                 contact.commit()
             increment = scene.field_values("displacement")
@@ -216,7 +217,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                     manager.last_step = step
                 else:
                     imbalance = new_epoch.start_relaxation(
-                        stepping.t, case.remeshing.relaxation_steps / case.loading.steps
+                        stepping.t, case.remeshing.relaxation_steps / case.loading.total_steps
                     )
                     imbalances.append(imbalance)
                     epoch.destroy()
@@ -239,6 +240,11 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             row = {
                 "step": step,
                 "time": stepping.t,
+                **(
+                    {"physical_time": case.loading.physical_time(stepping.t)}
+                    if case.loading.schedule
+                    else {}
+                ),
                 "imposed_displacement": scene.imposed_displacement(stepping.t),
                 **reactions,
                 **epoch.recorder.probes(total),

@@ -7,6 +7,7 @@ from .schema import (
     Case,
     ContactSpec,
     Dirichlet,
+    DrainedBoundary,
     Hencky,
     HydraulicsSpec,
     Loading,
@@ -19,12 +20,14 @@ from .schema import (
     RemeshingSpec,
     RigidBodySpec,
     SolverSpec,
+    TimeSegment,
     Traction,
 )
 
 __all__ = [
-    "Case", "CaseError", "ContactSpec", "Dirichlet", "Hencky", "HydraulicsSpec", "LoadedCase",
-    "Loading", "MeshSpec", "OutputSpec", "PointProbe", "Pressure", "Quadrilateral", "Rectangle",
-    "RemeshingSpec", "RigidBodySpec", "SolverSpec", "Traction",
+    "Case", "CaseError", "ContactSpec", "Dirichlet", "DrainedBoundary", "Hencky",
+    "HydraulicsSpec", "LoadedCase", "Loading", "MeshSpec", "OutputSpec", "PointProbe",
+    "Pressure", "Quadrilateral", "Rectangle",
+    "RemeshingSpec", "RigidBodySpec", "SolverSpec", "TimeSegment", "Traction",
     "apply_overrides", "from_dict", "list_cases", "load_case", "to_dict",
 ]  # fmt: skip

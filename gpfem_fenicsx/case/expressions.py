@@ -1,4 +1,4 @@
-"""Small arithmetic expressions of coordinates, load factor and case parameters.
+"""Small arithmetic expressions of coordinates, load factor, time and case parameters.
 
 Boundary values in a case are strings such as ``"-0.5 * height * t"`` so that the resolved
 case stays a plain TOML file.  Only arithmetic, a fixed set of numpy functions and known
@@ -73,11 +73,24 @@ def check_expressions(case: Case) -> None:
     """Compile and evaluate every expression of a case once, at t = 0 and t = 1."""
     names = namespace(case)
     for i, bc in enumerate(case.loading.dirichlet):
-        expr = CompiledExpression(f"loading.dirichlet.{i}.value", bc.value, names, ("x", "y", "t"))
-        _try(expr, x=np.zeros(2), y=np.ones(2), t=1.0)
+        expr = CompiledExpression(f"loading.dirichlet.{i}.value", bc.value, names,
+                                  ("x", "y", "t", "time"))  # fmt: skip
+        _try(expr, x=np.zeros(2), y=np.ones(2), t=1.0, time=1.0)
     for i, load in enumerate(case.loading.pressure):
-        expr = CompiledExpression(f"loading.pressure.{i}.value", load.value, names, ("t",))
-        _try(expr, t=1.0)
+        expr = CompiledExpression(f"loading.pressure.{i}.value", load.value, names,
+                                  ("t", "time"))  # fmt: skip
+        _try(expr, t=1.0, time=1.0)
+    from .schema import HYDRO_FORMULATIONS
+
+    if case.formulation in HYDRO_FORMULATIONS:
+        hyd = case.hydraulics
+        for i, bc in enumerate(hyd.drained):
+            expr = CompiledExpression(f"hydraulics.drained.{i}.value", bc.value, names,
+                                      ("x", "y", "t", "time"))  # fmt: skip
+            _try(expr, x=np.zeros(2), y=np.ones(2), t=1.0, time=1.0)
+        expr = CompiledExpression("hydraulics.initial_pore_pressure", hyd.initial_pore_pressure,
+                                  names, ("x", "y"))  # fmt: skip
+        _try(expr, x=np.zeros(2), y=np.ones(2))
 
 
 def _try(expr: CompiledExpression, **variables) -> None:

@@ -20,7 +20,9 @@ import numpy as np
 from .errors import CaseError
 
 #: Formulations implemented by :mod:`gpfem_fenicsx.formulations` (checked by a unit test).
-FORMULATION_NAMES: tuple[str, ...] = ("u", "u-p", "u-J", "u-J-p")
+FORMULATION_NAMES: tuple[str, ...] = ("u", "u-p", "u-J", "u-J-p", "u-pw", "u-J-pw", "u-p'-pw")
+#: formulations with a pore-pressure unknown (they use ``hydraulics``)
+HYDRO_FORMULATIONS: tuple[str, ...] = ("u-pw", "u-J-pw", "u-p'-pw")
 #: Analysis types.
 ANALYSES: tuple[str, ...] = ("plane_strain", "axisymmetric")
 
@@ -487,7 +489,8 @@ class Dirichlet:
     """Prescribed displacement of one component on a named boundary.
 
     ``value`` is an expression of the original coordinates ``x``, ``y`` (m), the load
-    factor ``t`` in [0, 1], the case parameters and the geometry fields; the functions
+    factor ``t`` in [0, 1], the physical time ``time`` (s, ``loading.schedule``), the case
+    parameters and the geometry fields; the functions
     sqrt, exp, log, sin, cos, tan, arctan2, abs, minimum, maximum and the constant pi are
     available.  The total displacement of a node is value(x, y, t).
     """
@@ -501,7 +504,7 @@ class Dirichlet:
 class Pressure:
     """Uniform follower pressure (Pa, positive pushes into the body) on a named boundary.
 
-    ``value`` is an expression of ``t`` and the case parameters.
+    ``value`` is an expression of ``t``, ``time`` and the case parameters.
     """
 
     boundary: str
@@ -521,16 +524,29 @@ class Traction:
 
 
 @dataclass(frozen=True)
+class TimeSegment:
+    """Part of the physical time schedule: ``steps`` equal steps over ``duration`` seconds."""
+
+    steps: int = 1
+    duration: float = 1.0
+
+
+@dataclass(frozen=True)
 class Loading:
     """Load stepping over the load factor t in [0, 1].
 
     Attributes:
-        steps: number of equal load increments a run starts with.
+        steps: number of equal load increments a run starts with (ignored when ``schedule``
+            is given: then it is the sum of the segments' steps).
         max_cuts: the solver gives up (exit 3) after this many consecutive halvings.
         growth: factor by which a cut step grows again after two converged steps.
         dirichlet: prescribed displacements.
         pressure: follower pressures.
         traction: tractions of fixed direction.
+        schedule: physical time (s) of the hydro-mechanical forms: segments of equal steps,
+            e.g. one short undrained loading step then the consolidation.  The load factor
+            runs uniformly over all steps; physical time is piecewise linear in it.  Empty:
+            physical time = t (one second for the whole run).
     """
 
     steps: int = 10
@@ -539,6 +555,29 @@ class Loading:
     dirichlet: tuple[Dirichlet, ...] = ()
     pressure: tuple[Pressure, ...] = ()
     traction: tuple[Traction, ...] = ()
+    schedule: tuple[TimeSegment, ...] = ()
+
+    @property
+    def total_steps(self) -> int:
+        """Steps of the run: the schedule's, or ``steps``."""
+        return sum(seg.steps for seg in self.schedule) if self.schedule else self.steps
+
+    def physical_time(self, t: float) -> float:
+        """Physical time (s) at load factor t (piecewise linear through the schedule)."""
+        if not self.schedule:
+            return t
+        n = self.total_steps
+        knots_t, knots_time = [0.0], [0.0]
+        for seg in self.schedule:
+            knots_t.append(knots_t[-1] + seg.steps / n)
+            knots_time.append(knots_time[-1] + seg.duration)
+        knots_t[-1] = 1.0
+        for k in range(1, len(knots_t)):
+            if t <= knots_t[k] or k == len(knots_t) - 1:
+                a, b = knots_t[k - 1], knots_t[k]
+                w = (t - a) / (b - a)
+                return knots_time[k - 1] + w * (knots_time[k] - knots_time[k - 1])
+        return knots_time[-1]
 
     def validate(self, boundaries: tuple[str, ...], prefix: str = "loading") -> None:
         """Check counts and boundary names."""
@@ -548,6 +587,11 @@ class Loading:
             raise CaseError(f"{prefix}.max_cuts", f"must be an integer >= 0, got {self.max_cuts}")
         if not self.growth >= 1.0:
             raise CaseError(f"{prefix}.growth", f"must be >= 1, got {self.growth}")
+        for i, seg in enumerate(self.schedule):
+            if not (isinstance(seg.steps, int) and seg.steps > 0):
+                raise CaseError(f"{prefix}.schedule.{i}.steps",
+                                f"must be a positive integer, got {seg.steps}")  # fmt: skip
+            _positive(f"{prefix}.schedule.{i}.duration", seg.duration)
         for i, bc in enumerate(self.dirichlet):
             _one_of(f"{prefix}.dirichlet.{i}.boundary", bc.boundary, boundaries)
             if bc.component not in (0, 1):
@@ -593,7 +637,8 @@ class SolverSpec:
 class PointProbe:
     """The particle (mesh node) nearest to (x, y) at the start.
 
-    Its total displacement is written to history.csv as ``u_<name>_x`` / ``u_<name>_y``.
+    Its total displacement is written to history.csv as ``u_<name>_x`` / ``u_<name>_y``, and
+    with a pore-pressure formulation its pore pressure as ``pw_<name>`` (Pa).
     """
 
     name: str
@@ -801,15 +846,88 @@ class RemeshingSpec:
 
 
 @dataclass(frozen=True)
+class DrainedBoundary:
+    """A boundary with prescribed pore pressure (free drainage); the others are impermeable.
+
+    Attributes:
+        boundary: boundary name of the geometry.
+        value: total pore pressure there (Pa), an expression of x, y (original position),
+            the load factor t and the physical time ``time``.
+    """
+
+    boundary: str
+    value: str = "0"
+
+
+@dataclass(frozen=True)
 class HydraulicsSpec:
-    """Pore-water flow (filled by the hydro-mechanical issue)."""
+    """Pore water of the hydro-mechanical formulations (``u-pw``, ``u-J-pw``, ``u-p'-pw``).
 
-    enabled: bool = False
+    Sign convention (everywhere in the code and the output): stresses are tension positive,
+    the pore pressure pw is the water pressure, positive in compression, and the total stress
+    is sigma = sigma' - pw 1 (Terzaghi).  Grains are incompressible; water has bulk modulus
+    K_w; Darcy's law for the flux relative to the solid w = -(k / gamma_w)(grad pw + gamma_w
+    e_y) (the gravity term only when ``gravity`` is on, e_y pointing up).
 
-    def validate(self, prefix: str = "hydraulics") -> None:
-        """Hydro-mechanics is not available yet."""
-        if self.enabled:
-            raise CaseError(f"{prefix}.enabled", "hydro-mechanical analysis is not available yet")
+    Attributes:
+        permeability: hydraulic conductivity k (m/s), > 0 unless ``intrinsic_permeability``
+            is given.
+        intrinsic_permeability: kappa (m^2); when > 0, k / gamma_w = kappa / viscosity.
+        viscosity: dynamic viscosity of water mu (Pa s), > 0.
+        water_bulk_modulus: K_w (Pa), > 0.
+        water_unit_weight: gamma_w (N/m^3), > 0.
+        porosity: initial porosity n_0 in (0, 1); the storage term is n / K_w with the
+            current porosity n = 1 - (1 - n_0) / J.
+        gravity: the hydrostatic gradient in Darcy's law and the mixture's weight
+            ``saturated_unit_weight`` as a body force.
+        saturated_unit_weight: gamma_sat (N/m^3) of the body force when ``gravity`` is on.
+        initial_pore_pressure: pw at t = 0 (Pa), an expression of x and y.
+        drained: boundaries with prescribed pore pressure.
+        fpl: factor of the Fluid Pressure Laplacian stabilisation (0 off, 1 the G-PFEM
+            coefficient tau = max(0, h^2 / (6 M_c) - k dt / (2 gamma_w)), >= 0).
+    """
+
+    permeability: float = 0.0
+    intrinsic_permeability: float = 0.0
+    viscosity: float = 1.0e-3
+    water_bulk_modulus: float = 2.2e9
+    water_unit_weight: float = 9.81e3
+    porosity: float = 0.5
+    gravity: bool = False
+    saturated_unit_weight: float = 2.0e4
+    initial_pore_pressure: str = "0"
+    drained: tuple[DrainedBoundary, ...] = ()
+    fpl: float = 1.0
+
+    @property
+    def mobility(self) -> float:
+        """Mobility k / gamma_w (m^2 / (Pa s)), the factor of grad pw in Darcy's law."""
+        if self.intrinsic_permeability > 0:
+            return self.intrinsic_permeability / self.viscosity
+        return self.permeability / self.water_unit_weight
+
+    def validate(self, boundaries: tuple[str, ...], used: bool,
+                 prefix: str = "hydraulics") -> None:  # fmt: skip
+        """Check the values; ``used`` is False for a total-stress formulation."""
+        if not used:
+            if self != HydraulicsSpec():
+                raise CaseError(prefix, "only the hydro-mechanical formulations "
+                                f"({', '.join(HYDRO_FORMULATIONS)}) use it")  # fmt: skip
+            return
+        _non_negative(f"{prefix}.permeability", self.permeability)
+        _non_negative(f"{prefix}.intrinsic_permeability", self.intrinsic_permeability)
+        if self.permeability <= 0 and self.intrinsic_permeability <= 0:
+            raise CaseError(f"{prefix}.permeability",
+                            "must be > 0 (or give intrinsic_permeability)")  # fmt: skip
+        _positive(f"{prefix}.viscosity", self.viscosity)
+        _positive(f"{prefix}.water_bulk_modulus", self.water_bulk_modulus)
+        _positive(f"{prefix}.water_unit_weight", self.water_unit_weight)
+        if not 0.0 < self.porosity < 1.0:
+            raise CaseError(f"{prefix}.porosity", f"must be in (0, 1), got {self.porosity}")
+        _positive(f"{prefix}.saturated_unit_weight", self.saturated_unit_weight)
+        _non_negative(f"{prefix}.fpl", self.fpl)
+        for i, bc in enumerate(self.drained):
+            _one_of(f"{prefix}.drained.{i}.boundary", bc.boundary, boundaries)
 
 
 # --------------------------------------------------------------------------- case
@@ -821,7 +939,9 @@ class Case:
         name: short name, used for output folders and plots.
         description: one line for ``gpfem list``.
         analysis: ``plane_strain`` or ``axisymmetric`` (x = R, y = z).
-        formulation: weak form by name: ``u``, ``u-p``, ``u-J``, ``u-J-p``.
+        formulation: weak form by name: ``u``, ``u-p``, ``u-J``, ``u-J-p`` (total or
+            drained effective stress), ``u-pw``, ``u-J-pw``, ``u-p'-pw`` (saturated soil,
+            pore pressure unknown; ``hydraulics``).
         stabilization: alpha_s of the Polynomial Pressure Projection terms of the mixed forms
             (dimensionless, >= 0; default 1, the Bochev et al 2006 choice; 0 switches PPP off,
             which leaves P1-P1 unstable: for studies only).
@@ -867,7 +987,7 @@ class Case:
                 reason = f"adhesion needs a material with Su, not {self.material.model}"
                 raise CaseError(f"contact.bodies.{i}.friction", reason)
         self.remeshing.validate()
-        self.hydraulics.validate()
+        self.hydraulics.validate(boundaries, self.formulation in HYDRO_FORMULATIONS)
         for key, value in self.parameters.items():
             if not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise CaseError(f"parameters.{key}", f"must be a finite number, got {value!r}")

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from .hydro import (
+    DisplacementEffectivePressurePorePressureFormulation,
+    DisplacementPorePressureFormulation,
+    DisplacementVolumePorePressureFormulation,
+)
 from .u import DisplacementFormulation
 from .u_j import DisplacementVolumeFormulation
 from .u_j_p import DisplacementVolumePressureFormulation
@@ -14,6 +19,9 @@ FORMULATIONS = {
         DisplacementPressureFormulation,
         DisplacementVolumeFormulation,
         DisplacementVolumePressureFormulation,
+        DisplacementPorePressureFormulation,
+        DisplacementVolumePorePressureFormulation,
+        DisplacementEffectivePressurePorePressureFormulation,
     )
 }
 

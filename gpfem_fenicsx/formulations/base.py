@@ -39,3 +39,8 @@ class Requirements:
     unknowns: tuple[FieldSpec, ...]
     kinematic_history: tuple[KinematicHistory, ...]
     quadrature_degree: int = 1
+
+    @property
+    def hydro_mechanical(self) -> bool:
+        """True if the formulation solves for the pore pressure (the scene adds the flow)."""
+        return any(u.name == "pore_pressure" for u in self.unknowns)
