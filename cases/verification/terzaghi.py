@@ -107,7 +107,8 @@ def errors_at(case: Case, history: list[dict], tv: float) -> dict:
     depth = np.array([H - p.y for p in PROBES]) / H
     computed = np.array([row[f"pw_{p.name}"] for p in PROBES]) / q
     exact = terzaghi_pressure(depth, tv_row)
-    degree = -row["u_top_y"] / drained_settlement(case)
+    axial = "u_top_z" if case.analysis == "axisymmetric" else "u_top_y"
+    degree = -row[axial] / drained_settlement(case)
     return {
         "Tv": tv_row,
         "rms_pressure_error": float(np.sqrt(np.mean((computed - exact) ** 2))),
