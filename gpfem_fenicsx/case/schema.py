@@ -878,9 +878,10 @@ class HydraulicsSpec:
         water_unit_weight: gamma_w (N/m^3), > 0.
         porosity: initial porosity n_0 in (0, 1); the storage term is n / K_w with the
             current porosity n = 1 - (1 - n_0) / J.
-        gravity: the hydrostatic gradient in Darcy's law and the mixture's weight
-            ``saturated_unit_weight`` as a body force.
-        saturated_unit_weight: gamma_sat (N/m^3) of the body force when ``gravity`` is on.
+        gravity: the hydrostatic gradient in Darcy's law and the mixture's weight as a body
+            force (its unit weight follows the porosity; the grains' weight is conserved).
+        saturated_unit_weight: initial gamma_sat (N/m^3) of the body force when ``gravity``
+            is on, > n_0 gamma_w.
         initial_pore_pressure: pw at t = 0 (Pa), an expression of x and y.
         drained: boundaries with prescribed pore pressure.
         fpl: factor of the Fluid Pressure Laplacian stabilisation (0 off, 1 the G-PFEM
@@ -924,7 +925,9 @@ class HydraulicsSpec:
         _positive(f"{prefix}.water_unit_weight", self.water_unit_weight)
         if not 0.0 < self.porosity < 1.0:
             raise CaseError(f"{prefix}.porosity", f"must be in (0, 1), got {self.porosity}")
-        _positive(f"{prefix}.saturated_unit_weight", self.saturated_unit_weight)
+        if self.saturated_unit_weight <= self.porosity * self.water_unit_weight:
+            reason = "must exceed porosity * water_unit_weight (the grains weigh > 0)"
+            raise CaseError(f"{prefix}.saturated_unit_weight", reason)
         _non_negative(f"{prefix}.fpl", self.fpl)
         for i, bc in enumerate(self.drained):
             _one_of(f"{prefix}.drained.{i}.boundary", bc.boundary, boundaries)

@@ -47,11 +47,23 @@ def pore_pressure_work(scene, f, v, pw):
 
 
 def gravity_load(scene, f, v):
-    """+int gamma_sat v_y j R^a dV: the mixture's weight (residual = internal - external)."""
+    """+int gamma_mix v_y j R^a dV: the mixture's weight (residual = internal - external).
+
+    The unit weight follows the porosity, gamma_mix = n gamma_w + (1 - n) gamma_s with
+    n = 1 - (1 - n_0) / J (J = J_n j), gamma_s the grains' unit weight from the initial
+    saturated one, gamma_sat = n_0 gamma_w + (1 - n_0) gamma_s: the grains' weight is
+    conserved as the soil compacts and water leaves.
+    """
     flow = scene.flow
     if not flow.gravity:
         return 0
-    return flow.saturated_unit_weight * v[1] * ufl.det(f) * scene.volume_weight * scene.dx
+    n0 = flow.initial_porosity
+    j = ufl.det(f)
+    J = scene.history_functions["volume_ratio"][0] * j
+    porosity = 1.0 - (1.0 - n0) / J
+    grains = (flow.saturated_unit_weight - n0 * flow.water_unit_weight) / (1.0 - n0)
+    weight = porosity * flow.water_unit_weight + (1.0 - porosity) * grains
+    return weight * v[1] * j * scene.volume_weight * scene.dx
 
 
 def mass_balance(scene, f, volume_ratio_of_step, pw, q):

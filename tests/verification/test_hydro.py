@@ -152,3 +152,68 @@ def test_terzaghi_two_ranks_match_serial(tmp_path):
     for tv in rows[1]:
         for k in ("rms_pressure_error", "degree"):
             assert rows[2][tv][k] == pytest.approx(rows[1][tv][k], rel=1e-6, abs=1e-9)
+
+
+def _hencky_oedometric_stretch(E, stress):
+    """Stretch l of uniaxial strain (nu = 0) with Cauchy sigma_yy = E ln(l) / l = -stress."""
+    stretch = 1.0
+    for _ in range(60):
+        g = E * np.log(stretch) / stretch + stress
+        stretch -= g / (E * (1.0 - np.log(stretch)) / stretch**2)
+    return stretch
+
+
+def test_gravity_column_consolidates_under_its_buoyant_weight(tmp_path):
+    """Weight on at t = 0 (hydrostatic pw0, drained top), T_v = 4: pw hydrostatic again and
+    the large-strain settlement s = int_0^H (1 - l(Y)) dY with E ln(l)/l = -(gamma_sat -
+    gamma_w)(H - Y) (the grains' buoyant weight per reference volume is conserved); both 1e-3.
+    """
+    terzaghi = _module("terzaghi")
+    gw, gs = 9.81e3, 2.0e4
+    case = terzaghi.case(steps=40, tv_end=4.0)
+    case = dataclasses.replace(
+        case, parameters={"load": 0.0},
+        hydraulics=dataclasses.replace(case.hydraulics, gravity=True, saturated_unit_weight=gs,
+                                       initial_pore_pressure=f"{gw} * (height - y)"),
+    )  # fmt: skip
+    row = _run(case, tmp_path).history[-1]
+    y = np.array([p.y for p in terzaghi.PROBES]) + np.array([row[f"u_z{k}_y"] for k in range(11)])
+    top = case.geometry.height + row["u_top_y"]
+    pw = np.array([row[f"pw_z{k}"] for k in range(11)])
+    assert np.allclose(pw[1:], gw * (top - y[1:]), rtol=1e-3)
+    Y = np.linspace(0.0, 1.0, 2001)
+    stretch = np.array([_hencky_oedometric_stretch(1e6, (gs - gw) * (1 - v)) for v in Y])
+    exact = float(np.sum((1 - stretch[1:] + 1 - stretch[:-1]) / 2 * np.diff(Y)))
+    assert -row["u_top_y"] == pytest.approx(exact, rel=1e-3)
+
+
+@pytest.mark.parametrize("form, tolerance", [("u-pw", 0.01), ("u-J-pw", 0.01), ("u-p'-pw", 0.03)])
+def test_cam_clay_undrained_compression_reaches_the_undrained_critical_state(
+    form, tolerance, tmp_path
+):
+    """The Cam clay block (alpha = 0, NC, axisymmetric) with no drained boundary and stiff
+    water at 10 % axial strain: isochoric, so p'_f = p'_0 (R0 / 2)^(1 - kappa*/lambda*) and
+    q_f = M p'_f (references.md) from the total platen stress, the cell pressure and pw.
+    Tolerance 1 %; 3 % for u-p'-pw, whose q lags by 2.5 % (measured): its equilibrium uses the
+    PPP-projected nodal p' with the kernel's deviator, and the two part at the critical state
+    (beyond it, at 20 % strain, u-p'-pw diverges: a known limitation).
+    """
+    block = _module("cam_clay_block")
+    case = block.case()
+    probes = (PointProbe("centre", 0.5, 0.5),)
+    case = dataclasses.replace(
+        case, formulation=form,
+        loading=dataclasses.replace(case.loading, steps=30),
+        parameters={**case.parameters, "stretch": 0.9},
+        hydraulics=HydraulicsSpec(permeability=1e-12, water_bulk_modulus=1e12),
+        output=dataclasses.replace(case.output, point_probes=probes, plots=False),
+    )  # fmt: skip
+    row = _run(case, tmp_path).history[-1]
+    cell, m = case.parameters["cell"], case.material
+    sigma_v = block.vertical_stress(case, row)  # total, compression positive
+    pw = row["pw_centre"]
+    q = sigma_v - cell
+    p_eff = (sigma_v + 2 * cell) / 3 - pw
+    p_f = cell * (m.preconsolidation_pressure / cell / 2) ** (1 - m.kappa_star / m.lambda_star)
+    assert p_eff == pytest.approx(p_f, rel=tolerance)
+    assert q == pytest.approx(m.M * p_f, rel=tolerance)
