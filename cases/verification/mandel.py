@@ -9,8 +9,10 @@ E = 1000 kPa, nu = 0.2; water K_w = 2.2 GPa, porosity 0.3 (B = 0.9999, nu_u = 0.
 mobility k / gamma_w = 1e-6 m^2/(Pa s).  The platen (top) carries the mean stress
 sigma = 1 kPa.  It is rigid, so its motion is uniform; the case prescribes that motion,
 u_y = b eps_yy(t) from the closed form (a sum of exponentials in ``time``), applied in an
-undrained first step of t* = 1e-6, which gives the same solution as the force-controlled
-problem (uniqueness); the platen force it takes is reported as a check (exact: a sigma).
+undrained first step of t* = 1e-6 (``parameters.loading_time`` is that step's duration, keep
+it equal to ``loading.schedule.0.duration``), which gives the same solution as the
+force-controlled problem (uniqueness); the platen force it takes is reported as a check
+(exact: a sigma).
 Reference: p(x, t) at probes x / a = 0, 0.25, 0.5, 0.75 on the bottom, t* = c t / a^2.
 """
 
@@ -57,16 +59,14 @@ def platen_displacement(mobility: float = MOBILITY) -> str:
     constant, coef, roots = mandel_vertical_strain_terms(NU, c["nu_u"], TERMS)
     rate = roots**2 * cv / A**2
     series = " + ".join(f"{k:.15e} * exp(-{r:.15e} * time)" for k, r in zip(coef, rate))
-    return (
-        f"minimum(t / first_step, 1) * {B_HEIGHT * SIGMA / c['G']:.15e} * ({constant} + {series})"
-    )
+    scale = B_HEIGHT * SIGMA / c["G"]
+    return f"minimum(time / loading_time, 1) * {scale:.15e} * ({constant} + {series})"
 
 
 def case(early_steps: int = 20, late_steps: int = 30, undrained: float = 1e-6,
          mobility: float = MOBILITY) -> Case:  # fmt: skip
     _, cv = _constants(mobility)
     T = A**2 / cv  # t* = 1
-    total = 1 + early_steps + late_steps
     return Case(
         name="mandel",
         description="Mandel's problem: the Mandel-Cryer effect (u-pw forms)",
@@ -93,7 +93,8 @@ def case(early_steps: int = 20, late_steps: int = 30, undrained: float = 1e-6,
             drained=(DrainedBoundary("right", "0"),),
         ),
         output=OutputSpec(fields_every=0, reactions=("top",), point_probes=PROBES),
-        parameters={"first_step": 1.0 / total},
+        # the platen reaches its undrained position at the end of the first segment
+        parameters={"loading_time": undrained * T},
     )
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from .adapt import AdaptSettings, adapt, target_sizes
 from .cloud import NodeCloud
 from .geometry import (
+    cell_angles,
     mean_edge_length_at_nodes,
     minimum_angles,
     polygon_area,
@@ -164,6 +165,17 @@ class ParticleManager:
             cavity = cavity_triangulation(new_points, kept, boundary)
         except TriangulationError as err:
             raise RemeshError(str(err)) from None
+        # nodal rows of the new points: kept particles, then the plan's interpolated ones
+        nodal = {}
+        for name, values in cloud.nodal.items():
+            values = np.asarray(values)
+            flat = values.reshape(n, -1)
+            added = plan.interpolation @ flat
+            nodal[name] = (np.vstack([flat[kept_nodes], added]), values.shape[1:])
+        new_points, kept_cells, kept, cavity, boundary, nodal, cleaned = _remove_slivers(
+            new_points, kept_cells, kept, cavity, boundary, nodal, s.adapt.sliver_angle
+        )
+        nodal = {name: rows.reshape((-1, *shape)) for name, (rows, shape) in nodal.items()}
         new_cells = np.vstack([kept, cavity]).astype(np.int64)
         old_area = float(np.sum(signed_areas(points, cells)))
         new_area = float(np.sum(signed_areas(new_points, new_cells)))
@@ -172,12 +184,6 @@ class ParticleManager:
             signed_areas(new_points, new_cells) <= 0
         ):
             raise RemeshError(f"triangulated area {new_area:.6g} != enclosed {enclosed:.6g}")
-        nodal = {}
-        for name, values in cloud.nodal.items():
-            values = np.asarray(values)
-            flat = values.reshape(n, -1)
-            added = plan.interpolation @ flat
-            nodal[name] = np.vstack([flat[kept_nodes], added]).reshape((-1, *values.shape[1:]))
         mapped, outside = transfer_cell_data(points, cells, new_points, cavity, reference_points,
                                              cloud.cell_data, kinds, s.mapping)  # fmt: skip
         cell_data = {name: np.concatenate([np.asarray(v)[kept_cells], mapped[name]])
@@ -194,7 +200,7 @@ class ParticleManager:
             min_angle_before=float(quality.min()),
             min_angle_after=float(minimum_angles(new_points, new_cells).min()),
             min_quality_after=float(shape_quality(new_points, new_cells).min()),
-            removed=plan.removed_interior + plan.removed_boundary,
+            removed=plan.removed_interior + plan.removed_boundary + cleaned,
             inserted=plan.inserted_interior + plan.inserted_boundary,
             outside_points=outside,
             area_change=(new_area - old_area) / old_area,
@@ -206,3 +212,43 @@ class ParticleManager:
         self.quality_after_last = report.min_quality_after
         self.seconds += seconds
         return new, report
+
+
+def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_angle,
+                    passes: int = 3):  # fmt: skip
+    """Remove the obtuse interior vertex of new cells flatter than ``sliver_angle``.
+
+    A constrained re-triangulation can leave a sliver where an inserted or kept particle
+    sits almost on the segment between two others (typically beside the boundary).  Such a
+    particle is dropped (its nodal values go with it; the others are unchanged) and the
+    cells around it are re-triangulated; kept cells that touch it join the cavity (their
+    history is then mapped).  Boundary particles are never removed.  Returns the updated
+    (points, kept_cells, kept, cavity, boundary, nodal, removed count).
+    """
+    removed_total = 0
+    on_boundary = np.zeros(points.shape[0], dtype=bool)
+    on_boundary[boundary.ravel()] = True
+    for _ in range(passes):
+        cells = np.vstack([kept, cavity])
+        angles = cell_angles(points, cells)
+        flat = np.flatnonzero(angles.min(axis=1) < sliver_angle)
+        if flat.size == 0:
+            break
+        vertices = cells[flat, np.argmax(angles[flat], axis=1)]
+        drop = np.unique(vertices[~on_boundary[vertices]])
+        if drop.size == 0:
+            break
+        alive = np.ones(points.shape[0], dtype=bool)
+        alive[drop] = False
+        renumber = np.full(points.shape[0], -1, dtype=np.int64)
+        renumber[alive] = np.arange(int(alive.sum()))
+        stay = np.all(alive[kept], axis=1)
+        kept_cells, kept = kept_cells[stay], renumber[kept[stay]]
+        points, boundary, on_boundary = points[alive], renumber[boundary], on_boundary[alive]
+        nodal = {name: (rows[alive], shape) for name, (rows, shape) in nodal.items()}
+        try:
+            cavity = cavity_triangulation(points, kept, boundary)
+        except TriangulationError as err:
+            raise RemeshError(str(err)) from None
+        removed_total += int(drop.size)
+    return points, kept_cells, kept, cavity, boundary, nodal, removed_total

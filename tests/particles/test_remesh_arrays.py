@@ -15,6 +15,7 @@ from gpfem_fenicsx.particles import (
 )
 from gpfem_fenicsx.particles.geometry import (
     boundary_edges,
+    cell_angles,
     minimum_angles,
     orient_counter_clockwise,
     polygon_area,
@@ -226,3 +227,29 @@ def test_shape_quality_trigger():
     assert manager.due(1, 30.0, 0.2) == "quality"
     manager.quality_after_last = 0.25
     assert manager.due(2, 30.0, 0.24) is None and manager.due(2, 30.0, 0.2) == "quality"
+
+
+def test_sliver_left_by_the_triangulation_loses_its_obtuse_interior_particle():
+    """A particle almost on a boundary edge makes a sliver; the cleanup removes that particle
+    (not the boundary ones), re-triangulates, keeps the area and the other nodal values."""
+    from gpfem_fenicsx.particles.manager import _remove_slivers
+
+    ring = np.array([[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1], [0.5, 1], [0, 1], [0, 0.5]],
+                    dtype=float)  # fmt: skip
+    pts = np.vstack([ring, [[0.5, 0.5], [0.25, 0.01]]])
+    boundary = np.stack([np.arange(8), (np.arange(8) + 1) % 8], 1)
+    cavity = constrained_triangulation(pts, boundary)
+    assert cell_angles(pts, cavity).min() < 5.0  # the sliver is there
+    values = pts[:, 0] + 2 * pts[:, 1]
+    empty = np.zeros((0, 3), dtype=np.int64)
+    new_pts, _, kept, cavity, new_boundary, nodal, removed = _remove_slivers(
+        pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary,
+        {"v": (values[:, None], ())}, sliver_angle=10.0,
+    )  # fmt: skip
+    cells = np.vstack([kept, cavity])
+    assert removed == 1 and new_pts.shape[0] == 9
+    assert not np.any(np.all(new_pts == [0.25, 0.01], axis=1))
+    assert cell_angles(new_pts, cells).min() >= 10.0
+    assert abs(signed_areas(new_pts, cells).sum() - 1.0) < 1e-14
+    np.testing.assert_array_equal(nodal["v"][0][:, 0], values[:9])
+    np.testing.assert_array_equal(new_pts[new_boundary], pts[boundary])
