@@ -21,6 +21,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 OUT = Path(__file__).parent / "results"
 FORMS = ["u-pw", "u-J-pw", "u-p'-pw"]
@@ -61,6 +63,49 @@ def _run(problem: str, form: str, level: int) -> dict:
             "steps": s["steps"], "cells": s["cells"], "dofs": s["dofs"], "error": error,
             "wall_s": round(s["wall_time"], 3), "solve_s": round(s["solve_time"], 3),
             "setup_s": round(s["setup_time"], 3)}  # fmt: skip
+
+
+def fpl_figure() -> None:
+    """Pore pressure along the bottom after Mandel's undrained step, with and without FPL.
+
+    k = 1e-12 m^2/(Pa s), t* = 1e-12; written to ``hydro_fpl.png``.
+    """
+    import dataclasses
+    import importlib.util
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gpfem_fenicsx.case import LoadedCase, PointProbe
+    from gpfem_fenicsx.simulation import run_case
+
+    path = ROOT / "cases" / "verification" / "mandel.py"
+    spec = importlib.util.spec_from_file_location("mandel", path)
+    mandel = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mandel)
+    x = 0.025 * np.arange(41)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for fpl in (1.0, 0.0):
+        case = mandel.case(early_steps=1, late_steps=1, undrained=1e-12, mobility=1e-12)
+        probes = tuple(PointProbe(f"p{i}", xi, 0.0) for i, xi in enumerate(x))
+        case = dataclasses.replace(
+            case, output=dataclasses.replace(case.output, point_probes=probes, plots=False),
+            hydraulics=dataclasses.replace(case.hydraulics, fpl=fpl),
+        )  # fmt: skip
+        case.validate()
+        out = Path(tempfile.mkdtemp(prefix="fpl_"))
+        row = run_case(LoadedCase(case=case, source=path), out).history[0]
+        pw = np.array([row[f"pw_p{i}"] for i in range(x.size)]) / mandel.undrained_pressure()
+        ax.plot(x, pw, "o-" if fpl else "s--", label="FPL" if fpl else "no stabilisation")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xlabel("x / a")
+    ax.set_ylabel("pw / p0 after the undrained step")
+    ax.set_title("Mandel, u-J-pw, first step t* = 1e-12: equal-order P1")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(OUT / "hydro_fpl.png", dpi=120)
 
 
 def main() -> None:
@@ -106,6 +151,7 @@ def main() -> None:
         ax.legend()
     fig.tight_layout()
     fig.savefig(OUT / "hydro.png", dpi=120)
+    fpl_figure()
 
 
 if __name__ == "__main__":

@@ -462,7 +462,14 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
         indicator = cloud.cell_data.pop("indicator")[:, 0, 0]
         in_contact = cloud.nodal.pop("in_contact", np.zeros(cloud.num_points)) > 0.5
         try:
-            forbidden = epoch.contact.inside_bodies if epoch.contact is not None else None
+            forbidden = None
+            if epoch.contact is not None:  # no new particle inside a body, beyond twice the
+                contact = epoch.contact  # penetration the penalty leaves at the particles
+                reach = contact.deepest_penetration(cloud.points)
+
+                def forbidden(points, contact=contact, reach=reach):
+                    return contact.inside_bodies(points, 2.0 * reach)
+
             cloud, report = manager.remesh(cloud, scene.quadrature_points, kinds, indicator,
                                            in_contact, reason, step, forbidden)  # fmt: skip
             outcome = report

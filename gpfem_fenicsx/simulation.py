@@ -98,6 +98,7 @@ def _remesh_settings(case, initial_nodes: int):
             boundary_angle=r.boundary_angle,
             max_nodes=r.max_nodes or 4 * initial_nodes,
             refine_contact=r.refine_contact,
+            contact_size=r.contact_size,
             sliver_angle=r.sliver_angle,
         ),
     )

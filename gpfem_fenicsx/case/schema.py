@@ -796,7 +796,9 @@ class RemeshingSpec:
         boundary_angle: crowded boundary particles where the contour turns by less than this
             (degrees) are merged.
         max_nodes: upper bound on the particle count (0: 4 times the initial count).
-        refine_contact: split boundary edges in contact longer than 2 min_size.
+        refine_contact: particles touching a rigid body take the target size
+            ``contact_size`` (boundary edges there longer than twice it are split).
+        contact_size: that target size (m); 0 means ``min_size``.
         sliver_angle: the obtuse vertex of a cell flatter than this (degrees) is removed (an
             interior particle) or merged (a boundary particle between edges of one tag).
         local: re-triangulate only the cells a remesh changes or finds poorly shaped, with one
@@ -820,6 +822,7 @@ class RemeshingSpec:
     boundary_angle: float = 3.0
     max_nodes: int = 0
     refine_contact: bool = True
+    contact_size: float = 0.0
     sliver_angle: float = 10.0
     local: bool = True
     quality_angle: float = 20.0
@@ -842,6 +845,7 @@ class RemeshingSpec:
             raise CaseError(f"{prefix}", "enabled needs a trigger: every, min_angle or min_quality")
         _one_of(f"{prefix}.mapping", self.mapping, MAPPINGS)
         _non_negative(f"{prefix}.min_size", self.min_size)
+        _non_negative(f"{prefix}.contact_size", self.contact_size)
         _non_negative(f"{prefix}.refine_threshold", self.refine_threshold)
 
 

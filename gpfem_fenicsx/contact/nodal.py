@@ -105,13 +105,25 @@ class NodalContact:
         self.faces = [body.entry_faces(self.positions, offset)
                       for body, offset in zip(self.bodies, self.previous_offsets)]  # fmt: skip
 
-    def inside_bodies(self, points: np.ndarray) -> np.ndarray:
-        """True for points inside any body at its last converged position."""
+    def inside_bodies(self, points: np.ndarray, allowance: float = 0.0) -> np.ndarray:
+        """True for points deeper than ``allowance`` inside any body (last converged position).
+
+        The allowance lets a new particle sit on the soil surface under a body, which the
+        penalty leaves slightly inside it, while a chord across a body's corner is refused.
+        """
         inside = np.zeros(points.shape[0], dtype=bool)
         for body, offset in zip(self.bodies, self.previous_offsets):
             depth, _ = body.penetration(points, offset)
-            inside |= depth > 0.0
+            inside |= depth > allowance
         return inside
+
+    def deepest_penetration(self, points: np.ndarray) -> float:
+        """The largest depth of any of ``points`` inside any body (0 if none is inside)."""
+        deepest = 0.0
+        for body, offset in zip(self.bodies, self.previous_offsets):
+            depth, _ = body.penetration(points, offset)
+            deepest = max(deepest, float(np.max(depth, initial=0.0)))
+        return deepest
 
     def continue_from(self, previous: NodalContact, slips: list[np.ndarray] | None) -> None:
         """Take over the body positions of the last converged step (after a remesh).

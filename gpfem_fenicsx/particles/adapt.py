@@ -2,7 +2,8 @@
 
 Rules (G-PFEM, Monforte et al 2017; Kratos DelaunayMeshing), with the target size h_t of a
 particle = ``min_size`` where the soil yields (the plastic indicator of a cell around it is
-above the threshold) and its initial mesh size elsewhere:
+above the threshold), ``contact_size`` (default ``min_size``) where it touches a rigid body,
+and its initial mesh size elsewhere:
 
 - removal of an interior particle closer than ``remove_fraction`` h_t to another particle
   (crowding, and coarsening back in elastic regions), greedy from the shortest edge, never
@@ -15,8 +16,8 @@ above the threshold) and its initial mesh size elsewhere:
   by less than ``boundary_angle`` (degrees): straight walls, the symmetry axis;
 - insertion at the centroid of yielding cells larger than 1.5 ``min_size``, largest
   indicator first, while the node count stays below ``max_nodes``;
-- splitting of boundary edges longer than 2 h_t into round(L / h_t) pieces (h_t =
-  ``min_size`` at particles touching a rigid body): the stretched contour beside a footing.
+- splitting of boundary edges longer than 2 h_t into round(L / h_t) pieces: the stretched
+  contour beside a footing, and the soil surface under a body.
 
 New particles interpolate the nodal fields linearly (the mean of the parent cell's or
 edge's nodes), so nodal data never need a search.
@@ -44,6 +45,7 @@ class AdaptSettings:
     max_nodes: int = 0  # 0: no limit
     refine_contact: bool = True
     sliver_angle: float = 10.0  # degrees: the obtuse vertex of a flatter cell is removed
+    contact_size: float = 0.0  # target size of particles touching a body (0: min_size)
 
 
 @dataclass
@@ -109,6 +111,11 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
             inserted (inside a rigid body: a chord across a footing corner).
     """
     n = points.shape[0]
+    contact_size = settings.contact_size or settings.min_size
+    if settings.refine_contact and contact_size > 0:  # particles touching a body
+        target = np.array(target, dtype=float, copy=True)
+        touching = np.asarray(in_contact, dtype=bool)
+        target[touching] = np.minimum(target[touching], contact_size)
     on_boundary = np.zeros(n, dtype=bool)
     on_boundary[boundary.ravel()] = True
     edges, _ = unique_edges(cells)
@@ -204,12 +211,9 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     if settings.max_nodes > 0:
         budget = max(settings.max_nodes - (n - int(removed.sum())), 0)
     # long boundary edges first (a stretched contour, the soil beside a footing): split into
-    # round(L / h_t) equal pieces, h_t the smaller target of the two ends (min_size where a
-    # particle touches a rigid body)
-    edge_target = target.copy()
-    if settings.refine_contact and settings.min_size > 0:
-        touching = np.asarray(in_contact, dtype=bool)
-        edge_target[touching] = np.minimum(edge_target[touching], settings.min_size)
+    # round(L / h_t) equal pieces, h_t the smaller target of the two ends (contact_size where
+    # a particle touches a rigid body)
+    edge_target = target
     edge_length = np.linalg.norm(points[new_boundary[:, 1]] - points[new_boundary[:, 0]], axis=1)
     h_edge = np.minimum(edge_target[new_boundary[:, 0]], edge_target[new_boundary[:, 1]])
     pieces = np.where(edge_length > 2.0 * h_edge, np.rint(edge_length / h_edge), 1).astype(int)

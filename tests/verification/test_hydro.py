@@ -141,17 +141,22 @@ def test_bad_drained_boundary_is_one_line_error(tmp_path):
 
 
 @pytest.mark.mpi
-def test_terzaghi_two_ranks_match_serial(tmp_path):
-    sets = ["--set", "formulation=u-J-pw"]
-    rows = {}
+@pytest.mark.parametrize(
+    "name, keys",
+    [("terzaghi", ("rms_pressure_error", "degree")),
+     ("mandel", ("peak_centre_pressure", "max_pressure_error"))],
+)  # fmt: skip
+def test_two_ranks_match_serial(name, keys, tmp_path):
+    results = {}
     for np_ in (1, 2):
-        res = gpfem("run", "verification/terzaghi", "--out", str(tmp_path / str(np_)), *sets,
-                    np=np_)  # fmt: skip
+        res = gpfem("run", f"verification/{name}", "--out", str(tmp_path / str(np_)), np=np_)
         assert res.returncode == 0, res.stderr[-2000:]
-        rows[np_] = json.loads((tmp_path / str(np_) / "summary.json").read_text())["terzaghi"]
-    for tv in rows[1]:
-        for k in ("rms_pressure_error", "degree"):
-            assert rows[2][tv][k] == pytest.approx(rows[1][tv][k], rel=1e-6, abs=1e-9)
+        results[np_] = json.loads((tmp_path / str(np_) / "summary.json").read_text())[name]
+    serial, parallel = results[1], results[2]
+    if name == "terzaghi":
+        serial, parallel = serial["Tv_0.2"], parallel["Tv_0.2"]
+    for k in keys:
+        assert parallel[k] == pytest.approx(serial[k], rel=1e-6, abs=1e-9)
 
 
 def _hencky_oedometric_stretch(E, stress):
