@@ -7,7 +7,9 @@ two runs at a time (one core each).  Writes ``benchmarks/results/pfem_footing.cs
 markdown table (``pfem_footing.md``) and the load-displacement curves with the remeshes
 marked (``pfem_footing.png``).  The largest drop of Nc in the step right after a remesh is
 the quantity the issue bounds (2 %).
-Usage: ``.venv/bin/python benchmarks/pfem_footing.py [--only NAME ...] [-n RANKS]``.
+Usage: ``.venv/bin/python benchmarks/pfem_footing.py [--only NAME ...] [-n RANKS]``; the
+seed's PFEM_F_2 resolution (14,210 cells, about 2 min each on 2 ranks):
+``--only "u-J centroid seed resolution" "u-p centroid seed resolution" -n 2``.
 """
 
 from __future__ import annotations
@@ -37,6 +39,13 @@ RUNS = {  # name: (formulation, mapping, mesh, seed's case)
     "u-J centroid coarse": ("u-J", "centroid", COARSE, "-"),
     "u-p centroid coarse": ("u-p", "centroid", COARSE, "PFEM_F_2"),
 }
+#: the seed's PFEM_F_2 element count (about 14,400 cells): h = B/32 at the edge, B/12.5 far
+SEED_RESOLUTION = ["mesh.size_near=0.03125", "remeshing.min_size=0.03125", "mesh.size=0.08"]
+FINE_RUNS = {
+    "u-J centroid seed resolution": ("u-J", "centroid", SEED_RESOLUTION, "-"),
+    "u-p centroid seed resolution": ("u-p", "centroid", SEED_RESOLUTION, "PFEM_F_2"),
+}
+RUNS.update(FINE_RUNS)
 
 
 def _run(name: str, ranks: int) -> dict:
@@ -72,7 +81,7 @@ def main() -> None:
     parser.add_argument("--only", nargs="*", default=None)
     parser.add_argument("-n", "--ranks", type=int, default=1)
     args = parser.parse_args()
-    names = args.only or list(RUNS)
+    names = args.only or [name for name in RUNS if name not in FINE_RUNS]
     workers = 1 if args.ranks > 1 else 2
 
     def attempt(name):
