@@ -35,7 +35,7 @@ def test_list_shows_every_case():
          "error: material.E: expected a number"),
         (["run", "no_such_case"], "error: CASE:"),
         (["validate", "cook", "--set", "formulation=u-q"],
-         "error: formulation: must be one of u, u-p, u-J, u-J-p; got 'u-q'"),
+         "error: formulation: must be one of u, u-p, u-J, u-J-p, u-pw, u-J-pw, u-p'-pw; got 'u-q'"),
         (["validate", "cook", "--set", "stabilization=-1"], "error: stabilization: must be >= 0"),
         (["validate", "prandtl", "--set", "mesh.generator=structured"], "error: mesh.size_near:"),
         (["run"], "error:"),
