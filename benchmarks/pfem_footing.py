@@ -32,12 +32,14 @@ XCOARSE = ["mesh.size_near=0.125", "remeshing.min_size=0.125"]
 COARSE = ["mesh.size_near=0.0625", "remeshing.min_size=0.0625"]
 RUNS = {  # name: (formulation, mapping, mesh, seed's case)
     "u-J centroid x-coarse": ("u-J", "centroid", XCOARSE, "-"),
-    "u centroid x-coarse": ("u", "centroid", XCOARSE, "PFEM_F_1 (coarse)"),
+    "u centroid x-coarse": ("u", "centroid", XCOARSE, "-"),
     "u-p centroid x-coarse": ("u-p", "centroid", XCOARSE, "PFEM_F_3"),
     "u-p least-squares x-coarse": ("u-p", "least-squares", XCOARSE, "PFEM_F_4"),
     "u-J least-squares x-coarse": ("u-J", "least-squares", XCOARSE, "-"),
     "u-J centroid coarse": ("u-J", "centroid", COARSE, "-"),
     "u-p centroid coarse": ("u-p", "centroid", COARSE, "PFEM_F_2"),
+    "u-p least-squares coarse": ("u-p", "least-squares", COARSE, "-"),
+    "u centroid coarse": ("u", "centroid", COARSE, "PFEM_F_1"),
 }
 #: the seed's PFEM_F_2 element count (about 14,400 cells): h = B/32 at the edge, B/12.5 far
 SEED_RESOLUTION = ["mesh.size_near=0.03125", "remeshing.min_size=0.03125", "mesh.size=0.08"]
