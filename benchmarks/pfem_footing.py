@@ -138,6 +138,7 @@ def main() -> None:
     ax.axhspan(6.73, 11.38, color="0.9", label="Kardani et al 2014 EALE (6.73-11.38)")
     ax.set_xlabel("z / B")
     ax.set_ylabel("Nc = F / (B Su)")
+    ax.set_ylim(0.0, 14.0)  # locked `u` spikes far above after some remeshes
     ax.set_xlim(0, 1)
     ax.legend(fontsize=7)
     ax.set_title("PFEM strip footing (smooth, Tresca, Ir = 33); dots: remeshes")
