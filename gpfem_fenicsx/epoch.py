@@ -92,6 +92,10 @@ class Recorder:
         self.point_dofs = {
             p.name: scene.nearest_node_dofs(p.x, p.y) for p in case.output.point_probes
         }
+        bodies = [b.name for b in case.contact.bodies]
+        #: points attached to rigid bodies: (name, body index, (x, y))
+        self.tool_probes = [(p.name, bodies.index(p.body), (p.x, p.y))
+                            for p in case.output.tool_probes]  # fmt: skip
         #: pore pressure at the point probes (hydro-mechanical scenes only)
         self.point_pressure_dofs = {}
         if scene.flow is not None:
@@ -140,6 +144,14 @@ class Recorder:
             pw = self.scene.field_values("pore_pressure")
             for name, dof in self.point_pressure_dofs.items():
                 out[f"pw_{name}"] = comm.allreduce(float(pw[dof]) if dof is not None else 0.0)
+        x = self.scene.solution.x.array
+        for name, body, point in self.tool_probes:
+            distance, pw, normal = self.contact.tool_probe(x, body, point)
+            winner = comm.allreduce((distance, comm.rank), op=MPI.MIN)[1]
+            pw, normal = comm.bcast((pw, normal), root=winner)
+            if self.scene.flow is not None:
+                out[f"pw_{name}"] = pw
+            out[f"sn_{name}"] = normal
         return out
 
     def cell_stress(self) -> np.ndarray:

@@ -337,6 +337,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     write_summary(out_dir / "summary.json", summary, rank)
     if rank == 0 and case.output.plots and history.rows:
         _plot(case, history.rows, out_dir)
+        if loaded.plots is not None:
+            loaded.plots(case, history.rows, out_dir / "plots")
     log.info(
         f"{status}: {step} steps, {iterations} Newton iterations, {stepping.total_cuts} cut-backs, "
         f"{remeshes} remeshes, {wall:.2f} s; results in {out_dir}"

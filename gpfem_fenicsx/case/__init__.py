@@ -21,6 +21,7 @@ from .schema import (
     RigidBodySpec,
     SolverSpec,
     TimeSegment,
+    ToolProbe,
     Traction,
 )
 
@@ -28,6 +29,6 @@ __all__ = [
     "Case", "CaseError", "ContactSpec", "Dirichlet", "DrainedBoundary", "Hencky",
     "HydraulicsSpec", "LoadedCase", "Loading", "MeshSpec", "OutputSpec", "PointProbe",
     "Pressure", "Quadrilateral", "Rectangle",
-    "RemeshingSpec", "RigidBodySpec", "SolverSpec", "TimeSegment", "Traction",
+    "RemeshingSpec", "RigidBodySpec", "SolverSpec", "TimeSegment", "ToolProbe", "Traction",
     "apply_overrides", "from_dict", "list_cases", "load_case", "to_dict",
 ]  # fmt: skip

@@ -30,6 +30,8 @@ class LoadedCase:
     reference: Callable | None = None
     #: optional ``results(case, history) -> dict`` merged into summary.json
     results: Callable | None = None
+    #: optional ``plots(case, history, plots_dir)`` writing the case's own figures (rank 0)
+    plots: Callable | None = None
 
 
 def case_directories() -> list[Path]:
@@ -101,7 +103,7 @@ def _import_script(path: Path) -> ModuleType:
 def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
     """Load, override and validate a case; raise :class:`CaseError` on any bad input."""
     path = resolve(spec)
-    reference = results = None
+    reference = results = plots = None
     if path.suffix == ".toml":
         try:
             data = tomllib.loads(path.read_text())
@@ -124,5 +126,7 @@ def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
         data = to_dict(built)
         reference = getattr(module, "reference", None)
         results = getattr(module, "results", None)
+        plots = getattr(module, "plots", None)
     data = apply_overrides(data, list(overrides or []))
-    return LoadedCase(case=from_dict(data), source=path, reference=reference, results=results)
+    return LoadedCase(case=from_dict(data), source=path, reference=reference, results=results,
+                      plots=plots)  # fmt: skip

@@ -185,9 +185,10 @@ class MeshSpec:
         if self.size_near > 0:
             if self.generator != "gmsh":
                 raise CaseError(f"{prefix}.size_near", "grading needs generator = gmsh")
-            if not getattr(geometry, "footing_width", 0) > 0:
-                raise CaseError(f"{prefix}.size_near", "grades towards the footing edge: "
-                                "set geometry.footing_width")  # fmt: skip
+            if not (getattr(geometry, "footing_width", 0) > 0 or self.near_radius > 0):
+                raise CaseError(f"{prefix}.size_near", "grades towards the footing edge (or the "
+                                "top-left corner): set geometry.footing_width or "
+                                "mesh.near_radius")  # fmt: skip
             if self.size_near > self.size:
                 raise CaseError(f"{prefix}.size_near", "must not exceed mesh.size")
         if self.size > geometry.characteristic_length and not self.divisions:
@@ -647,6 +648,22 @@ class PointProbe:
 
 
 @dataclass(frozen=True)
+class ToolProbe:
+    """A point attached to a rigid body: the soil particle nearest to it now.
+
+    ``x``, ``y`` are in the body's original coordinates (they move with it).  history.csv
+    gets ``pw_<name>`` (the pore pressure there, Pa; pore-pressure formulations) and
+    ``sn_<name>``, the contact normal stress of that particle on the body (Pa, compression
+    positive; 0 if it does not touch).  CPT u1 / u2 / u3 filters.
+    """
+
+    name: str
+    body: str
+    x: float
+    y: float
+
+
+@dataclass(frozen=True)
 class OutputSpec:
     """What is written to the output directory.
 
@@ -667,6 +684,7 @@ class OutputSpec:
     reactions: tuple[str, ...] = ()
     probes: tuple[str, ...] = ()
     point_probes: tuple[PointProbe, ...] = ()
+    tool_probes: tuple[ToolProbe, ...] = ()
     columns: dict[str, str] = field(default_factory=dict)
     plots: bool = True
     stop_min_angle: float = 0.0
@@ -684,6 +702,9 @@ class OutputSpec:
         for name in self.columns:
             if not name.isidentifier():
                 raise CaseError(f"{prefix}.columns.{name}", "must be an identifier")
+        for i, probe in enumerate(self.tool_probes):
+            if not probe.name.isidentifier():
+                raise CaseError(f"{prefix}.tool_probes.{i}.name", "must be an identifier")
         for i, probe in enumerate(self.point_probes):
             if not probe.name.isidentifier():
                 raise CaseError(f"{prefix}.point_probes.{i}.name", "must be an identifier")
@@ -706,12 +727,17 @@ class RigidBodySpec:
             in the original coordinates (m).
         displacement_x, displacement_y: the body's rigid translation (m), expressions of t
             and the case parameters.
-        friction: ``frictionless``; ``coulomb`` (|t| <= tan(friction_angle) sigma_n, on the
-            contact normal stress: total stress until the hydro-mechanical issue adds the pore
-            pressure); ``adhesion`` (|t| <= adhesion_factor Su, the seed's sampler roughness).
+        friction: ``frictionless``; ``coulomb`` (|t| <= tan(friction_angle) sigma'_n, on the
+            effective normal stress sigma_n - pw with a pore-pressure formulation, on the
+            total one otherwise); ``adhesion`` (|t| <= adhesion_factor Su, the seed's sampler
+            roughness).
         friction_angle: interface friction angle delta (degrees), in [0, 90).
         adhesion_factor: alpha in [0, 1] (times the material's Su).
         tangential_penalty: eps_T / eps_N, in (0, 1] (0.01-0.1 avoid stick/slip flip-flops).
+        zones: heights (m, in the body's original coordinates, increasing) that split the
+            body's reaction into zones, e.g. a CPT cone's tip, friction sleeve and shaft.
+        zone_names: one identifier per zone (len(zones) + 1): history.csv gets
+            ``reaction_<name>_<zone>_x|y`` besides the total.
     """
 
     name: str
@@ -722,6 +748,8 @@ class RigidBodySpec:
     friction_angle: float = 0.0
     adhesion_factor: float = 0.0
     tangential_penalty: float = 0.05
+    zones: tuple[float, ...] = ()
+    zone_names: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -765,6 +793,12 @@ class ContactSpec:
                 raise CaseError(f"{key}.adhesion_factor", "must be in [0, 1]")
             if not 0.0 < body.tangential_penalty <= 1.0:
                 raise CaseError(f"{key}.tangential_penalty", "must be in (0, 1]")
+            if list(body.zones) != sorted(body.zones):
+                raise CaseError(f"{key}.zones", "must be increasing heights")
+            if body.zones and len(body.zone_names) != len(body.zones) + 1:
+                raise CaseError(f"{key}.zone_names", "needs one name per zone (zones + 1)")
+            if any(not z.isidentifier() for z in body.zone_names):
+                raise CaseError(f"{key}.zone_names", "must be identifiers")
 
 
 MAPPINGS: tuple[str, ...] = ("centroid", "least-squares")
@@ -989,6 +1023,9 @@ class Case:
         self.solver.validate()
         self.output.validate(boundaries)
         self.contact.validate()
+        bodies = tuple(b.name for b in self.contact.bodies)
+        for i, probe in enumerate(self.output.tool_probes):
+            _one_of(f"output.tool_probes.{i}.body", probe.body, bodies)
         for i, body in enumerate(self.contact.bodies):
             if body.friction == "adhesion" and not hasattr(self.material, "Su"):
                 reason = f"adhesion needs a material with Su, not {self.material.model}"

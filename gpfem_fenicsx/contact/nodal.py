@@ -46,6 +46,7 @@ class NodalContact:
         self.bodies = []
         self._motion = []
         self._friction = []
+        self._zones = []
         Su = getattr(scene.case.material, "Su", 0.0)
         for i, b in enumerate(spec.bodies):
             parts = tuple(ConvexPart(np.reshape(np.asarray(p, float), (-1, 2))) for p in b.parts)
@@ -57,6 +58,7 @@ class NodalContact:
             ))  # fmt: skip
             self._friction.append((_LAWS[b.friction], np.tan(np.radians(b.friction_angle)),
                                    b.adhesion_factor * Su, b.tangential_penalty))  # fmt: skip
+            self._zones.append((np.asarray(b.zones, dtype=float), tuple(b.zone_names)))
         V = scene.spaces["displacement"]
         mesh = scene.mesh
         fdim = mesh.topology.dim - 1
@@ -70,6 +72,15 @@ class NodalContact:
         for bc in scene.bcs:
             constrained[np.asarray(bc.dof_indices()[0])] = True
         self.free = ~constrained[self.rows]  # (n, 2)
+        #: solution index of the pore pressure at each node (effective-stress Coulomb)
+        self.pw_rows = None
+        if scene.flow is not None:
+            node_of_block = np.empty(V.dofmap.index_map.size_local
+                                     + V.dofmap.index_map.num_ghosts, dtype=np.int64)  # fmt: skip
+            node_of_block[scene.node_blocks("displacement")] = np.arange(mesh.geometry.x.shape[0])
+            pw_blocks = scene.node_blocks("pore_pressure")[node_of_block[self.nodes]]
+            self.pw_rows = scene.dof_maps["pore_pressure"][pw_blocks]
+            self.pw_free = ~constrained[self.pw_rows]
         v = ufl.TestFunction(V)
         self._length_form = fem.form(v[0] * scene.ds)
         normal = ufl.FacetNormal(mesh)
@@ -143,16 +154,21 @@ class NodalContact:
         self.previous_offsets = [o.copy() for o in self.offsets]
 
     def _state(self, x_local: np.ndarray):
-        """Per body: depth, forces F (n, 2) on the soil and blocks dR/du = -dF/du (n, 2, 2).
+        """Per body: depth, forces on the soil and their derivatives.
+
+        Returns per body (depth, F (n, 2), dR/du = -dF/du (n, 2, 2), dR/dpw = -dF/dpw (n, 2));
+        the last is non-zero only for effective-stress Coulomb friction.
 
         F = A (eps_N d n + t tau) with t from ``tangential_update``; d depends on u through
         -n, the slip s = (du - d offset) . tau through tau = (-n_y, n_x).
         """
         du = np.stack([x_local[self.rows[:, 0]], x_local[self.rows[:, 1]]], 1)
         current = self.positions + du
+        pw = None if self.pw_rows is None else x_local[self.pw_rows]
         out = []
         #: nodes in contact with any body at the last evaluation (refinement near contact)
         self.touching = np.zeros(self.nodes.size, dtype=bool)
+        self.current = current
         for k, (body, offset) in enumerate(zip(self.bodies, self.offsets)):
             depth, n = body.penetration(current, offset, self.faces[k])
             area = np.maximum(-np.einsum("ni,ni->n", self.area_vector, n), 0.0)
@@ -161,9 +177,10 @@ class NodalContact:
             tau = np.stack([-n[:, 1], n[:, 0]], 1)
             law, mu, adhesion, ratio = self._friction[k]
             slip = np.einsum("ni,ni->n", du - (offset - self.previous_offsets[k]), tau)
-            t, g_e, dt_ds, dt_dd = tangential_update(
-                law, self.slip_elastic[k], slip, depth, self.eps, ratio * self.eps, mu, adhesion
-            )
+            t, g_e, dt_ds, dt_dd, dt_dpw = tangential_update(
+                law, self.slip_elastic[k], slip, depth, self.eps, ratio * self.eps, mu, adhesion,
+                pw,
+            )  # fmt: skip
             self._trial_slip[k] = g_e
             force = contact_forces(depth, n, area, self.eps) + (area * t)[:, None] * tau
             # dR/du = -dF/du, F = A (eps_N d n + t tau), dd/du = -n, ds/du = tau:
@@ -171,18 +188,19 @@ class NodalContact:
             K = contact_stiffness(depth, n, area, self.eps)
             K -= (area * dt_ds)[:, None, None] * np.einsum("ni,nj->nij", tau, tau)
             K += (area * dt_dd)[:, None, None] * np.einsum("ni,nj->nij", tau, n)
-            out.append((depth, force, K))
+            K_pw = -(area * dt_dpw)[:, None] * tau
+            out.append((depth, force, K, K_pw))
         return out
 
     def add_residual(self, x_local: np.ndarray, b_local: np.ndarray) -> None:
         """B -= F (the residual is internal - external) at the candidate nodes."""
-        for _, force, _ in self._state(x_local):
+        for _, force, _, _ in self._state(x_local):
             np.subtract.at(b_local, self.rows[:, 0], force[:, 0])
             np.subtract.at(b_local, self.rows[:, 1], force[:, 1])
 
     def add_jacobian(self, A, x_local: np.ndarray) -> None:
         """Add the 2x2 nodal blocks (Dirichlet rows/columns masked) and re-assemble A."""
-        for depth, _, K in self._state(x_local):
+        for depth, _, K, K_pw in self._state(x_local):
             active = depth > 0.0
             if not np.any(active):
                 continue
@@ -190,9 +208,43 @@ class NodalContact:
             K = K[active] * mask[:, :, None] * mask[:, None, :]
             rows = self.rows[active].astype(PETSc.IntType)
             A.setValuesLocalRCV(rows, rows, K.reshape(-1, 4), addv=PETSc.InsertMode.ADD_VALUES)
+            coupled = active & np.any(K_pw != 0.0, axis=1)
+            if self.pw_rows is not None and np.any(coupled):
+                block = K_pw[coupled] * self.free[coupled] * self.pw_free[coupled, None]
+                cols = self.pw_rows[coupled].astype(PETSc.IntType)[:, None]
+                rows = self.rows[coupled].astype(PETSc.IntType)
+                add = PETSc.InsertMode.ADD_VALUES
+                A.setValuesLocalRCV(rows, cols, block.reshape(-1, 2), addv=add)
         A.assemble()
 
     def body_forces(self, x_local: np.ndarray) -> dict[str, np.ndarray]:
-        """Force each body applies to the soil, summed over this rank's nodes (N/m or N/rad)."""
+        """Force each body applies to the soil, summed over this rank's nodes (N/m or N/rad).
+
+        A body with ``zones`` also gets ``<name>_<zone>`` entries: the force of the nodes
+        whose current height relative to the body lies in each zone.
+        """
         states = self._state(x_local)
-        return {body.name: force.sum(axis=0) for body, (_, force, _) in zip(self.bodies, states)}
+        out = {}
+        for k, (body, (_, force, _, _)) in enumerate(zip(self.bodies, states)):
+            out[body.name] = force.sum(axis=0)
+            levels, names = self._zones[k]
+            if names:
+                zone = np.searchsorted(levels + self.offsets[k][1], self.current[:, 1])
+                for z, zone_name in enumerate(names):
+                    out[f"{body.name}_{zone_name}"] = force[zone == z].sum(axis=0)
+        return out
+
+    def tool_probe(self, x_local: np.ndarray, body: int, point) -> tuple[float, float, float]:
+        """(distance, pw, sigma_n) of this rank's boundary node nearest to a point of a body.
+
+        ``point`` is in the body's original coordinates; pw is NaN without pore pressure and
+        sigma_n = eps_N d is the node's contact normal stress on that body (0 off contact).
+        """
+        if self.nodes.size == 0:
+            return np.inf, np.nan, 0.0
+        depth, _, _, _ = self._state(x_local)[body]
+        target = np.asarray(point, dtype=float) + self.offsets[body]
+        k = int(np.argmin(np.hypot(*(self.current - target).T)))
+        distance = float(np.hypot(*(self.current[k] - target)))
+        pw = float(x_local[self.pw_rows[k]]) if self.pw_rows is not None else np.nan
+        return distance, pw, float(self.eps[k] * depth[k])

@@ -30,29 +30,36 @@ def contact_stiffness(depth, normal, area, eps_n):
 FRICTIONLESS, COULOMB, ADHESION = 0, 1, 2
 
 
-def tangential_update(law, slip_elastic_n, slip, depth, eps_n, eps_t, mu, adhesion):
+def tangential_update(law, slip_elastic_n, slip, depth, eps_n, eps_t, mu, adhesion,
+                      pore_pressure=None):  # fmt: skip
     """Elasto-plastic tangential contact (return map on the nodal traction), per node.
 
     Tangential gap split g_T = g^e + g^s; trial traction on the soil t_tr = -eps_T (g^e_n + s)
     with s the step's slip of the soil node relative to the body along tau = (-n_y, n_x).
-    Limit: Coulomb t_lim = mu sigma_n (sigma_n = eps_N d), adhesion t_lim = alpha Su.  Stick if
-    |t_tr| <= t_lim, else slip with t = -t_lim sign(g^e_n + s) and g^e = -t / eps_T
-    (Wriggers 2002, sec 5.2).  Inactive nodes (d = 0) carry nothing and reset g^e.
+    Limit: Coulomb t_lim = mu sigma'_n with sigma'_n = max(eps_N d - pw, 0) (pw the pore
+    pressure at the node, positive in compression; 0 for a total-stress soil), adhesion
+    t_lim = alpha Su.  Stick if |t_tr| <= t_lim, else slip with t = -t_lim sign(g^e_n + s) and
+    g^e = -t / eps_T (Wriggers 2002, sec 5.2).  Inactive nodes (d = 0) carry nothing and reset
+    g^e.
 
-    Returns (traction t, new elastic gap g^e, dt/ds, dt/dd) per node.
+    Returns (traction t, new elastic gap g^e, dt/ds, dt/dd, dt/dpw) per node.
     """
     trial = slip_elastic_n + slip
     t_tr = -eps_t * trial
     active = depth > 0.0
+    zero = np.zeros_like(depth)
     if law == FRICTIONLESS:
-        zero = np.zeros_like(depth)
-        return zero, zero, zero, zero
-    limit = mu * eps_n * depth if law == COULOMB else np.full_like(depth, adhesion)
+        return zero, zero, zero, zero, zero
+    pw = zero if pore_pressure is None else pore_pressure
+    effective = eps_n * depth - pw
+    limit = mu * np.maximum(effective, 0.0) if law == COULOMB else np.full_like(depth, adhesion)
     stick = np.abs(t_tr) <= limit
     sign = np.sign(trial)
     t = np.where(stick, t_tr, -limit * sign)
     dt_ds = np.where(stick, -eps_t, 0.0)
-    dt_dd = np.where(stick | (law != COULOMB), 0.0, -mu * eps_n * sign)
-    t, dt_ds, dt_dd = (np.where(active, a, 0.0) for a in (t, dt_ds, dt_dd))
+    sliding_coulomb = ~stick & (law == COULOMB) & (effective > 0.0)
+    dt_dd = np.where(sliding_coulomb, -mu * eps_n * sign, 0.0)
+    dt_dpw = np.where(sliding_coulomb, mu * sign, 0.0)
+    t, dt_ds, dt_dd, dt_dpw = (np.where(active, a, 0.0) for a in (t, dt_ds, dt_dd, dt_dpw))
     g_e = np.where(active, -t / eps_t, 0.0)
-    return t, g_e, dt_ds, dt_dd
+    return t, g_e, dt_ds, dt_dd, dt_dpw

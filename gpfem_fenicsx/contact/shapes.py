@@ -36,17 +36,34 @@ def footing(width: float, height: float, x0: float, y0: float, corner_radius: fl
     return (_flat([(x0, y0), *arc, (x0 + width, y0 + height), (x0, y0 + height)]),)
 
 
-def cone(radius: float, apex_angle: float, shaft_length: float, tip_y: float):
+def cone(radius: float, apex_angle: float, shaft_length: float, tip_y: float,
+         shoulder_radius: float = 0.0, arc_points: int = 4):  # fmt: skip
     """Cone (apex angle in degrees, CPT: 60) with its shaft, one convex part about the axis.
 
     The shoulder is at tip_y + radius / tan(apex_angle / 2); the shaft rises shaft_length above.
+    ``shoulder_radius`` > 0 rounds the shoulder with ``arc_points`` segments tangent to the
+    cone face and to the shaft (soil particles then turn the corner gradually).
     """
     if not 0 < apex_angle < 180:
         raise ValueError("apex_angle must be in (0, 180) degrees")
-    shoulder = tip_y + radius / math.tan(math.radians(apex_angle) / 2)
+    half = math.radians(apex_angle) / 2
+    shoulder = tip_y + radius / math.tan(half)
     top = shoulder + shaft_length
-    return (_flat([(0.0, tip_y), (radius, shoulder), (radius, top), (-radius, top),
-                   (-radius, shoulder)]),)  # fmt: skip
+    if shoulder_radius <= 0.0:
+        right = [(radius, shoulder)]
+    else:
+        # the arc's centre lies shoulder_radius inside both the shaft (x = radius) and the
+        # face, whose outward normal (cos half, -sin half) is at angle -half
+        r = shoulder_radius
+        if not 0.0 < r < radius:
+            raise ValueError("shoulder_radius must be in (0, radius)")
+        cx = radius - r
+        cy = tip_y + ((radius - r) * math.cos(half) + r) / math.sin(half)
+        start = -half
+        right = [(cx + r * math.cos(a), cy + r * math.sin(a))
+                 for a in np.linspace(start, 0.0, arc_points + 1)]  # fmt: skip
+    left = [(-x, y) for x, y in reversed(right)]
+    return (_flat([(0.0, tip_y), *right, (radius, top), (-radius, top), *left]),)
 
 
 def tube(inner_radius: float, thickness: float, taper: float, tip_radius: float, length: float,

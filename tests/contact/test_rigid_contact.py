@@ -173,3 +173,45 @@ def test_stiff_soil_footing_reaches_prandtl_with_contact(friction, tmp_path):
     result = run_case("verification/rigid_punch", tmp_path, sets)
     assert result.exit_code == 0
     assert result.summary["reference"]["relative_error"] < 0.03
+
+
+def test_cone_with_a_rounded_shoulder():
+    """The rounded shoulder is tangent to the face and the shaft and lies inside the sharp cone."""
+    from gpfem_fenicsx.contact import shapes
+
+    R, r = 0.01784, 0.01784 / 4
+    sharp = RigidBody("c", (ConvexPart(np.reshape(shapes.cone(R, 60.0, 0.2, 0.0)[0], (-1, 2))),))
+    pts = np.reshape(shapes.cone(R, 60.0, 0.2, 0.0, shoulder_radius=r)[0], (-1, 2))
+    ConvexPart(pts)  # convex, counter-clockwise
+    face = pts[1]
+    assert face[0] / face[1] == pytest.approx(np.tan(np.radians(30.0)), rel=1e-12)
+    assert pts[5][0] == pytest.approx(R)  # the arc ends on the shaft
+    arc = pts[1:6]
+    centre = np.array([R - r, arc[-1][1]])
+    assert np.allclose(np.hypot(*(arc - centre).T), r, rtol=1e-12)
+    inside = sharp.penetration(0.999 * pts[1:6] + 0.001 * np.array([0.0, 0.1]), (0.0, 0.0))[0]
+    assert np.all(inside > 0)
+    with pytest.raises(ValueError):
+        shapes.cone(R, 60.0, 0.2, 0.0, shoulder_radius=R)
+
+
+def test_coulomb_limit_is_on_the_effective_normal_stress():
+    """Sliding: |t| = mu max(eps_N d - pw, 0); dt/dpw and dt/dd match finite differences."""
+    from gpfem_fenicsx.contact.penalty import COULOMB, tangential_update
+
+    eps_n, eps_t, mu = 1e6, 1e5, 0.4
+    depth = np.array([2e-4, 2e-4, 1e-4])
+    pw = np.array([50.0, 150.0, 120.0])  # the last exceeds the contact stress: no friction
+    slip = np.array([1e-2, -1e-2, 1e-2])  # far beyond the stick range
+    args = (COULOMB, np.zeros(3), slip)
+    t, _, _, dt_dd, dt_dpw = tangential_update(*args, depth, eps_n, eps_t, mu, 0.0, pw)
+    expected = mu * np.maximum(eps_n * depth - pw, 0.0) * -np.sign(slip)
+    np.testing.assert_allclose(t, expected, rtol=1e-14)
+    assert t[2] == 0.0
+    h = 1e-3
+    t_p = tangential_update(*args, depth, eps_n, eps_t, mu, 0.0, pw + h)[0]
+    np.testing.assert_allclose(dt_dpw[:2], ((t_p - t) / h)[:2], rtol=1e-6)
+    t_d = tangential_update(*args, depth + 1e-9, eps_n, eps_t, mu, 0.0, pw)[0]
+    np.testing.assert_allclose(dt_dd[:2], ((t_d - t) / 1e-9)[:2], rtol=1e-5)
+    total = tangential_update(*args, depth, eps_n, eps_t, mu, 0.0)[0]  # total stress
+    np.testing.assert_allclose(total, mu * eps_n * depth * -np.sign(slip), rtol=1e-14)

@@ -1,0 +1,212 @@
+"""Cone penetration test (CPTu) in saturated Modified Cam clay, axisymmetric PFEM.
+
+The seed's set-up (references.md "CPT", "Seed CPT soil"): standard cone, radius R = 17.84 mm
+(10 cm^2), 60 degree apex, pushed at ``velocity`` = 2 cm/s from the soil surface to
+``penetration`` (default 10 R); hyperelastic MCC (kappa* = 0.016, lambda* = 0.1, alpha = 23.5,
+G0 = 400 kPa, p0 = 10 kPa, pc0 = 70 kPa, M = 1), sigma'_v0 = 57.5 kPa, sigma'_h0 = 28.9 kPa,
+pw0 = 80 kPa uniform (weightless soil), k = 1e-7 m/s.  Formulation ``u-J-pw`` (``--set
+"formulation=u-pw"`` swaps it).  Smooth interface by default; rough: ``--set
+contact.bodies.0.friction=coulomb --set contact.bodies.0.friction_angle=...`` (Coulomb on the
+effective normal stress).
+Domain: R in [0, 20 R], z in [0, 40 R] (the surface at the top), axis and far side u_r = 0,
+base u_z = 0; the total overburden sigma_v0 + pw0 acts as a follower pressure on the surface
+(also on the surface particles the cone drags down along the shaft: a simplification); the
+far side and the base are drained at pw0, the surface is not (its particles end up on the
+cone's face and shaft, which are impermeable).  Remeshing every 4 steps or below 15
+degrees, refinement to ``min_size`` = R/6 where the soil yields (the initial mesh is R/6
+within 3 R of the axis at the surface).
+The cone is one rigid body (its shoulder rounded with radius R / 4: soil particles turning a
+sharp shoulder inverted cells) with three zones: the tip below the shoulder (the u2 level of
+the sharp cone), the friction sleeve (7.5 R above it) and the shaft.  history.csv: ``depth``
+(m, of the tip),
+``qc`` = F_tip / (pi R^2), ``qt`` = qc + (1 - a) u2 (net area ratio a = 0.8), ``fs`` = F_sleeve
+/ (2 pi R 7.5 R) (Pa), and ``pw_u1|u2|u3`` (mid-face, shoulder, 7.5 R above it) with the
+contact normal stresses ``sn_*``.  summary.json: ``cpt`` with the steady-state (last 30 % of
+the depth) qc, qt, u2, fs, the undrained strength Su of this MCC (undrained triaxial
+compression from the initial state, Gauss-point driver), Ir, Delta, N_kt = (qt - sigma_v0)/Su
+and the Teh & Houlsby (1991) and Lu et al (2004) cone factors for the same Ir and Delta.
+Short CI run: ``--set parameters.penetration=0.0178 --set loading.schedule.0.steps=8``.
+"""
+
+import math
+
+import numpy as np
+
+from gpfem_fenicsx.case import (
+    Case,
+    ContactSpec,
+    Dirichlet,
+    DrainedBoundary,
+    HydraulicsSpec,
+    Loading,
+    MeshSpec,
+    OutputSpec,
+    Pressure,
+    Rectangle,
+    RemeshingSpec,
+    RigidBodySpec,
+    SolverSpec,
+    TimeSegment,
+    ToolProbe,
+)  # fmt: skip
+from gpfem_fenicsx.case.schema import CamClay
+from gpfem_fenicsx.contact.shapes import cone as cone_shape
+
+R = 0.01784
+APEX = 60.0
+SHOULDER = R / math.tan(math.radians(APEX / 2))  # shoulder height above the tip
+SLEEVE = 7.5 * R
+NET_AREA_RATIO = 0.8
+SIGMA_V0, SIGMA_H0, PW0 = 57.5e3, 28.9e3, 80.0e3
+
+
+def _cone_parts(tip_y: float, length: float):
+    """The cone and its shaft, one convex part across the axis, shoulder rounded to R / 4."""
+    return cone_shape(R, APEX, length, tip_y, shoulder_radius=R / 4)
+
+
+def case(penetration: float = 10 * R, steps: int = 100, velocity: float = 0.02) -> Case:
+    width, height = 20 * R, 40 * R
+    cone = RigidBodySpec(
+        name="cone",
+        parts=_cone_parts(height, penetration + 20 * R),
+        displacement_y="-penetration * t",
+        friction="frictionless",
+        zones=(height + SHOULDER, height + SHOULDER + SLEEVE),
+        zone_names=("tip", "sleeve", "shaft"),
+    )
+    probes = (
+        ToolProbe("u1", "cone", 0.5 * R, height + 0.5 * SHOULDER),
+        ToolProbe("u2", "cone", R, height + SHOULDER),
+        ToolProbe("u3", "cone", R, height + SHOULDER + SLEEVE),
+    )
+    area = math.pi * R**2
+    return Case(
+        name="cpt",
+        description="CPTu in saturated Modified Cam clay (axisymmetric PFEM, u-J-pw)",
+        analysis="axisymmetric",
+        formulation="u-J-pw",
+        geometry=Rectangle(width=width, height=height),
+        mesh=MeshSpec(generator="gmsh", size=4 * R, size_near=R / 6, near_radius=3 * R),
+        material=CamClay(
+            kappa_star=0.016,
+            lambda_star=0.1,
+            alpha=23.5,
+            G0=400e3,
+            p0=10e3,
+            M=1.0,
+            sigma_v0=SIGMA_V0,
+            sigma_h0=SIGMA_H0,
+            pc0=70e3,
+            integration="implicit",
+        ),
+        loading=Loading(
+            schedule=(TimeSegment(steps, penetration / velocity),),
+            dirichlet=(
+                Dirichlet("left", 0, "0"),
+                Dirichlet("right", 0, "0"),
+                Dirichlet("bottom", 1, "0"),
+            ),
+            pressure=(Pressure("top", "overburden"),),
+        ),
+        hydraulics=HydraulicsSpec(
+            permeability=1e-7,
+            porosity=0.5,
+            initial_pore_pressure="pw0",
+            drained=tuple(DrainedBoundary(b, "pw0") for b in ("right", "bottom")),
+        ),
+        contact=ContactSpec(bodies=(cone,), penalty=100.0),
+        solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-7),
+        remeshing=RemeshingSpec(enabled=True, every=4, min_angle=15.0, min_size=R / 6),
+        output=OutputSpec(
+            fields_every=10,
+            tool_probes=probes,
+            columns={
+                "depth": "penetration * time",
+                "qc": f"-2 * pi * reaction_cone_tip_z / {area}",
+                "qt": f"-2 * pi * reaction_cone_tip_z / {area} + {1 - NET_AREA_RATIO} * pw_u2",
+                "fs": f"-2 * pi * reaction_cone_sleeve_z / {2 * math.pi * R * SLEEVE}",
+            },
+            stop_min_angle=3.0,
+        ),
+        parameters={
+            "penetration": penetration,
+            "duration": penetration / velocity,
+            "overburden": SIGMA_V0 + PW0,
+            "pw0": PW0,
+        },
+    )
+
+
+def undrained_strength(case: Case) -> dict:
+    """Su of this MCC in undrained triaxial compression from the initial state, and Ir.
+
+    Su = q / 2 at 30 % axial strain (the critical state) from the Gauss-point driver; the
+    shear modulus of the initial state G = G0 + alpha p0 exp(-eps_v^e / kappa*) (Houlsby).
+    """
+    from gpfem_fenicsx.material_test import run_material_test
+    from gpfem_fenicsx.materials import bind
+
+    spec = case.material
+    path = run_material_test(spec, "undrained_triaxial", [0.3], 300)
+    su = float(path["q"][-1]) / 2.0
+    eps = 0.5 * np.log(bind(spec).initial_row[[0, 1, 3]])
+    G = spec.G0 + spec.alpha * spec.p0 * math.exp(-eps.sum() / spec.kappa_star)
+    return {"Su": su, "G0_initial": G, "Ir": G / su}
+
+
+def results(case: Case, history: list[dict]) -> dict:
+    depth = np.array([r["depth"] for r in history])
+    steady = depth >= 0.7 * depth[-1]
+    mean = {k: float(np.mean([r[k] for r, s in zip(history, steady) if s]))
+            for k in ("qc", "qt", "fs", "pw_u1", "pw_u2", "pw_u3")}  # fmt: skip
+    qc = np.array([r["qc"] for r in history])[steady]
+    drift = float((qc[-1] - qc[0]) / max(abs(mean["qc"]), 1e-30)) if qc.size > 1 else 0.0
+    strength = undrained_strength(case)
+    su, ir = strength["Su"], strength["Ir"]
+    sigma_v0_total = case.parameters["overburden"]
+    delta = (SIGMA_V0 - SIGMA_H0) / (2 * su)
+    return {
+        "cpt": {
+            **{f"steady_{k}": v for k, v in mean.items()},
+            "steady_window_depth": [float(depth[steady][0]), float(depth[-1])],
+            "steady_qc_change": drift,
+            **strength,
+            "Delta": delta,
+            "N_kt": (mean["qt"] - sigma_v0_total) / su,
+            "N_c": (mean["qc"] - sigma_v0_total) / su,
+            "teh_houlsby_1991": (4 / 3) * (1 + math.log(ir)) * (1.25 + ir / 2000) - 1.8 * delta,
+            "lu_2004": 3.4 + 1.6 * math.log(ir) - 1.9 * delta,
+            "excess_u2_over_su": (mean["pw_u2"] - PW0) / su,
+        }
+    }
+
+
+def plots(case: Case, history: list[dict], folder) -> None:
+    """q_c, q_t, f_s and the u1, u2, u3 pore pressures against the tip depth."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    depth = np.array([r["depth"] for r in history]) / R
+    fig, axes = plt.subplots(1, 3, figsize=(11, 5), sharey=True)
+    for key, label in (("qc", "q_c"), ("qt", "q_t")):
+        axes[0].plot([r[key] / 1e3 for r in history], depth, label=label)
+    axes[0].set_xlabel("cone resistance (kPa)")
+    axes[1].plot([r["fs"] / 1e3 for r in history], depth)
+    axes[1].set_xlabel("sleeve friction f_s (kPa)")
+    for key in ("pw_u1", "pw_u2", "pw_u3"):
+        axes[2].plot([r[key] / 1e3 for r in history], depth, label=key[3:])
+    axes[2].axvline(PW0 / 1e3, color="k", lw=0.8, ls="--")
+    axes[2].set_xlabel("pore pressure (kPa)")
+    axes[0].set_ylabel("tip depth / R")
+    axes[0].invert_yaxis()
+    for ax in (axes[0], axes[2]):
+        ax.legend()
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"CPTu, {case.formulation}, {case.contact.bodies[0].friction} interface")
+    fig.tight_layout()
+    fig.savefig(folder / "cpt_profiles.png", dpi=120)
+    plt.close(fig)
