@@ -15,8 +15,9 @@ far side and the base are drained at pw0, the surface is not (its particles end 
 cone's face and shaft, which are impermeable).  Remeshing every 4 steps or below 15
 degrees, refinement to ``min_size`` = R/6 where the soil yields (the initial mesh is R/6
 within 3 R of the axis at the surface).
-The cone is one rigid body (its shoulder rounded with radius R / 4: soil particles turning a
-sharp shoulder inverted cells) with three zones: the tip below the shoulder (the u2 level of
+The cone is one rigid body (shoulder and apex rounded with radius R / 4: soil particles
+turning a sharp shoulder inverted cells, and a sharp apex pushes one particle on the axis
+ahead of the others) with three zones: the tip below the shoulder (the u2 level of
 the sharp cone), the friction sleeve (7.5 R above it) and the shaft.  history.csv: ``depth``
 (m, of the tip),
 ``qc`` = F_tip / (pi R^2), ``qt`` = qc + (1 - a) u2 (net area ratio a = 0.8), ``fs`` = F_sleeve
@@ -61,8 +62,8 @@ SIGMA_V0, SIGMA_H0, PW0 = 57.5e3, 28.9e3, 80.0e3
 
 
 def _cone_parts(tip_y: float, length: float):
-    """The cone and its shaft, one convex part across the axis, shoulder rounded to R / 4."""
-    return cone_shape(R, APEX, length, tip_y, shoulder_radius=R / 4)
+    """The cone and its shaft, one convex part across the axis; shoulder and apex rounded (R/4)."""
+    return cone_shape(R, APEX, length, tip_y, shoulder_radius=R / 4, tip_radius=R / 4)
 
 
 def case(penetration: float = 10 * R, steps: int = 100, velocity: float = 0.02) -> Case:

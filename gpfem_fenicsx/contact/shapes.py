@@ -37,12 +37,16 @@ def footing(width: float, height: float, x0: float, y0: float, corner_radius: fl
 
 
 def cone(radius: float, apex_angle: float, shaft_length: float, tip_y: float,
-         shoulder_radius: float = 0.0, arc_points: int = 4):  # fmt: skip
+         shoulder_radius: float = 0.0, arc_points: int = 4,
+         tip_radius: float = 0.0):  # fmt: skip
     """Cone (apex angle in degrees, CPT: 60) with its shaft, one convex part about the axis.
 
     The shoulder is at tip_y + radius / tan(apex_angle / 2); the shaft rises shaft_length above.
     ``shoulder_radius`` > 0 rounds the shoulder with ``arc_points`` segments tangent to the
     cone face and to the shaft (soil particles then turn the corner gradually).
+    ``tip_radius`` > 0 rounds the apex the same way (the faces are kept, so the lowest point
+    rises to tip_y + tip_radius (1 / sin(apex_angle / 2) - 1)): a sharp apex pushes a single
+    particle on the axis ahead of its neighbours and collapses the cells around it.
     """
     if not 0 < apex_angle < 180:
         raise ValueError("apex_angle must be in (0, 180) degrees")
@@ -62,8 +66,17 @@ def cone(radius: float, apex_angle: float, shaft_length: float, tip_y: float,
         start = -half
         right = [(cx + r * math.cos(a), cy + r * math.sin(a))
                  for a in np.linspace(start, 0.0, arc_points + 1)]  # fmt: skip
+    apex = [(0.0, tip_y)]
+    if tip_radius > 0.0:
+        if not tip_radius < radius / 2:
+            raise ValueError("tip_radius must be in (0, radius / 2)")
+        cy = tip_y + tip_radius / math.sin(half)
+        apex = [(tip_radius * math.cos(a), cy + tip_radius * math.sin(a))
+                for a in np.linspace(-0.5 * math.pi, -half, arc_points + 1)]  # fmt: skip
+        right = apex[1:] + right
+        apex = apex[:1]
     left = [(-x, y) for x, y in reversed(right)]
-    return (_flat([(0.0, tip_y), *right, (radius, top), (-radius, top), *left]),)
+    return (_flat([*apex, *right, (radius, top), (-radius, top), *left]),)
 
 
 def tube(inner_radius: float, thickness: float, taper: float, tip_radius: float, length: float,

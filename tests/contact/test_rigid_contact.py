@@ -176,7 +176,7 @@ def test_stiff_soil_footing_reaches_prandtl_with_contact(friction, tmp_path):
 
 
 def test_cone_with_a_rounded_shoulder():
-    """The rounded shoulder is tangent to the face and the shaft and lies inside the sharp cone."""
+    """The rounded shoulder (and apex) are tangent to the faces and lie inside the sharp cone."""
     from gpfem_fenicsx.contact import shapes
 
     R, r = 0.01784, 0.01784 / 4
@@ -193,6 +193,15 @@ def test_cone_with_a_rounded_shoulder():
     assert np.all(inside > 0)
     with pytest.raises(ValueError):
         shapes.cone(R, 60.0, 0.2, 0.0, shoulder_radius=R)
+    # rounded apex: the faces are kept, the lowest point rises by r (1 / sin 30 - 1) = r
+    tip = np.reshape(shapes.cone(R, 60.0, 0.2, 0.0, tip_radius=r)[0], (-1, 2))
+    ConvexPart(tip)
+    assert tip[:, 1].min() == pytest.approx(r, rel=1e-12)
+    assert tip[0].tolist() == pytest.approx([0.0, r])
+    tangent = tip[4]
+    assert tangent[0] / tangent[1] == pytest.approx(np.tan(np.radians(30.0)), rel=1e-12)
+    with pytest.raises(ValueError):
+        shapes.cone(R, 60.0, 0.2, 0.0, tip_radius=R / 2)
 
 
 def test_coulomb_limit_is_on_the_effective_normal_stress():
