@@ -116,9 +116,16 @@ def case(penetration: float = 10 * R, steps: int = 100, velocity: float = 0.02) 
             initial_pore_pressure="pw0",
             drained=tuple(DrainedBoundary(b, "pw0") for b in ("right", "bottom")),
         ),
-        contact=ContactSpec(bodies=(cone,), penalty=100.0),
+        # the contact set is held within each solve and corrected between solves: with the
+        # set re-detected at every iterate a particle reaching the cone's tip chattered in
+        # and out and Newton stalled 0.2-0.6 R into the soil
+        contact=ContactSpec(bodies=(cone,), penalty=100.0, active_set="fixed"),
         solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-7),
-        remeshing=RemeshingSpec(enabled=True, every=4, min_angle=15.0, min_size=R / 6),
+        # wrap_bodies: the soil boundary follows the cone (a stretched edge across the tip is
+        # split onto its surface) instead of bridging across it with one long cell
+        remeshing=RemeshingSpec(
+            enabled=True, every=4, min_angle=15.0, min_size=R / 6, wrap_bodies=True
+        ),
         output=OutputSpec(
             fields_every=10,
             tool_probes=probes,

@@ -474,7 +474,7 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
         indicator = cloud.cell_data.pop("indicator")[:, 0, 0]
         in_contact = cloud.nodal.pop("in_contact", np.zeros(cloud.num_points)) > 0.5
         try:
-            forbidden = None
+            forbidden = project = None
             if epoch.contact is not None:  # no new particle inside a body, beyond twice the
                 contact = epoch.contact  # penetration the penalty leaves at the particles
                 reach = contact.deepest_penetration(cloud.points)
@@ -482,8 +482,12 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
                 def forbidden(points, contact=contact, reach=reach):
                     return contact.inside_bodies(points, 2.0 * reach)
 
+                if epoch.case.remeshing.wrap_bodies:
+                    project = contact.project_outside
+
             cloud, report = manager.remesh(cloud, scene.quadrature_points, kinds, indicator,
-                                           in_contact, reason, step, forbidden)  # fmt: skip
+                                           in_contact, reason, step, forbidden,
+                                           project)  # fmt: skip
             outcome = report
         except RemeshError as err:
             outcome = err

@@ -9,6 +9,7 @@ the trial state (nothing was committed), halves the step and retries.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -104,6 +105,33 @@ def _remesh_settings(case, initial_nodes: int):
     )
 
 
+def _solve(solver, contact, case, scene, max_corrections: int = 10):
+    """One step's Newton solve.
+
+    With ``contact.active_set = fixed`` the contact set is held during each solve and
+    corrected between solves until it no longer changes (at most ``max_corrections``).
+    """
+    if contact is None or case.contact.active_set != "fixed":
+        return solver.solve()
+    x = scene.solution.x.array
+    contact.freeze_active_set(x)
+    iterations = evaluations = 0
+    try:
+        for _ in range(max_corrections):
+            report = solver.solve()
+            iterations += report.iterations
+            evaluations += report.residual_evaluations
+            if not report.converged:
+                break
+            if scene.comm.allreduce(contact.update_active_set(x)) == 0:
+                break
+        else:
+            report = dataclasses.replace(report, converged=False, reason_name="ACTIVE_SET_CYCLING")
+    finally:
+        contact.release_active_set()
+    return dataclasses.replace(report, iterations=iterations, residual_evaluations=evaluations)
+
+
 def _failure_reason(epoch) -> str:
     bridge, scene = epoch.bridge, epoch.scene
     if not bridge.failed_points:
@@ -174,11 +202,11 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             epoch.set_relaxation(t_new)
             predictor.guess(dt)
             tic = time.perf_counter()
-            report = solver.solve()
+            report = _solve(solver, contact, case, scene)
             if not report.converged and report.iterations == 0 and predictor.extrapolated:
                 # the extrapolated guess itself failed (kernel): retry from the converged state
                 predictor.guess(dt, extrapolate=False)
-                report = solver.solve()
+                report = _solve(solver, contact, case, scene)
             elapsed = time.perf_counter() - tic
             solve_time += elapsed
             iterations += report.iterations

@@ -761,16 +761,21 @@ class ContactSpec:
         penalty: dimensionless normal penalty: eps_N = penalty E_ref / h_k at each soil
             boundary node, h_k its tributary boundary length (E_ref the material's reference
             modulus).  The load error is O(1 / penalty).
+        active_set: ``newton`` (the contact set is re-detected at every Newton iterate) or
+            ``fixed`` (held fixed during a solve, then corrected and re-solved until it stops
+            changing: a node can neither chatter in and out nor take tension at the end).
     """
 
     bodies: tuple[RigidBodySpec, ...] = ()
     penalty: float = 100.0
+    active_set: str = "newton"
 
     def validate(self, prefix: str = "contact") -> None:
         """Names, convex counter-clockwise parts, known friction laws, penalty > 0."""
         from gpfem_fenicsx.contact.rigid_body import ConvexPart
 
         _positive(f"{prefix}.penalty", self.penalty)
+        _one_of(f"{prefix}.active_set", self.active_set, ("newton", "fixed"))
         names = set()
         for i, body in enumerate(self.bodies):
             key = f"{prefix}.bodies.{i}"
@@ -833,6 +838,9 @@ class RemeshingSpec:
         refine_contact: particles touching a rigid body take the target size
             ``contact_size`` (boundary edges there longer than twice it are split).
         contact_size: that target size (m); 0 means ``min_size``.
+        wrap_bodies: a long boundary edge whose chord crosses a rigid body is split too,
+            its new particles projected onto the body's surface (the soil wraps a tool such
+            as a cone instead of bridging across it); off: such an edge is not split.
         sliver_angle: the obtuse vertex of a cell flatter than this (degrees) is removed (an
             interior particle) or merged (a boundary particle between edges of one tag).
         local: re-triangulate only the cells a remesh changes or finds poorly shaped, with one
@@ -857,6 +865,7 @@ class RemeshingSpec:
     max_nodes: int = 0
     refine_contact: bool = True
     contact_size: float = 0.0
+    wrap_bodies: bool = False
     sliver_angle: float = 10.0
     local: bool = True
     quality_angle: float = 20.0

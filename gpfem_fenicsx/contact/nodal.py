@@ -128,6 +128,14 @@ class NodalContact:
             inside |= depth > allowance
         return inside
 
+    def project_outside(self, points: np.ndarray) -> np.ndarray:
+        """Points inside a body moved onto its surface along the closest face's normal."""
+        out = np.array(points, dtype=float, copy=True)
+        for body, offset in zip(self.bodies, self.previous_offsets):
+            depth, n = body.penetration(out, offset)
+            out += depth[:, None] * n
+        return out
+
     def deepest_penetration(self, points: np.ndarray) -> float:
         """The largest depth of any of ``points`` inside any body (0 if none is inside)."""
         deepest = 0.0
@@ -147,6 +155,43 @@ class NodalContact:
             self.slip_elastic = [np.asarray(s, dtype=float).copy() for s in slips]
             self._trial_slip = [s.copy() for s in self.slip_elastic]
         self._freeze_faces()
+
+    # ------------------------------------------------------------ fixed active set
+    #: per body, the nodes held active during a Newton solve (``contact.active_set = fixed``)
+    fixed_set = None
+
+    def _signed_depth(self, k: int, current: np.ndarray):
+        """Signed depth -s (negative outside) and normal of the entry face of the first part."""
+        part = self.bodies[k].parts[0]
+        s = part.signed_distances(current, self.offsets[k])
+        face = self.faces[k][0]
+        return -s[np.arange(current.shape[0]), face], part.normals[face]
+
+    def freeze_active_set(self, x_local: np.ndarray) -> None:
+        """Hold the nodes that penetrate at x as the active set of the next solve."""
+        self.fixed_set = None
+        self.fixed_set = [d > 0.0 for d, _, _, _ in self._state(x_local)]
+
+    def update_active_set(self, x_local: np.ndarray) -> int:
+        """Correct the frozen set after a solve; returns the changes on this rank.
+
+        Held nodes now outside (in tension) are released, free nodes now inside are added;
+        0 changes means the solution satisfies the contact conditions exactly.
+        """
+        du = np.stack([x_local[self.rows[:, 0]], x_local[self.rows[:, 1]]], 1)
+        current = self.positions + du
+        changes = 0
+        for k in range(len(self.bodies)):
+            signed, _ = self._signed_depth(k, current)
+            depth, _ = self.bodies[k].penetration(current, self.offsets[k], self.faces[k])
+            new = np.where(self.fixed_set[k], signed > 0.0, depth > 0.0)
+            changes += int(np.count_nonzero(new != self.fixed_set[k]))
+            self.fixed_set[k] = new
+        return changes
+
+    def release_active_set(self) -> None:
+        """Back to the active set detected at every evaluation."""
+        self.fixed_set = None
 
     def commit(self) -> None:
         """Accept the last evaluation's tangential state and body positions (converged step)."""
@@ -171,6 +216,9 @@ class NodalContact:
         self.current = current
         for k, (body, offset) in enumerate(zip(self.bodies, self.offsets)):
             depth, n = body.penetration(current, offset, self.faces[k])
+            if self.fixed_set is not None:  # the step's frozen active set (signed depth)
+                signed, n = self._signed_depth(k, current)
+                depth = np.where(self.fixed_set[k], signed, 0.0)
             area = np.maximum(-np.einsum("ni,ni->n", self.area_vector, n), 0.0)
             depth = np.where(area > 0.0, depth, 0.0)  # a node facing away cannot touch
             self.touching |= depth > 0.0
@@ -186,6 +234,9 @@ class NodalContact:
             # dR/du = -dF/du, F = A (eps_N d n + t tau), dd/du = -n, ds/du = tau:
             # normal block eps_N A n n, tangential -A dt/ds tau tau + A dt/dd tau n
             K = contact_stiffness(depth, n, area, self.eps)
+            if self.fixed_set is not None:  # the frozen set is active whatever the sign of d
+                on = (self.fixed_set[k] & (area > 0.0)).astype(float)
+                K = (self.eps * area * on)[:, None, None] * np.einsum("ni,nj->nij", n, n)
             K -= (area * dt_ds)[:, None, None] * np.einsum("ni,nj->nij", tau, tau)
             K += (area * dt_dd)[:, None, None] * np.einsum("ni,nj->nij", tau, n)
             K_pw = -(area * dt_dpw)[:, None] * tau
@@ -200,8 +251,8 @@ class NodalContact:
 
     def add_jacobian(self, A, x_local: np.ndarray) -> None:
         """Add the 2x2 nodal blocks (Dirichlet rows/columns masked) and re-assemble A."""
-        for depth, _, K, K_pw in self._state(x_local):
-            active = depth > 0.0
+        for k, (depth, _, K, K_pw) in enumerate(self._state(x_local)):
+            active = depth > 0.0 if self.fixed_set is None else self.fixed_set[k]
             if not np.any(active):
                 continue
             mask = self.free[active]

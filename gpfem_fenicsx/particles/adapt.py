@@ -95,7 +95,7 @@ def _turn_angle(points, boundary, incoming, outgoing, nodes):
 
 
 def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
-          settings: AdaptSettings, forbidden=None) -> Adaptation:  # fmt: skip
+          settings: AdaptSettings, forbidden=None, project=None) -> Adaptation:  # fmt: skip
     """Decide the removals and insertions for one remesh (see the module docstring).
 
     Args:
@@ -107,6 +107,10 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
         indicator: (m,) plastic indicator of each cell (refinement where > threshold).
         in_contact: (n,) bool, particles in contact with a rigid body.
         settings: the thresholds.
+        project: optional ``points (k, 2) -> points (k, 2)`` moving points out of the rigid
+            bodies onto their surface: boundary edges are then split even where their chord
+            crosses a body, the new particles lying on the body (the soil wraps the tool
+            instead of bridging across it).
         forbidden: optional ``points (k, 2) -> bool (k,)``, True where no particle may be
             inserted (inside a rigid body: a chord across a footing corner).
     """
@@ -222,7 +226,9 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
         a, b = new_boundary[e]
         w = np.arange(1, pieces[e]) / pieces[e]
         candidates = (1.0 - w)[:, None] * points[a] + w[:, None] * points[b]
-        if forbidden is not None and np.any(forbidden(candidates)):
+        if project is not None:
+            candidates = project(candidates)
+        elif forbidden is not None and np.any(forbidden(candidates)):
             continue
         split_sides.append((a, b))
         chain = [a]
@@ -231,7 +237,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
                 break
             w = i / pieces[e]
             j = n + len(new_points)
-            new_points.append((1.0 - w) * points[a] + w * points[b])
+            new_points.append(candidates[i - 1])
             rows += [j - n, j - n]
             cols += [a, b]
             weights += [1.0 - w, w]

@@ -118,7 +118,8 @@ class ParticleManager:
 
     def remesh(self, cloud: NodeCloud, reference_points: np.ndarray, kinds: dict,
                indicator: np.ndarray, in_contact: np.ndarray, reason: str = "",
-               step: int = 0, forbidden=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
+               step: int = 0, forbidden=None,
+               project=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
         """One remesh of ``cloud`` (rank 0).
 
         Args:
@@ -130,6 +131,7 @@ class ParticleManager:
             reason: for the report.
             step: the converged step after which it happens (schedule counter).
             forbidden: optional ``points -> bool``, where no particle may be inserted.
+            project: optional ``points -> points`` onto the bodies' surface (``adapt``).
 
         Raises:
             RemeshError: the boundary folded or the triangulation lost area.
@@ -141,7 +143,7 @@ class ParticleManager:
         target = target_sizes(cells, n, indicator > s.adapt.refine_threshold,
                               cloud.nodal[INITIAL_SIZE], s.adapt.min_size)  # fmt: skip
         plan = adapt(points, cells, cloud.boundary, cloud.boundary_tags, target, indicator,
-                     np.asarray(in_contact, dtype=bool), s.adapt, forbidden)  # fmt: skip
+                     np.asarray(in_contact, dtype=bool), s.adapt, forbidden, project)  # fmt: skip
         kept_nodes = np.flatnonzero(plan.keep)
         renumber = np.full(n + plan.new_points.shape[0], -1, dtype=np.int64)
         renumber[kept_nodes] = np.arange(kept_nodes.size)

@@ -253,3 +253,30 @@ def test_sliver_left_by_the_triangulation_loses_its_obtuse_interior_particle():
     assert abs(signed_areas(new_pts, cells).sum() - 1.0) < 1e-14
     np.testing.assert_array_equal(nodal["v"][0][:, 0], values[:9])
     np.testing.assert_array_equal(new_pts[new_boundary], pts[boundary])
+
+
+def test_long_boundary_edge_across_a_body_is_split_onto_its_surface():
+    """With ``project`` the stretched top edge is split and its new particles are the
+    projections of the chord points (here onto y <= 0.95): the soil wraps the tool."""
+    from gpfem_fenicsx.particles.adapt import AdaptSettings as Settings
+    from gpfem_fenicsx.particles.adapt import adapt
+
+    pts, cells = structured(2, 2)
+    target = np.full(pts.shape[0], 0.1)
+    boundary = boundary_edges(cells)
+
+    def project(p):
+        return np.stack([p[:, 0], np.minimum(p[:, 1], 0.95)], 1)
+
+    def refuse(p):
+        return p[:, 1] > 0.95
+
+    settings = Settings(min_size=0.1, remove_fraction=0.0, boundary_clearance=0.0)
+    args = (pts, cells, boundary, np.ones(boundary.shape[0], np.int32), target,
+            np.zeros(cells.shape[0]), np.zeros(pts.shape[0], bool), settings)  # fmt: skip
+    wrapped = adapt(*args, refuse, project)
+    top = wrapped.new_points[np.isclose(wrapped.new_points[:, 1], 0.95)]
+    assert top.shape[0] == 8  # the two top edges (length 0.5) in 5 pieces each: 4 + 4
+    assert np.all(wrapped.new_points[:, 1] <= 0.95 + 1e-15)
+    refused = adapt(*args, refuse)  # without projection such edges are not split
+    assert not np.any(np.isclose(refused.new_points[:, 1], 1.0))
