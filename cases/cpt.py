@@ -108,7 +108,9 @@ def case(penetration: float = 10 * R, steps: int = 100, velocity: float = 0.02) 
                 Dirichlet("right", 0, "0"),
                 Dirichlet("bottom", 1, "0"),
             ),
-            pressure=(Pressure("top", "overburden"),),
+            # the overburden acts on the free surface only: it fades out over R below the
+            # original surface, so the surface particles the cone drags down do not carry it
+            pressure=(Pressure("top", "overburden", fade_level=height, fade_below=R),),
         ),
         hydraulics=HydraulicsSpec(
             permeability=1e-7,

@@ -285,9 +285,16 @@ class Scene:
                 dofs = [pairs[:, 0].astype(np.int32), pairs[:, 1].astype(np.int32)]
                 self.bcs.append(fem.dirichletbc(g, dofs, V.sub(c)))
         self.pressures: dict[str, fem.Constant] = {}
+        #: per boundary, the UFL weight of a faded pressure (``Pressure.fade_below``)
+        self.pressure_weights: dict[str, object] = {}
         self._pressure_expr = {}
         for i, load in enumerate(case.loading.pressure):
             self.pressures[load.boundary] = fem.Constant(self.mesh, default_scalar_type(0.0))
+            if load.fade_below > 0:
+                height = ufl.SpatialCoordinate(self.mesh)[1]
+                ramp = (height - (load.fade_level - load.fade_below)) / load.fade_below
+                self.pressure_weights[load.boundary] = ufl.max_value(ufl.min_value(ramp, 1.0),
+                                                                     0.0)  # fmt: skip
             self._pressure_expr[load.boundary] = CompiledExpression(
                 f"loading.pressure.{i}.value", load.value, names, ("t", "time")
             )

@@ -505,11 +505,16 @@ class Dirichlet:
 class Pressure:
     """Uniform follower pressure (Pa, positive pushes into the body) on a named boundary.
 
-    ``value`` is an expression of ``t``, ``time`` and the case parameters.
+    ``value`` is an expression of ``t``, ``time`` and the case parameters.  ``fade_below`` >
+    0 (m) limits a surcharge to the free surface: the pressure fades linearly to zero over
+    ``fade_below`` beneath the boundary's original height ``fade_level`` (m), so that surface
+    particles a tool drags down (a CPT cone's face and shaft) do not carry it.
     """
 
     boundary: str
     value: str
+    fade_level: float = 0.0
+    fade_below: float = 0.0
 
 
 @dataclass(frozen=True)

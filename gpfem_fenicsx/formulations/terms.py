@@ -30,6 +30,8 @@ def follower_pressure(scene, f, v):
     Pressures (normal, follow the surface): sum_p int_{Gamma_n} p j f^{-T} N . v R^a dA.
     Tractions t of fixed direction per unit current area:
     -sum_t int_{Gamma_n} t . v j |f^{-T} N| R^a dA  (residual sign: internal - external).
+    A pressure with ``fade_below`` is weighted by its ramp in the current height (the mesh's,
+    the step's start).
     """
     external = 0
     f_invT = ufl.inv(f).T
@@ -37,6 +39,8 @@ def follower_pressure(scene, f, v):
     N3 = ufl.as_vector([N[0], N[1], 0])
     v3 = ufl.as_vector([v[0], v[1], 0])
     for boundary, pressure in scene.pressures.items():
+        if boundary in scene.pressure_weights:  # a surcharge limited to the free surface
+            pressure = pressure * scene.pressure_weights[boundary]
         traction = pressure * ufl.det(f) * ufl.dot(f_invT, N3)
         ds = scene.ds(scene.boundary_ids[boundary])
         external += ufl.dot(traction, v3) * scene.volume_weight * ds

@@ -163,3 +163,16 @@ def test_material_state_is_written_to_the_fields(tmp_path):
     block = last.split('Name="preconsolidation_pressure"')[1].split("</DataArray>")[0]
     values = [float(v) for v in re.findall(r"-?\d+\.?\d*(?:e[-+]?\d+)?", block.split(">", 1)[1])]
     assert values and min(values) > 1.0e5 * (1 + 1e-3)  # pc grew from pc0 = 100 kPa
+
+
+@pytest.mark.parametrize("level, below, factor", [(-1.0, 0.5, 1.0), (0.4, 0.2, 0.0),
+                                                  (0.1, 0.1, 0.5)])  # fmt: skip
+def test_faded_pressure_scales_the_load(level, below, factor, tmp_path):
+    """``Pressure.fade_below`` on the inner pressure of the Lame cylinder (face y in [0, 0.1]):
+    weight 1 (the ramp ends below the face), 0 (it starts above), and y / 0.1 (mean 0.5).
+    The response is linear and the antisymmetric part of the linear load has zero mean radial
+    displacement (u_z = 0 on both ends), so the face's mean u_r scales by 1, 0 and 0.5 (2 %)."""
+    base = run_case("verification/thick_cylinder_lame", tmp_path / "base").history[-1]
+    sets = [f"loading.pressure.0.fade_level={level}", f"loading.pressure.0.fade_below={below}"]
+    faded = run_case("verification/thick_cylinder_lame", tmp_path / "faded", sets).history[-1]
+    assert faded["u_left_r"] == pytest.approx(factor * base["u_left_r"], rel=2e-2, abs=1e-15)
