@@ -10,9 +10,11 @@ contact.bodies.0.friction=coulomb --set contact.bodies.0.friction_angle=...`` (C
 effective normal stress).
 Domain: R in [0, 20 R], z in [0, 40 R] (the surface at the top), axis and far side u_r = 0,
 base u_z = 0; the total overburden sigma_v0 + pw0 acts as a follower pressure on the surface
-(also on the surface particles the cone drags down along the shaft: a simplification); the
-far side and the base are drained at pw0, the surface is not (its particles end up on the
-cone's face and shaft, which are impermeable).  Remeshing every 4 steps or below 15
+that fades out over R below the original surface (the surface particles the cone drags down
+line its face and shaft and must not carry it: with it q_c stayed below sigma_v0); the far
+side and the base are drained at pw0, the surface is not (its particles end up on the cone's
+face and shaft, which are impermeable).  Work in progress: the default run stops near
+2.5 R, before the steady state.  Remeshing every 4 steps or below 15
 degrees, refinement to ``min_size`` = R/6 where the soil yields (the initial mesh is R/6
 within 3 R of the axis at the surface).
 The cone is one rigid body (shoulder and apex rounded with radius R / 4: soil particles
@@ -26,7 +28,9 @@ contact normal stresses ``sn_*``.  summary.json: ``cpt`` with the steady-state (
 the depth) qc, qt, u2, fs, the undrained strength Su of this MCC (undrained triaxial
 compression from the initial state, Gauss-point driver), Ir, Delta, N_kt = (qt - sigma_v0)/Su
 and the Teh & Houlsby (1991) and Lu et al (2004) cone factors for the same Ir and Delta.
-Short CI run: ``--set parameters.penetration=0.0178 --set loading.schedule.0.steps=8``.
+Short CI run (``tests/cases/test_cpt.py``): ``--set parameters.penetration=0.01784 --set
+loading.schedule.0.steps=8 --set loading.schedule.0.duration=0.892 --set mesh.size_near=0.006
+--set remeshing.min_size=0.006``.
 """
 
 import math
