@@ -14,24 +14,29 @@ and the mass balance of the mixture, stabilised by FPL, is the pw row
 
 from __future__ import annotations
 
-import ufl
-
 from .base import FieldSpec, Requirements
 from .hydro_terms import gravity_load, mass_balance, pore_pressure_work
-from .kinematics import deformation_gradient, grad_components
-from .terms import (
-    deviator,
-    follower_pressure,
-    internal_work,
-    mixed_forms,
-    pressure_equation,
-    volume_equation,
-)
-from .u import DISPLACEMENT, VOLUME_RATIO
-from .u_j import DILATATION, MIXED_VOLUME_RATIO, volumetric_kinematics
+from .terms import FormParts, finish
+from .u import DISPLACEMENT, VOLUME_RATIO, displacement_parts
+from .u_j import DILATATION, MIXED_VOLUME_RATIO, displacement_volume_parts
+from .u_p import displacement_pressure_parts
 
 PORE_PRESSURE = FieldSpec("pore_pressure", (), 1)
 MEAN_EFFECTIVE_STRESS = FieldSpec("mean_effective_stress", (), 1)
+
+
+def with_pore_pressure(scene, parts: FormParts) -> FormParts:
+    """A one-phase form's pieces plus the pore pressure.
+
+    Adds -pw 1 to the total stress, the mixture's weight and, as the pw row, the
+    FPL-stabilised mass balance with the form's own volume change of the step.
+    """
+    v = scene.tests["displacement"]
+    pw, q = scene.parts["pore_pressure"], scene.tests["pore_pressure"]
+    f = parts.f
+    parts.rest = (parts.rest + pore_pressure_work(scene, f, v, pw) + gravity_load(scene, f, v)
+                  + mass_balance(scene, f, parts.volume_change, pw, q))  # fmt: skip
+    return parts
 
 
 class DisplacementPorePressureFormulation:
@@ -44,26 +49,7 @@ class DisplacementPorePressureFormulation:
     mean_stress_field = None
 
     def __init__(self, scene):
-        self.scene = scene
-        du, v = scene.parts["displacement"], scene.tests["displacement"]
-        pw, q = scene.parts["pore_pressure"], scene.tests["pore_pressure"]
-        f = deformation_gradient(du, scene.radius)
-        f_invT = ufl.inv(f).T
-
-        def stress_part(S):
-            return internal_work(S * f_invT, v, scene)
-
-        rest = (
-            pore_pressure_work(scene, f, v, pw)
-            + follower_pressure(scene, f, v)
-            + gravity_load(scene, f, v)
-            + mass_balance(scene, f, ufl.det(f), pw, q)
-        )
-        self.residual, self.jacobian = mixed_forms(scene, stress_part, rest, f)
-        self.kinematic_input = grad_components(f)
-        J_n = scene.history_functions["volume_ratio"][0]
-        self.history_update = {"volume_ratio": J_n * ufl.det(f)}
-        self.cauchy_divisor = "volume_ratio"
+        finish(self, scene, with_pore_pressure(scene, displacement_parts(scene)))
 
 
 class DisplacementVolumePorePressureFormulation:
@@ -77,29 +63,7 @@ class DisplacementVolumePorePressureFormulation:
     mean_stress_field = None
 
     def __init__(self, scene):
-        self.scene = scene
-        du, v = scene.parts["displacement"], scene.tests["displacement"]
-        e, q_e = scene.parts["dilatation"], scene.tests["dilatation"]
-        pw, q = scene.parts["pore_pressure"], scene.tests["pore_pressure"]
-        f = deformation_gradient(du, scene.radius)
-        f_invT = ufl.inv(f).T
-        j = ufl.det(f)
-        theta, J_n, theta_n, f_check = volumetric_kinematics(scene, f)
-
-        def stress_part(S):
-            return internal_work(j * J_n / theta * S * f_invT, v, scene)
-
-        rest = (
-            pore_pressure_work(scene, f, v, pw)
-            + follower_pressure(scene, f, v)
-            + gravity_load(scene, f, v)
-            + volume_equation(scene, e, q_e, J_n * j)
-            + mass_balance(scene, f, theta / theta_n, pw, q)
-        )
-        self.residual, self.jacobian = mixed_forms(scene, stress_part, rest, f_check)
-        self.kinematic_input = grad_components(f_check)
-        self.history_update = {"volume_ratio": J_n * j, "mixed_volume_ratio": theta}
-        self.cauchy_divisor = "mixed_volume_ratio"
+        finish(self, scene, with_pore_pressure(scene, displacement_volume_parts(scene)))
 
 
 class DisplacementEffectivePressurePorePressureFormulation:
@@ -113,31 +77,5 @@ class DisplacementEffectivePressurePorePressureFormulation:
     mean_stress_field = "mean_effective_stress"
 
     def __init__(self, scene):
-        self.scene = scene
-        du, v = scene.parts["displacement"], scene.tests["displacement"]
-        p, q_p = scene.parts["mean_effective_stress"], scene.tests["mean_effective_stress"]
-        pw, q = scene.parts["pore_pressure"], scene.tests["pore_pressure"]
-        K, _ = scene.reference_moduli
-        f = deformation_gradient(du, scene.radius)
-        f_invT = ufl.inv(f).T
-        j = ufl.det(f)
-        w = scene.volume_weight
-
-        def stress_part(S):
-            return internal_work(deviator(S) * f_invT, v, scene) - (
-                q_p * ufl.tr(S) / (3.0 * j * K) * w * scene.dx
-            )
-
-        rest = (
-            internal_work(j * p * f_invT, v, scene)
-            + pore_pressure_work(scene, f, v, pw)
-            + follower_pressure(scene, f, v)
-            + gravity_load(scene, f, v)
-            + pressure_equation(scene, p, q_p)
-            + mass_balance(scene, f, j, pw, q)
-        )
-        self.residual, self.jacobian = mixed_forms(scene, stress_part, rest, f)
-        self.kinematic_input = grad_components(f)
-        J_n = scene.history_functions["volume_ratio"][0]
-        self.history_update = {"volume_ratio": J_n * j}
-        self.cauchy_divisor = "volume_ratio"
+        parts = displacement_pressure_parts(scene, "mean_effective_stress")
+        finish(self, scene, with_pore_pressure(scene, parts))

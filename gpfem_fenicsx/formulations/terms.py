@@ -13,10 +13,11 @@ tangent.  Measures carry the axisymmetric weight R (2 pi dropped).
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import ufl
 
-from .kinematics import grad3, sym_tensor, tangent_action
+from .kinematics import grad3, grad_components, sym_tensor, tangent_action
 
 
 def internal_work(first_piola, v, scene):
@@ -107,3 +108,33 @@ def mixed_forms(scene, stress_part: Callable, rest, kinematics):
 def deviator(A):
     """dev(A) = A - tr(A)/3 1 (3x3)."""
     return A - ufl.tr(A) / 3.0 * ufl.Identity(3)
+
+
+@dataclass
+class FormParts:
+    """The pieces of a formulation before assembly (so that others can extend them).
+
+    ``stress_part(S)`` is the part linear in the kernel stress, ``rest`` everything else,
+    ``kinematics`` the 3x3 tensor the kernel sees, ``volume_change`` the step's volume ratio
+    dv / dV_n of the mass balance (det f, or theta / theta_n for the u-J forms), ``f`` the
+    incremental deformation gradient.
+    """
+
+    f: object
+    stress_part: Callable
+    rest: object
+    kinematics: object
+    history_update: dict
+    cauchy_divisor: str
+    volume_change: object
+
+
+def finish(formulation, scene, parts: FormParts) -> None:
+    """Set residual, Jacobian, kernel input and history updates of a formulation object."""
+    formulation.scene = scene
+    formulation.residual, formulation.jacobian = mixed_forms(
+        scene, parts.stress_part, parts.rest, parts.kinematics
+    )
+    formulation.kinematic_input = grad_components(parts.kinematics)
+    formulation.history_update = parts.history_update
+    formulation.cauchy_divisor = parts.cauchy_divisor

@@ -15,11 +15,25 @@ from __future__ import annotations
 import ufl
 
 from .base import FieldSpec, KinematicHistory, Requirements
-from .kinematics import deformation_gradient, grad_components
-from .terms import follower_pressure, internal_work, mixed_forms
+from .kinematics import deformation_gradient
+from .terms import FormParts, finish, follower_pressure, internal_work
 
 VOLUME_RATIO = KinematicHistory("volume_ratio", 1, (1.0,))
 DISPLACEMENT = FieldSpec("displacement", (2,), 1, incremental=True)
+
+
+def displacement_parts(scene) -> FormParts:
+    """The ``u`` form's pieces (module docstring)."""
+    du, v = scene.parts["displacement"], scene.tests["displacement"]
+    f = deformation_gradient(du, scene.radius)
+    f_invT = ufl.inv(f).T
+
+    def stress_part(S):
+        return internal_work(S * f_invT, v, scene)
+
+    J_n = scene.history_functions["volume_ratio"][0]
+    return FormParts(f, stress_part, follower_pressure(scene, f, v), f,
+                     {"volume_ratio": J_n * ufl.det(f)}, "volume_ratio", ufl.det(f))  # fmt: skip
 
 
 class DisplacementFormulation:
@@ -31,20 +45,4 @@ class DisplacementFormulation:
     mean_stress_field = None
 
     def __init__(self, scene):
-        self.scene = scene
-        du, v = scene.parts["displacement"], scene.tests["displacement"]
-        f = deformation_gradient(du, scene.radius)
-        f_invT = ufl.inv(f).T
-
-        def stress_part(S):
-            return internal_work(S * f_invT, v, scene)
-
-        self.residual, self.jacobian = mixed_forms(
-            scene, stress_part, follower_pressure(scene, f, v), f
-        )
-        #: UFL input of the material kernel: the 5 components of f.
-        self.kinematic_input = grad_components(f)
-        #: kinematic history updates at commit (J_{n+1} = J_n det f).
-        J_n = scene.history_functions["volume_ratio"][0]
-        self.history_update = {"volume_ratio": J_n * ufl.det(f)}
-        self.cauchy_divisor = "volume_ratio"
+        finish(self, scene, displacement_parts(scene))

@@ -24,8 +24,8 @@ from __future__ import annotations
 import ufl
 
 from .base import FieldSpec, KinematicHistory, Requirements
-from .kinematics import deformation_gradient, grad_components
-from .terms import follower_pressure, internal_work, mixed_forms, volume_equation
+from .kinematics import deformation_gradient
+from .terms import FormParts, finish, follower_pressure, internal_work, volume_equation
 from .u import DISPLACEMENT, VOLUME_RATIO
 
 DILATATION = FieldSpec("dilatation", (), 1)
@@ -45,6 +45,24 @@ def volumetric_kinematics(scene, f):
     return theta, J_n, theta_n, modified_increment(f, theta, theta_n)
 
 
+def displacement_volume_parts(scene) -> FormParts:
+    """The ``u-J`` form's pieces (module docstring)."""
+    du, v = scene.parts["displacement"], scene.tests["displacement"]
+    e, q = scene.parts["dilatation"], scene.tests["dilatation"]
+    f = deformation_gradient(du, scene.radius)
+    f_invT = ufl.inv(f).T
+    j = ufl.det(f)
+    theta, J_n, theta_n, f_check = volumetric_kinematics(scene, f)
+
+    def stress_part(S):
+        return internal_work(j * J_n / theta * S * f_invT, v, scene)
+
+    rest = follower_pressure(scene, f, v) + volume_equation(scene, e, q, J_n * j)
+    return FormParts(f, stress_part, rest, f_check,
+                     {"volume_ratio": J_n * j, "mixed_volume_ratio": theta},
+                     "mixed_volume_ratio", theta / theta_n)  # fmt: skip
+
+
 class DisplacementVolumeFormulation:
     """The ``u-J`` formulation."""
 
@@ -55,19 +73,4 @@ class DisplacementVolumeFormulation:
     mean_stress_field = None
 
     def __init__(self, scene):
-        self.scene = scene
-        du, v = scene.parts["displacement"], scene.tests["displacement"]
-        e, q = scene.parts["dilatation"], scene.tests["dilatation"]
-        f = deformation_gradient(du, scene.radius)
-        f_invT = ufl.inv(f).T
-        j = ufl.det(f)
-        theta, J_n, _, f_check = volumetric_kinematics(scene, f)
-
-        def stress_part(S):
-            return internal_work(j * J_n / theta * S * f_invT, v, scene)
-
-        rest = follower_pressure(scene, f, v) + volume_equation(scene, e, q, J_n * j)
-        self.residual, self.jacobian = mixed_forms(scene, stress_part, rest, f_check)
-        self.kinematic_input = grad_components(f_check)
-        self.history_update = {"volume_ratio": J_n * j, "mixed_volume_ratio": theta}
-        self.cauchy_divisor = "mixed_volume_ratio"
+        finish(self, scene, displacement_volume_parts(scene))

@@ -18,11 +18,42 @@ from __future__ import annotations
 import ufl
 
 from .base import FieldSpec, Requirements
-from .kinematics import deformation_gradient, grad_components
-from .terms import deviator, follower_pressure, internal_work, mixed_forms, pressure_equation
+from .kinematics import deformation_gradient
+from .terms import (
+    FormParts,
+    deviator,
+    finish,
+    follower_pressure,
+    internal_work,
+    pressure_equation,
+)
 from .u import DISPLACEMENT, VOLUME_RATIO
 
 MEAN_STRESS = FieldSpec("mean_stress", (), 1)
+
+
+def displacement_pressure_parts(scene, field: str = "mean_stress") -> FormParts:
+    """The ``u-p`` form's pieces (module docstring), p the nodal field ``field``."""
+    du, v = scene.parts["displacement"], scene.tests["displacement"]
+    p, q = scene.parts[field], scene.tests[field]
+    K, _ = scene.reference_moduli
+    f = deformation_gradient(du, scene.radius)
+    f_invT = ufl.inv(f).T
+    j = ufl.det(f)
+    w = scene.volume_weight
+
+    def stress_part(S):
+        return internal_work(deviator(S) * f_invT, v, scene) - (
+            q * ufl.tr(S) / (3.0 * j * K) * w * scene.dx
+        )
+
+    rest = (
+        internal_work(j * p * f_invT, v, scene)
+        + follower_pressure(scene, f, v)
+        + pressure_equation(scene, p, q)
+    )
+    J_n = scene.history_functions["volume_ratio"][0]
+    return FormParts(f, stress_part, rest, f, {"volume_ratio": J_n * j}, "volume_ratio", j)
 
 
 class DisplacementPressureFormulation:
@@ -35,27 +66,4 @@ class DisplacementPressureFormulation:
     mean_stress_field = "mean_stress"
 
     def __init__(self, scene):
-        self.scene = scene
-        du, v = scene.parts["displacement"], scene.tests["displacement"]
-        p, q = scene.parts["mean_stress"], scene.tests["mean_stress"]
-        K, _ = scene.reference_moduli
-        f = deformation_gradient(du, scene.radius)
-        f_invT = ufl.inv(f).T
-        j = ufl.det(f)
-        w = scene.volume_weight
-
-        def stress_part(S):
-            return internal_work(deviator(S) * f_invT, v, scene) - (
-                q * ufl.tr(S) / (3.0 * j * K) * w * scene.dx
-            )
-
-        rest = (
-            internal_work(j * p * f_invT, v, scene)
-            + follower_pressure(scene, f, v)
-            + pressure_equation(scene, p, q)
-        )
-        self.residual, self.jacobian = mixed_forms(scene, stress_part, rest, f)
-        self.kinematic_input = grad_components(f)
-        J_n = scene.history_functions["volume_ratio"][0]
-        self.history_update = {"volume_ratio": J_n * j}
-        self.cauchy_divisor = "volume_ratio"
+        finish(self, scene, displacement_pressure_parts(scene))
