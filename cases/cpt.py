@@ -13,10 +13,10 @@ base u_z = 0; the total overburden sigma_v0 + pw0 acts as a follower pressure on
 that fades out over R below the original surface (the surface particles the cone drags down
 line its face and shaft and must not carry it: with it q_c stayed below sigma_v0); the far
 side and the base are drained at pw0, the surface is not (its particles end up on the cone's
-face and shaft, which are impermeable).  Work in progress: the default run stops near
-2.5 R, before the steady state.  Remeshing every 4 steps or below 15
-degrees, refinement to ``min_size`` = R/6 where the soil yields (the initial mesh is R/6
-within 3 R of the axis at the surface).
+face and shaft, which are impermeable).  Work in progress: the default run gives up at about
+5 R (q_t levels at about 305 kPa from 3.2 R, still rising by 2 % per R).  Remeshing every
+4 steps or below 15 degrees, refinement to ``min_size`` = R/6 where the soil yields (the
+initial mesh is R/6 within 3 R of the axis at the surface).
 The cone is one rigid body (shoulder and apex rounded with radius R / 4: soil particles
 turning a sharp shoulder inverted cells, and a sharp apex pushes one particle on the axis
 ahead of the others) with three zones: the tip below the shoulder (the u2 level of
@@ -70,7 +70,13 @@ def _cone_parts(tip_y: float, length: float):
     return cone_shape(R, APEX, length, tip_y, shoulder_radius=R / 4, tip_radius=R / 4)
 
 
-def case(penetration: float = 10 * R, steps: int = 100, velocity: float = 0.02) -> Case:
+def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) -> Case:
+    """The CPTu case.
+
+    ``steps`` = 200 over 10 R keeps (k / gamma_w) dt / 2 below h^2 / (6 M_c) at h = R/6, so
+    FPL stays on at the tip.  With 100 steps it switched itself off, a strip of spurious
+    suction formed along the cone face, and the run distorted there at 2.5 R.
+    """
     width, height = 20 * R, 40 * R
     cone = RigidBodySpec(
         name="cone",
