@@ -524,7 +524,6 @@ def elastoplastic_update(f, history_n, params, stress, tangent, history_trial):
     law = elastic_law(model)
     plan_n, plan_dt, plan_drift, W, D, W5, s4, hp = workspace(history_n.shape[1])
     sp = s4[0]
-    fp = W5[W_FP]
     elastic_tangent = np.empty((4, 5))
     pws = point_workspace()
     bad = 0
@@ -547,18 +546,30 @@ def elastoplastic_update(f, history_n, params, stress, tangent, history_trial):
             continue
         if params[P_TANGENT] < 0.5:  # stress only (a residual evaluation)
             continue
-        for k in range(5):  # forward differences of the replayed map
-            for j in range(5):
-                fp[j] = f[i, j]
-            fp[k] += FD_STEP
-            okp, _, _ = plastic_point(fp, history_n[i], params, True, plan_n, plan_dt,
-                                      plan_drift, sp, hp, W, D, W5)  # fmt: skip
-            if not okp:  # a perturbed run failed: elastic column instead
-                hyperelastic_point(law, f[i], history_n[i, :4], params, sp, elastic_tangent,
-                                   hp[:4], pws)  # fmt: skip
-                for r in range(4):
-                    tangent[i, r, k] = elastic_tangent[r, k]
-                continue
-            for r in range(4):
-                tangent[i, r, k] = (sp[r] - stress[i, r]) / FD_STEP
+        replayed_tangent(f[i], history_n[i], params, stress[i], tangent[i], plan_n, plan_dt,
+                         plan_drift, W, D, W5, sp, hp, elastic_tangent, pws)  # fmt: skip
     return bad
+
+
+@numba.njit(cache=True)
+def replayed_tangent(f, hist_n, params, stress, tangent, plan_n, plan_dt, plan_drift, W, D, W5,
+                     sp, hp, elastic_tangent, pws):  # fmt: skip
+    """Tangent d tau / d f by forward differences of the replayed plan (after a base run at f).
+
+    A column whose perturbed run fails takes the elastic tangent's column instead.
+    """
+    law = elastic_law(int(params[P_MODEL]))
+    fp = W5[W_FP]
+    for k in range(5):
+        for j in range(5):
+            fp[j] = f[j]
+        fp[k] += FD_STEP
+        okp, _, _ = plastic_point(fp, hist_n, params, True, plan_n, plan_dt, plan_drift, sp, hp,
+                                  W, D, W5)  # fmt: skip
+        if not okp:
+            hyperelastic_point(law, f, hist_n[:4], params, sp, elastic_tangent, hp[:4], pws)
+            for r in range(4):
+                tangent[r, k] = elastic_tangent[r, k]
+            continue
+        for r in range(4):
+            tangent[r, k] = (sp[r] - stress[r]) / FD_STEP

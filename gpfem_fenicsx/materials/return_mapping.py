@@ -31,10 +31,9 @@ import numpy as np
 
 from .elasticity import elastic_modulus, elastic_stress
 from .elastoplastic import (
-    FD_STEP,
-    W_FP,
     elastic_law,
     plastic_point,
+    replayed_tangent,
     trial_is_elastic,
     workspace,
 )
@@ -237,7 +236,6 @@ def implicit_update(f, history_n, params, stress, tangent, history_trial):
     law = elastic_law(model)
     want_tangent = params[P_TANGENT] >= 0.5
     plan_n, plan_dt, plan_drift, W, D, W5, s4, hp = workspace(history_n.shape[1])
-    fp = W5[W_FP]
     elastic_tangent = np.empty((4, 5))
     pws = point_workspace()
     V, M, M3 = projection_workspace()
@@ -260,21 +258,9 @@ def implicit_update(f, history_n, params, stress, tangent, history_trial):
                                          plan_drift, stress[i], history_trial[i], W, D,
                                          W5)  # fmt: skip
                 if ok and want_tangent:
-                    for k in range(5):
-                        for j in range(5):
-                            fp[j] = f[i, j]
-                        fp[k] += FD_STEP
-                        okp, _, _ = plastic_point(fp, history_n[i], params, True, plan_n,
-                                                  plan_dt, plan_drift, s4[0], hp, W, D,
-                                                  W5)  # fmt: skip
-                        if not okp:
-                            hyperelastic_point(law, f[i], history_n[i, :4], params, s4[0],
-                                               elastic_tangent, hp[:4], pws)  # fmt: skip
-                            for r in range(4):
-                                tangent[i, r, k] = elastic_tangent[r, k]
-                            continue
-                        for r in range(4):
-                            tangent[i, r, k] = (s4[0, r] - stress[i, r]) / FD_STEP
+                    replayed_tangent(f[i], history_n[i], params, stress[i], tangent[i], plan_n,
+                                     plan_dt, plan_drift, W, D, W5, s4[0], hp, elastic_tangent,
+                                     pws)  # fmt: skip
         if not ok:
             bad += 1
             stress[i, :] = np.nan
