@@ -48,6 +48,7 @@ from gpfem_fenicsx.case import (
     OutputSpec,
     Pressure,
     Rectangle,
+    RefineBox,
     RemeshingSpec,
     RigidBodySpec,
     SolverSpec,
@@ -98,7 +99,18 @@ def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) 
         analysis="axisymmetric",
         formulation="u-J-pw",
         geometry=Rectangle(width=width, height=height),
-        mesh=MeshSpec(generator="gmsh", size=4 * R, size_near=R / 6, near_radius=3 * R),
+        # R/6 along the cone's path (3 R wide, 4 R past the final depth): the particle manager
+        # refines only where the soil has yielded, so a coarse column ahead of the tip (4 R)
+        # reached the cone unrefined and the run stalled at 5 R
+        mesh=MeshSpec(
+            generator="gmsh",
+            size=4 * R,
+            size_near=R / 6,
+            near_radius=3 * R,
+            refine_boxes=(
+                RefineBox(0.0, 3 * R, height - penetration - 4 * R, height, R / 6, 3 * R),
+            ),
+        ),
         material=CamClay(
             kappa_star=0.016,
             lambda_star=0.1,
@@ -230,3 +242,82 @@ def plots(case: Case, history: list[dict], folder) -> None:
     fig.tight_layout()
     fig.savefig(folder / "cpt_profiles.png", dpi=120)
     plt.close(fig)
+
+
+def final(case: Case, snapshot, history: list[dict], folder) -> dict:
+    """Interface pore pressure and contact stress along the cone; p', pc, sqrt(J2) profiles.
+
+    Interface: the particles touching the cone, against their height above its lowest point
+    (in R).  Profiles at the end: on the axis (below the tip) and on the vertical r = 1.5 R
+    (beside the shaft), against the depth below the original surface (in R).  p' is the
+    mean effective stress, compression positive (the kernel's stress is effective).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    height = case.geometry.height
+    contact = snapshot.interfaces.get("cone", {})
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), sharey=True)
+    if contact and contact["height"].size:
+        z = contact["height"] / R
+        axes[0].plot(contact["pore_pressure"] / 1e3, z, "o", ms=3, label="pw")
+        axes[0].axvline(PW0 / 1e3, color="k", lw=0.8, ls="--")
+        axes[1].plot(contact["normal_stress"] / 1e3, z, "o", ms=3, label="sigma_n (total)")
+        axes[1].plot(contact["tangential_stress"] / 1e3, z, "s", ms=3, label="tau")
+        np.savetxt(folder.parent / "cpt_interface.csv",
+                   np.column_stack([contact[k] for k in contact]), delimiter=",",
+                   header=",".join(contact), comments="")  # fmt: skip
+    for ax in axes:
+        ax.axhline(SHOULDER / R, color="grey", lw=0.8)
+        ax.axhline((SHOULDER + SLEEVE) / R, color="grey", lw=0.8, ls=":")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    axes[0].set_xlabel("pore pressure on the cone (kPa)")
+    axes[1].set_xlabel("contact stress (kPa)")
+    axes[0].set_ylabel("height above the tip / R (shoulder, u3 level)")
+    fig.suptitle(f"CPTu interface at {history[-1]['depth'] / R:.2f} R")
+    fig.tight_layout()
+    fig.savefig(folder / "cpt_interface.png", dpi=120)
+    plt.close(fig)
+
+    quantities = {
+        "p' (kPa)": -snapshot.cell["mean_stress"] / 1e3,
+        "pc (kPa)": snapshot.cell.get("preconsolidation_pressure", np.zeros(0)) / 1e3,
+        "sqrt(J2) (kPa)": snapshot.cell["sqrt_J2"] / 1e3,
+    }
+    fig, axes = plt.subplots(1, 3, figsize=(12, 5), sharey=True)
+    rows = {}
+    for ax, (label, values) in zip(axes, quantities.items()):
+        if values.size == 0:
+            continue
+        name = label.split(" ")[0]
+        lines = (("axis", snapshot.along_axis(values)),
+                 ("r = 1.5 R", snapshot.along_vertical(values, 1.5 * R)))  # fmt: skip
+        for where, (y, v) in lines:
+            depth = (height - y) / R
+            ax.plot(v, depth, label=where)
+            rows[f"{name} {where}"] = (depth, v)
+        ax.set_xlabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    axes[0].set_ylabel("depth below the original surface / R")
+    axes[0].set_ylim(0, min(height / R, history[-1]["depth"] / R + 10))
+    axes[0].invert_yaxis()
+    fig.suptitle(f"profiles at the end (tip at {history[-1]['depth'] / R:.2f} R)")
+    fig.tight_layout()
+    fig.savefig(folder / "cpt_final_profiles.png", dpi=120)
+    plt.close(fig)
+    with open(folder.parent / "cpt_final_profiles.csv", "w") as out:
+        out.write("profile,depth_over_R,value\n")
+        for key, (depth, v) in rows.items():
+            out.writelines(f"{key},{d:.6g},{x:.6g}\n" for d, x in zip(depth, v))
+    touching = contact.get("pore_pressure", np.zeros(0))
+    return {
+        "cpt_interface": {
+            "particles": int(touching.size),
+            "max_pore_pressure": float(np.nanmax(touching)) if touching.size else None,
+            "max_normal_stress": float(contact["normal_stress"].max()) if touching.size else None,
+        }
+    }

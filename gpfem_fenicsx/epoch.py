@@ -25,6 +25,8 @@ from gpfem_fenicsx.formulations import get_formulation
 from gpfem_fenicsx.geometry import TaggedMesh
 from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.plots import plot_mesh_field
+from gpfem_fenicsx.output.snapshot import StateSnapshot
+from gpfem_fenicsx.output.strain import almansi_strain
 from gpfem_fenicsx.particles import INITIAL_SIZE, distribute_cloud, gather_cloud
 from gpfem_fenicsx.particles.cloud import scatter_to_nodes
 from gpfem_fenicsx.particles.manager import initial_sizes
@@ -188,6 +190,52 @@ class Recorder:
         if scene.comm.rank == 0:
             plot_mesh_field(gathered, name.replace("_", " "), path, title=scene.case.name)
 
+    def almansi_strain(self) -> np.ndarray:
+        """(cells, 4) Euler-Almansi strain of each local cell (``output.strain``).
+
+        From the particles' original positions and the current ones.
+        """
+        scene = self.scene
+        cells = scene.mesh.geometry.dofmaps[0]
+        return almansi_strain(scene.mesh.geometry.x[:, :2], scene.reference_nodes, cells,
+                              scene.axisymmetric)  # fmt: skip
+
+    def snapshot(self) -> StateSnapshot | None:
+        """The current state gathered on rank 0 (None elsewhere).
+
+        Particles and their original positions, owned cells, cell averages (stress,
+        invariants, state, Almansi strain), nodal pore pressure and, per rigid body, the
+        particles touching it.
+        """
+        scene = self.scene
+        ncells = scene.mesh.topology.index_map(scene.mesh.topology.dim).size_local
+        npts = scene.quadrature_points.shape[0]
+        sigma = self.cell_stress()[:ncells]
+        mean = (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3.0
+        dev = sigma - mean[:, None] * np.array([1.0, 1.0, 0.0, 1.0])
+        j2 = 0.5 * (dev[:, 0] ** 2 + dev[:, 1] ** 2 + dev[:, 3] ** 2) + dev[:, 2] ** 2
+        cell = {"cauchy_stress": sigma, "mean_stress": mean, "sqrt_J2": np.sqrt(j2),
+                "almansi_strain": self.almansi_strain()[:ncells]}  # fmt: skip
+        for name, values in self.bridge.material.scalar_state(scene.material_history).items():
+            cell[name] = values.reshape(scene.num_cells, npts).mean(axis=1)[:ncells]
+        nodal = {}
+        if scene.flow is not None:
+            pw = np.zeros(scene.mesh.geometry.x.shape[0])
+            pw[:] = scene.field_values("pore_pressure")[scene.node_blocks("pore_pressure")]
+            nodal["pore_pressure"] = pw
+        interfaces = {}
+        if self.contact is not None:
+            x = scene.solution.x.array
+            for k, body in enumerate(scene.case.contact.bodies):
+                interfaces[body.name] = self.contact.interface(x, k)
+        piece = (scene.mesh.geometry.x[:, :2].copy(), scene.reference_nodes.copy(),
+                 scene.mesh.geometry.dofmaps[0][:ncells].copy(), cell, nodal,
+                 interfaces)  # fmt: skip
+        pieces = scene.comm.gather(piece)
+        if scene.comm.rank != 0:
+            return None
+        return StateSnapshot.merge(pieces, scene.axisymmetric)
+
     def write_fields(self, t: float, total: np.ndarray) -> None:
         """Displacement (P1) and cell averages of stress and state.
 
@@ -204,8 +252,12 @@ class Recorder:
         mean = (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3.0
         dev = tensor - mean[:, None, None] * np.eye(3)
         von_mises = np.sqrt(1.5 * np.einsum("cij,cij->c", dev, dev))
+        e = self.almansi_strain()
+        almansi = np.zeros((scene.num_cells, 3, 3))
+        almansi[:, 0, 0], almansi[:, 1, 1], almansi[:, 2, 2] = e[:, 0], e[:, 1], e[:, 3]
+        almansi[:, 0, 1] = almansi[:, 1, 0] = e[:, 2]
         cell = {"cauchy_stress": tensor, "volume_ratio": J, "mean_stress": mean,
-                "von_mises_stress": von_mises}  # fmt: skip
+                "von_mises_stress": von_mises, "almansi_strain": almansi}  # fmt: skip
         for name, values in self.bridge.material.scalar_state(scene.material_history).items():
             cell[name] = values.reshape(scene.num_cells, npts).mean(axis=1)
         nodal = {"displacement": (total, (2,))}

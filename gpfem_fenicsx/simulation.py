@@ -189,6 +189,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     cuts_before, remeshes, remesh_time, imbalances = 0, 0, 0.0, []
     message = ""
     written_at = 0
+    finished = False  # the loop ended normally (or gave up): the final state is gathered
+    snapshot = None
     try:
         while not stepping.done:
             scene, bridge, solver = epoch.scene, epoch.bridge, epoch.solver
@@ -308,7 +310,9 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                     epoch.recorder.write_fields(stepping.t, total)
                     written_at = step
                 break
+        finished = True
     except GaveUp as err:
+        finished = True
         status, exit_code, message = "gave_up", EXIT_GAVE_UP, str(err)
         log.info(f"solver gave up: {err}; results up to t = {stepping.t:.5g} are kept in {out_dir}")
         if written_at != step or step == 0:
@@ -316,6 +320,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     finally:
         fields.close()
         history.close()
+        if finished and step > 0:
+            snapshot = epoch.recorder.snapshot()
         epoch.destroy()
     if case.output.plots and step > 0:
         epoch.recorder.plot_state(out_dir / "plots" / "deformed_mesh.png")
@@ -362,6 +368,11 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             f"{ref.get('quantity', 'result')}: computed {ref['computed']:.10g}, reference "
             f"{ref['reference']:.10g}, relative error {ref['relative_error']:.3e}"
         )
+    if snapshot is not None:  # rank 0
+        snapshot.save(out_dir / "final_state.npz")
+        if loaded.final is not None:
+            summary.update(loaded.final(case, snapshot, history.rows, out_dir / "plots"))
+    summary = comm.bcast(summary, root=0)
     write_summary(out_dir / "summary.json", summary, rank)
     if rank == 0 and case.output.plots and history.rows:
         _plot(case, history.rows, out_dir)

@@ -17,6 +17,7 @@ from .schema import (
     Pressure,
     Quadrilateral,
     Rectangle,
+    RefineBox,
     RemeshingSpec,
     RigidBodySpec,
     SolverSpec,
@@ -28,7 +29,7 @@ from .schema import (
 __all__ = [
     "Case", "CaseError", "ContactSpec", "Dirichlet", "DrainedBoundary", "Hencky",
     "HydraulicsSpec", "LoadedCase", "Loading", "MeshSpec", "OutputSpec", "PointProbe",
-    "Pressure", "Quadrilateral", "Rectangle",
+    "Pressure", "Quadrilateral", "Rectangle", "RefineBox",
     "RemeshingSpec", "RigidBodySpec", "SolverSpec", "TimeSegment", "ToolProbe", "Traction",
     "apply_overrides", "from_dict", "list_cases", "load_case", "to_dict",
 ]  # fmt: skip

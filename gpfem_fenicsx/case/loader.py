@@ -1,13 +1,19 @@
 """Find and load case scripts (``cases/**/*.py``) or resolved case files (``case.toml``).
 
-A case script defines ``case() -> Case`` and may define ``reference(case, history) -> dict``
-returning ``{"quantity", "computed", "reference", "relative_error"}`` (plus any extra keys),
-which the driver writes to ``summary.json``.
+A case script defines ``case(**arguments) -> Case`` and may define
+``reference(case, history) -> dict`` returning ``{"quantity", "computed", "reference",
+"relative_error"}`` (plus any extra keys), which the driver writes to ``summary.json``.
+
+Keyword arguments of ``case()`` are the script's geometry switches (a tube's D/t, a piston,
+the penetration that sizes the mesh): ``--set parameters.<name>=value`` with a name among them
+calls ``case(<name>=value)``, so everything derived from it is rebuilt, and the script records
+the value in ``case.parameters``.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import inspect
 import os
 import sys
 import tomllib
@@ -32,6 +38,10 @@ class LoadedCase:
     results: Callable | None = None
     #: optional ``plots(case, history, plots_dir)`` writing the case's own figures (rank 0)
     plots: Callable | None = None
+    #: optional ``final(case, snapshot, history, plots_dir) -> dict`` (rank 0): profiles and
+    #: contour plots from the final state (``output.snapshot.StateSnapshot``), merged into
+    #: summary.json
+    final: Callable | None = None
 
 
 def case_directories() -> list[Path]:
@@ -100,10 +110,45 @@ def _import_script(path: Path) -> ModuleType:
     return module
 
 
+def _coerce_argument(name: str, text: str, default):
+    """``text`` (from ``--set``) as the type of the argument's default."""
+    try:
+        if isinstance(default, bool):
+            if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                raise ValueError
+            return text.lower() in ("true", "1", "yes")
+        if isinstance(default, int):
+            return int(text)
+        if isinstance(default, float):
+            return float(text)
+    except ValueError:
+        kind = {bool: "true or false", int: "an integer"}.get(type(default), "a number")
+        reason = f"expected {kind} (an argument of case()), got {text!r}"
+        raise CaseError(f"parameters.{name}", reason) from None
+    return text
+
+
+def _case_arguments(function, overrides: list[str]) -> tuple[dict, list[str]]:
+    """Split ``parameters.<name>`` overrides naming keyword arguments of ``case()``."""
+    from .convert import parse_override
+
+    signature = inspect.signature(function)
+    arguments, rest = {}, []
+    for text in overrides:
+        key, value = parse_override(text)
+        name = key[len("parameters.") :] if key.startswith("parameters.") else None
+        param = signature.parameters.get(name) if name else None
+        if param is None or param.default is inspect.Parameter.empty:
+            rest.append(text)
+            continue
+        arguments[name] = _coerce_argument(name, value, param.default)
+    return arguments, rest
+
+
 def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
     """Load, override and validate a case; raise :class:`CaseError` on any bad input."""
     path = resolve(spec)
-    reference = results = plots = None
+    reference = results = plots = final = None
     if path.suffix == ".toml":
         try:
             data = tomllib.loads(path.read_text())
@@ -113,8 +158,9 @@ def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
         module = _import_script(path)
         if not callable(getattr(module, "case", None)):
             raise CaseError("CASE", f"{path.name} defines no function case()")
+        arguments, overrides = _case_arguments(module.case, list(overrides or []))
         try:
-            built = module.case()
+            built = module.case(**arguments)
         except CaseError:
             raise
         except Exception as err:
@@ -127,6 +173,7 @@ def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
         reference = getattr(module, "reference", None)
         results = getattr(module, "results", None)
         plots = getattr(module, "plots", None)
+        final = getattr(module, "final", None)
     data = apply_overrides(data, list(overrides or []))
     return LoadedCase(case=from_dict(data), source=path, reference=reference, results=results,
-                      plots=plots)  # fmt: skip
+                      plots=plots, final=final)  # fmt: skip

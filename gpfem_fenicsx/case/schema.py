@@ -156,6 +156,22 @@ GEOMETRIES = {cls.family: cls for cls in (Rectangle, Quadrilateral)}
 
 # --------------------------------------------------------------------------- mesh
 @dataclass(frozen=True)
+class RefineBox:
+    """A box [x0, x1] x [y0, y1] meshed at ``size``, grading to the outer size over ``grading``.
+
+    E.g. the column a penetrometer will cross, so that the soil ahead of the tool is already
+    fine when it arrives (the particle manager refines only where the soil has yielded).
+    """
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+    size: float
+    grading: float = 0.0
+
+
+@dataclass(frozen=True)
 class MeshSpec:
     """Triangulation of the geometry.
 
@@ -164,6 +180,9 @@ class MeshSpec:
         generator: ``structured`` (dolfinx rectangle, exact node rows) or ``gmsh``
             (unstructured frontal-Delaunay).
         diagonal: diagonal pattern of the structured mesh: ``right``, ``left``, ``crossed``.
+        size_near, near_radius: grading to ``size_near`` within ``near_radius`` of the
+            footing edge (or of the top-left corner).
+        refine_boxes: boxes meshed finer (gmsh only).
     """
 
     size: float = 0.1
@@ -172,9 +191,23 @@ class MeshSpec:
     divisions: int = 0
     size_near: float = 0.0
     near_radius: float = 0.0
+    refine_boxes: tuple[RefineBox, ...] = ()
 
     def validate(self, geometry, prefix: str = "mesh") -> None:
         """Check the sizes against the geometry."""
+        for i, box in enumerate(self.refine_boxes):
+            key = f"{prefix}.refine_boxes.{i}"
+            if self.generator != "gmsh" or not hasattr(geometry, "width"):
+                raise CaseError(key, "refinement boxes need a rectangle with generator = gmsh")
+            _positive(f"{key}.size", box.size)
+            _non_negative(f"{key}.grading", box.grading)
+            if box.size > self.size:
+                raise CaseError(f"{key}.size", "must not exceed mesh.size")
+            if not (box.x0 < box.x1 and box.y0 < box.y1):
+                raise CaseError(key, "needs x0 < x1 and y0 < y1")
+            gx0, gy0, w, h = geometry.x0, geometry.y0, geometry.width, geometry.height
+            if box.x1 <= gx0 or box.x0 >= gx0 + w or box.y1 <= gy0 or box.y0 >= gy0 + h:
+                raise CaseError(key, "lies outside the geometry")
         _positive(f"{prefix}.size", self.size)
         _one_of(f"{prefix}.generator", self.generator, ("structured", "gmsh"))
         _one_of(f"{prefix}.diagonal", self.diagonal, ("right", "left", "crossed"))
@@ -205,6 +238,10 @@ class MeshSpec:
                                 f"footing edge: width / size = {nx} columns, footing covers "
                                 f"{cells_under:.3g}")  # fmt: skip
         cells = geometry.area / min(self.size, self.size_near or self.size) ** 2
+        if self.refine_boxes and not self.size_near:
+            cells = geometry.area / self.size**2 + sum(
+                (b.x1 - b.x0) * (b.y1 - b.y0) / b.size**2 for b in self.refine_boxes
+            )
         if self.divisions:
             cells = 2 * self.divisions**2
         if cells > 5e6:

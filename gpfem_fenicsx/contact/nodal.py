@@ -214,6 +214,8 @@ class NodalContact:
         #: nodes in contact with any body at the last evaluation (refinement near contact)
         self.touching = np.zeros(self.nodes.size, dtype=bool)
         self.current = current
+        #: per body (normal stress eps_N d, tangential stress t) of each node (interface output)
+        self.tractions = []
         for k, (body, offset) in enumerate(zip(self.bodies, self.offsets)):
             depth, n = body.penetration(current, offset, self.faces[k])
             if self.fixed_set is not None:  # the step's frozen active set (signed depth)
@@ -230,6 +232,7 @@ class NodalContact:
                 pw,
             )  # fmt: skip
             self._trial_slip[k] = g_e
+            self.tractions.append((self.eps * depth, t))
             force = contact_forces(depth, n, area, self.eps) + (area * t)[:, None] * tau
             # dR/du = -dF/du, F = A (eps_N d n + t tau), dd/du = -n, ds/du = tau:
             # normal block eps_N A n n, tangential -A dt/ds tau tau + A dt/dd tau n
@@ -284,6 +287,27 @@ class NodalContact:
                 for z, zone_name in enumerate(names):
                     out[f"{body.name}_{zone_name}"] = force[zone == z].sum(axis=0)
         return out
+
+    def interface(self, x_local: np.ndarray, body: int) -> dict[str, np.ndarray]:
+        """This rank's nodes touching a body, with their contact stresses.
+
+        Current position, height above the body's lowest point, normal stress eps_N d
+        (compression positive), tangential stress t (along tau = (-n_y, n_x)) and pw.
+        """
+        states = self._state(x_local)
+        depth = states[body][0]
+        normal, tangential = self.tractions[body]
+        on = depth > 0.0
+        lowest = min(float(p.vertices[:, 1].min()) for p in self.bodies[body].parts)
+        pw = x_local[self.pw_rows][on] if self.pw_rows is not None else np.full(on.sum(), np.nan)
+        return {
+            "x": self.current[on, 0],
+            "y": self.current[on, 1],
+            "height": self.current[on, 1] - (lowest + self.offsets[body][1]),
+            "normal_stress": normal[on],
+            "tangential_stress": tangential[on],
+            "pore_pressure": pw,
+        }
 
     def tool_probe(self, x_local: np.ndarray, body: int, point) -> tuple[float, float, float]:
         """(distance, pw, sigma_n) of this rank's boundary node nearest to a point of a body.

@@ -109,6 +109,25 @@ def tube(inner_radius: float, thickness: float, taper: float, tip_radius: float,
     return (_flat(pts),)
 
 
+def round_tube(inner_radius: float, thickness: float, length: float, tip_y: float,
+               arc_points: int = 8):  # fmt: skip
+    """Thin-walled tube wall ending in a half circle of diameter ``thickness`` (a round tip).
+
+    The lowest point of the wall is (inner_radius + thickness / 2, tip_y); one convex part,
+    counter-clockwise.
+    """
+    if thickness <= 0 or inner_radius < 0:
+        raise ValueError("the tube needs inner_radius >= 0 and thickness > 0")
+    r = 0.5 * thickness
+    if length <= r:
+        raise ValueError("the tube is shorter than its round tip")
+    c = np.array([inner_radius + r, tip_y + r])
+    top = tip_y + length
+    arc = [tuple(c + r * np.array([math.cos(phi), math.sin(phi)]))
+           for phi in np.linspace(math.pi, 2 * math.pi, arc_points + 1)]  # fmt: skip
+    return (_flat([(inner_radius, top), *arc, (inner_radius + thickness, top)]),)
+
+
 def piston(radius: float, bottom_y: float, height: float):
     """Piston inside a tube: a rectangle across the axis, bottom at bottom_y."""
     return (_flat([(-radius, bottom_y), (radius, bottom_y), (radius, bottom_y + height),

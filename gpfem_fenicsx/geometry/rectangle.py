@@ -81,10 +81,11 @@ def _gmsh_rectangle(geometry, mesh_spec):
         occ.synchronize()
         gmsh.model.addPhysicalGroup(2, [1], 1)
         gmsh.option.setNumber("Mesh.Algorithm", 6)
+        fields = []
+        field = gmsh.model.mesh.field
         if mesh_spec.size_near > 0:
             edge = points[3]
             radius = mesh_spec.near_radius or geometry.footing_width
-            field = gmsh.model.mesh.field
             distance = field.add("Distance")
             field.setNumbers(distance, "PointsList", [edge])
             threshold = field.add("Threshold")
@@ -93,7 +94,20 @@ def _gmsh_rectangle(geometry, mesh_spec):
             field.setNumber(threshold, "SizeMax", size)
             field.setNumber(threshold, "DistMin", radius)
             field.setNumber(threshold, "DistMax", 4.0 * radius)
-            field.setAsBackgroundMesh(threshold)
+            fields.append(threshold)
+        for spec in mesh_spec.refine_boxes:  # size inside, linear grading over `grading`
+            box = field.add("Box")
+            for key, value in (("VIn", spec.size), ("VOut", size), ("XMin", spec.x0),
+                               ("XMax", spec.x1), ("YMin", spec.y0), ("YMax", spec.y1),
+                               ("Thickness", spec.grading)):  # fmt: skip
+                field.setNumber(box, key, value)
+            fields.append(box)
+        if fields:
+            if len(fields) > 1:
+                smallest = field.add("Min")
+                field.setNumbers(smallest, "FieldsList", fields)
+                fields = [smallest]
+            field.setAsBackgroundMesh(fields[0])
             gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
             gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
             gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)

@@ -136,6 +136,20 @@ class ParticleManager:
         Raises:
             RemeshError: the boundary folded or the triangulation lost area.
         """
+        try:
+            return self._remesh(cloud, reference_points, kinds, indicator, in_contact, reason,
+                                step, forbidden, project)  # fmt: skip
+        except RemeshError:
+            if project is None:
+                raise
+            # particles projected onto a body's face can sit on a boundary edge lying along
+            # that face, which the constrained triangulation then cannot recover: retry
+            # without splitting the edges that cross a body
+            return self._remesh(cloud, reference_points, kinds, indicator, in_contact,
+                                reason + ", unwrapped", step, forbidden, None)  # fmt: skip
+
+    def _remesh(self, cloud, reference_points, kinds, indicator, in_contact, reason, step,
+                forbidden, project) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
         tic = time.perf_counter()
         s = self.settings
         points, cells = cloud.points, cloud.cells
@@ -144,29 +158,35 @@ class ParticleManager:
                               cloud.nodal[INITIAL_SIZE], s.adapt.min_size)  # fmt: skip
         plan = adapt(points, cells, cloud.boundary, cloud.boundary_tags, target, indicator,
                      np.asarray(in_contact, dtype=bool), s.adapt, forbidden, project)  # fmt: skip
-        kept_nodes = np.flatnonzero(plan.keep)
-        renumber = np.full(n + plan.new_points.shape[0], -1, dtype=np.int64)
-        renumber[kept_nodes] = np.arange(kept_nodes.size)
-        renumber[n:] = kept_nodes.size + np.arange(plan.new_points.shape[0])
-        new_points = np.vstack([points[kept_nodes], plan.new_points])
-        boundary = renumber[plan.boundary]
-        if np.any(boundary < 0):
-            raise RemeshError("a boundary edge lost a particle")
-        # local remeshing: the cells the plan changes, the poorly shaped ones and one layer of
-        # neighbours are re-triangulated; every other cell (and its history) is kept as it is
         quality = minimum_angles(points, cells)
-        touched = plan.touched | (quality < s.quality_angle)
-        if s.local:
-            patches = vertex_patches(cells, n)
-            touched = (patches @ touched.astype(float)) > 0
-        else:
-            touched[:] = True
-        kept_cells = np.flatnonzero(~touched)
-        kept = renumber[cells[kept_cells]]
-        try:
-            cavity = cavity_triangulation(new_points, kept, boundary)
-        except TriangulationError as err:
-            raise RemeshError(str(err)) from None
+        for attempt in range(4):
+            kept_nodes = np.flatnonzero(plan.keep)
+            renumber = np.full(n + plan.new_points.shape[0], -1, dtype=np.int64)
+            renumber[kept_nodes] = np.arange(kept_nodes.size)
+            renumber[n:] = kept_nodes.size + np.arange(plan.new_points.shape[0])
+            new_points = np.vstack([points[kept_nodes], plan.new_points])
+            boundary = renumber[plan.boundary]
+            if np.any(boundary < 0):
+                raise RemeshError("a boundary edge lost a particle")
+            # local remeshing: the cells the plan changes, the poorly shaped ones and one layer
+            # of neighbours are re-triangulated; every other cell (and its history) is kept
+            touched = plan.touched | (quality < s.quality_angle)
+            if s.local:
+                patches = vertex_patches(cells, n)
+                touched = (patches @ touched.astype(float)) > 0
+            else:
+                touched[:] = True
+            kept_cells = np.flatnonzero(~touched)
+            kept = renumber[cells[kept_cells]]
+            try:
+                cavity = cavity_triangulation(new_points, kept, boundary)
+                break
+            except TriangulationError as err:
+                blocker = _edge_blocker(new_points, boundary, err)
+                if blocker is None or attempt == 3:
+                    raise RemeshError(str(err)) from None
+                # an interior particle (almost) on a boundary edge: drop it and retry
+                _drop_from_plan(plan, cells, n, kept_nodes, blocker)
         # nodal rows of the new points: kept particles, then the plan's interpolated ones
         nodal = {}
         for name, values in cloud.nodal.items():
@@ -214,6 +234,43 @@ class ParticleManager:
         self.quality_after_last = report.min_quality_after
         self.seconds += seconds
         return new, report
+
+
+def _edge_blocker(points: np.ndarray, boundary: np.ndarray, err) -> int | None:
+    """The interior particle nearest to the boundary edge a triangulation could not recover.
+
+    None if the error names no edge or the nearest particle is on the boundary (the boundary
+    itself folds) or farther than a quarter of the edge length.
+    """
+    edge = getattr(err, "edge", None)
+    if edge is None:
+        return None
+    a, b = points[edge[0]], points[edge[1]]
+    ab = b - a
+    length2 = float(ab @ ab)
+    s = np.clip(((points - a) @ ab) / max(length2, 1e-300), 0.0, 1.0)
+    distance = np.hypot(*(points - (a + s[:, None] * ab)).T)
+    distance[list(edge)] = np.inf
+    k = int(np.argmin(distance))
+    if distance[k] > 0.25 * np.sqrt(length2) or np.isin(k, boundary):
+        return None
+    return k
+
+
+def _drop_from_plan(plan, cells: np.ndarray, n: int, kept_nodes: np.ndarray, k: int) -> None:
+    """Remove particle ``k`` (numbered as in the new points) from an adaptation plan."""
+    if k < kept_nodes.size:
+        old = kept_nodes[k]
+        plan.keep[old] = False
+        plan.touched[np.any(cells == old, axis=1)] = True
+        plan.removed_interior += 1
+        return
+    j = k - kept_nodes.size
+    rows = np.setdiff1d(np.arange(plan.new_points.shape[0]), [j])
+    plan.new_points = plan.new_points[rows]
+    plan.interpolation = plan.interpolation[rows]
+    plan.boundary = np.where(plan.boundary > n + j, plan.boundary - 1, plan.boundary)
+    plan.inserted_interior -= 1
 
 
 def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_angle,

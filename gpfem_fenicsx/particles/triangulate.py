@@ -22,7 +22,14 @@ from .geometry import (
 
 
 class TriangulationError(RuntimeError):
-    """The cloud and its boundary do not give a valid triangulation (folded boundary)."""
+    """The cloud and its boundary do not give a valid triangulation (folded boundary).
+
+    ``edge``: the (a, b) boundary edge that could not be recovered, if that was the failure.
+    """
+
+    def __init__(self, message: str, edge: tuple[int, int] | None = None):
+        super().__init__(message)
+        self.edge = edge
 
 
 def _gmsh_triangulate(points: np.ndarray, edges: np.ndarray) -> np.ndarray:
@@ -64,7 +71,12 @@ def constrained_triangulation(points: np.ndarray, boundary: np.ndarray) -> np.nd
     pos = np.clip(np.searchsorted(keys, wanted), 0, keys.size - 1)
     if np.any(keys[pos] != wanted):
         a, b = boundary[np.flatnonzero(keys[pos] != wanted)[0]]
-        raise TriangulationError(f"boundary edge ({a}, {b}) is not in the triangulation")
+        pa, pb = points[a], points[b]
+        raise TriangulationError(
+            f"boundary edge ({a}, {b}) from ({pa[0]:.6g}, {pa[1]:.6g}) to ({pb[0]:.6g}, "
+            f"{pb[1]:.6g}) is not in the triangulation",
+            edge=(int(a), int(b)),
+        )
     constrained = np.zeros(edges.shape[0], dtype=bool)
     constrained[pos] = True
     # triangles adjacent across unconstrained edges

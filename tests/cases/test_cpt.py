@@ -15,6 +15,7 @@ from tests.conftest import run_case
 SHORT = [
     "parameters.penetration=0.01784", "loading.schedule.0.steps=8",
     "loading.schedule.0.duration=0.892", "mesh.size_near=0.006", "remeshing.min_size=0.006",
+    "mesh.refine_boxes.0.size=0.006",
 ]  # fmt: skip
 
 
@@ -34,4 +35,13 @@ def test_cpt_short_run_writes_the_cone_outputs(tmp_path):
     ir, delta = cpt["Ir"], cpt["Delta"]
     assert cpt["lu_2004"] == pytest.approx(3.4 + 1.6 * math.log(ir) - 1.9 * delta)
     assert (tmp_path / "plots" / "cpt_profiles.png").exists()
+    for name in ("cpt_interface", "cpt_final_profiles"):
+        assert (tmp_path / "plots" / f"{name}.png").exists()
+    # far below the cone the final p' profile is the initial state: (57.5 + 2 28.9) / 3 kPa
+    rows = [line.split(",") for line in (tmp_path / "cpt_final_profiles.csv").read_text()
+            .splitlines()[1:]]  # fmt: skip
+    deep = [float(v) for name, d, v in rows if name == "p' axis" and float(d) > 30]
+    assert deep and max(abs(v - (57.5 + 2 * 28.9) / 3) for v in deep) < 0.2
+    interface = result.summary["cpt_interface"]
+    assert interface["particles"] > 0 and interface["max_pore_pressure"] > 80.0e3
     assert (tmp_path / "fields" / "solution.pvd").exists()

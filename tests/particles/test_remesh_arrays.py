@@ -280,3 +280,27 @@ def test_long_boundary_edge_across_a_body_is_split_onto_its_surface():
     assert np.all(wrapped.new_points[:, 1] <= 0.95 + 1e-15)
     refused = adapt(*args, refuse)  # without projection such edges are not split
     assert not np.any(np.isclose(refused.new_points[:, 1], 1.0))
+
+
+def test_interior_particle_on_a_boundary_edge_is_dropped():
+    """A particle 1e-13 off a boundary edge blocks its recovery: the blocker is found, and it
+    is removed from the plan (an old particle: kept no longer; its cells re-triangulated)."""
+    import numpy as np
+
+    from gpfem_fenicsx.particles.adapt import Adaptation
+    from gpfem_fenicsx.particles.manager import _drop_from_plan, _edge_blocker
+    from gpfem_fenicsx.particles.triangulate import TriangulationError
+
+    points = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 1e-13]], dtype=float)
+    boundary = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+    err = TriangulationError("edge (0, 1) missing", edge=(0, 1))
+    assert _edge_blocker(points, boundary, err) == 4
+    assert _edge_blocker(points, boundary, TriangulationError("other")) is None
+    # a boundary particle near the edge means the boundary folds: no repair
+    assert _edge_blocker(points, np.vstack([boundary, [[4, 0]]]), err) is None
+    cells = np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]])
+    plan = Adaptation(keep=np.ones(5, bool), new_points=np.zeros((0, 2)),
+                      interpolation=None, boundary=boundary, boundary_tags=np.zeros(4),
+                      touched=np.zeros(4, bool))  # fmt: skip
+    _drop_from_plan(plan, cells, 5, np.arange(5), 4)
+    assert not plan.keep[4] and plan.keep[:4].all() and plan.touched.all()

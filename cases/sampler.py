@@ -1,0 +1,284 @@
+"""Open thin-walled tube sampler pushed into Tresca clay (total stress, axisymmetric PFEM).
+
+The seed's sampler (references.md "Tube sampling"): outer radius 0.0375 m, wall thickness
+t = D / (D/t) with D the outer diameter (``parameters.d_over_t`` = 10: t = 7.5 mm, inner
+radius 0.030 m, the G-PFEM default; 20: t = 3.75 mm), pushed at 0.0375 m/s (quasi-static, rate
+plays no part) to ``penetration`` = 2 D; weightless Tresca soil with Ir = G / Su = 100,
+nu = 0.49 (Su = 10 kPa, G = 1 MPa), stress-free at the start.  Formulation ``u-J``.
+Variants, all by ``--set parameters.<name>=...`` (the geometry is rebuilt):
+  - ``d_over_t`` = 10 | 20;
+  - ``taper`` = 0 (round tip: the wall ends in a half circle of diameter t) or 20 (cutting shoe:
+    outer face tapered 20 degrees down to the inner edge, rounded with t / 8);
+  - ``piston`` = 1: a fixed piston inside the tube, its face at the original surface (gap t/20
+    to the wall).
+Roughness: smooth by default; rough ``--set contact.bodies.0.friction=adhesion`` with
+``contact.bodies.0.adhesion_factor`` = 0.5 (|tau| <= alpha Su, the seed's f = tau - alpha Su).
+Domain: r in [0, 0.2] m, z in [0, 0.35] m, the surface at the top; axis and far side u_r = 0,
+base fixed.  Mesh t/3 in the column the tube and the sample cross (to 1.6 t outside the wall),
+refined to t/4 where the soil yields; remeshing every 4 steps or below 15 degrees.
+Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
+the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio
+dL/dH over the last third of the advance, the centreline peaks (compression ahead of the tip,
+extension inside) of the axial strain eps_t = 1 / sqrt(1 - 2 e_zz) - 1 from the Almansi strain
+e = (1 - F^-T F^-1) / 2, and the strain path method estimate 0.385 t / D (Baligh et al 1987,
+ring source).  plots/: ``sampler_strain_path.png`` (e_zz, e_rr, e_hoop, e_rz and eps_t on the
+centreline against (z - z_tip) / D), ``sampler_recovery.png`` (L/H and dL/dH against H / D),
+``sampler_contours.png`` (vertical Almansi strain and accumulated plastic shear strain);
+``sampler_centreline.csv``.  fields/ has ``almansi_strain`` for ParaView.
+Short CI run (``tests/cases/test_sampler.py``): ``--set parameters.penetration=0.015 --set
+parameters.mesh_factor=2 --set loading.steps=10``.
+"""
+
+import numpy as np
+
+from gpfem_fenicsx.case import (
+    Case,
+    ContactSpec,
+    Dirichlet,
+    Loading,
+    MeshSpec,
+    OutputSpec,
+    PointProbe,
+    Rectangle,
+    RefineBox,
+    RemeshingSpec,
+    RigidBodySpec,
+    SolverSpec,
+)  # fmt: skip
+from gpfem_fenicsx.case.errors import CaseError
+from gpfem_fenicsx.case.schema import Tresca
+from gpfem_fenicsx.contact.shapes import piston as piston_shape
+from gpfem_fenicsx.contact.shapes import round_tube, tube
+
+OUTER = 0.0375
+D = 2 * OUTER
+WIDTH, HEIGHT = 0.2, 0.35
+SU, IR, NU = 10.0e3, 100.0, 0.49
+#: strain path method, ring source: peak centreline strain about 0.385 t / B (references.md)
+SPM_PEAK = 0.385
+
+
+def wall_thickness(d_over_t: float) -> float:
+    """T = D / (D/t), D the outer diameter."""
+    return D / d_over_t
+
+
+def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
+         penetration: float = 2 * D, mesh_factor: float = 1.0) -> Case:  # fmt: skip
+    """The sampler; ``mesh_factor`` scales every mesh size (2: the coarse CI mode)."""
+    if not 4 <= d_over_t <= 200:
+        raise CaseError("parameters.d_over_t", f"must be in [4, 200], got {d_over_t:g}")
+    if not (taper == 0 or 5 <= taper <= 60):
+        raise CaseError(
+            "parameters.taper", f"must be 0 (round tip) or in [5, 60] deg, got {taper:g}"
+        )
+    if penetration <= 0 or penetration > HEIGHT - 0.1:
+        raise CaseError("parameters.penetration", f"must be in (0, {HEIGHT - 0.1:g}] m")
+    if mesh_factor <= 0:
+        raise CaseError("parameters.mesh_factor", "must be > 0")
+    t = wall_thickness(d_over_t)
+    inner = OUTER - t
+    length = penetration + 0.1
+    if taper > 0:
+        parts = tube(inner, t, taper, t / 8, length, HEIGHT)
+    else:
+        parts = round_tube(inner, t, length, HEIGHT)
+    bodies = [
+        RigidBodySpec(
+            name="tube",
+            parts=parts,
+            displacement_y="-penetration * t",
+            friction="frictionless",
+            adhesion_factor=0.5,
+        )
+    ]
+    if piston:
+        bodies.append(
+            RigidBodySpec(name="piston", parts=piston_shape(inner - t / 20, HEIGHT, 0.05))
+        )
+    h = t / 3 * mesh_factor
+    tip_h = t / 8 * mesh_factor
+    G = IR * SU
+    E = 2 * G * (1 + NU)
+    return Case(
+        name="sampler",
+        description=f"thin-walled tube sampler, D/t = {d_over_t:g}, Tresca Ir = 100 (PFEM, u-J)",
+        analysis="axisymmetric",
+        formulation="u-J",
+        geometry=Rectangle(width=WIDTH, height=HEIGHT),
+        mesh=MeshSpec(
+            generator="gmsh",
+            size=0.025 * mesh_factor,
+            refine_boxes=(
+                RefineBox(0.0, OUTER + 1.6 * t, HEIGHT - penetration - 0.5 * D, HEIGHT, h, 0.5 * D),
+                # where the tip first bites: the nodal contact needs particles finer than the
+                # tip's radius, or the tip slips between two surface particles
+                RefineBox(inner - t, OUTER + t, HEIGHT - t, HEIGHT, tip_h, 2 * t),
+            ),
+        ),
+        material=Tresca(E=E, nu=NU, Su=SU, integration="implicit", tolerance=1e-4),
+        loading=Loading(
+            steps=max(10, round(penetration / (0.2 * t))),
+            dirichlet=(
+                Dirichlet("left", 0, "0"),
+                Dirichlet("right", 0, "0"),
+                Dirichlet("bottom", 0, "0"),
+                Dirichlet("bottom", 1, "0"),
+            ),
+        ),
+        contact=ContactSpec(bodies=tuple(bodies), penalty=100.0, active_set="fixed"),
+        solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-6),
+        remeshing=RemeshingSpec(
+            enabled=True,
+            every=1,
+            min_angle=15.0,
+            min_size=0.75 * h,
+            contact_size=tip_h,
+            wrap_bodies=True,
+        ),
+        output=OutputSpec(
+            fields_every=20,
+            point_probes=(PointProbe("sample_top", 0.0, HEIGHT),),
+            columns={
+                "advance": "penetration * time",
+                "sample_length": "penetration * time + u_sample_top_z",
+                "recovery_ratio": "1 + u_sample_top_z / (penetration * time + 1e-30)",
+                "tube_force": "-2 * pi * reaction_tube_z",
+            },
+            stop_min_angle=3.0,
+        ),
+        parameters={
+            "penetration": penetration,
+            "d_over_t": d_over_t,
+            "taper": taper,
+            "piston": piston,
+            "mesh_factor": mesh_factor,
+            "thickness": t,
+        },
+    )
+
+
+def results(case: Case, history: list[dict]) -> dict:
+    """Recovery ratios: L/H at the end and dL/dH over the last third of the advance."""
+    H = np.array([r["advance"] for r in history])
+    L = np.array([r["sample_length"] for r in history])
+    late = H >= (2.0 / 3.0) * H[-1]
+    specific = float(np.polyfit(H[late], L[late], 1)[0]) if late.sum() >= 2 else float("nan")
+    return {
+        "sampler": {
+            "advance": float(H[-1]),
+            "advance_over_D": float(H[-1] / D),
+            "total_recovery_ratio": float(L[-1] / H[-1]) if H[-1] > 0 else float("nan"),
+            "specific_recovery_ratio": specific,
+        }
+    }
+
+
+def centreline(snapshot, tip_y: float) -> dict:
+    """Almansi components and eps_t on the axis against the distance above the tube tip / D."""
+    from gpfem_fenicsx.output.strain import stretch_strain
+
+    y, e = snapshot.along_axis("almansi_strain")
+    return {
+        "distance_over_D": (y - tip_y) / D,
+        "e_rr": e[:, 0],
+        "e_zz": e[:, 1],
+        "e_rz": e[:, 2],
+        "e_hoop": e[:, 3],
+        "eps_t": stretch_strain(e[:, 1]),
+    }
+
+
+def final(case: Case, snapshot, history: list[dict], folder) -> dict:
+    """Centreline strain path, contours, recovery curves; peaks against the SPM estimate."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PolyCollection
+
+    t = case.parameters["thickness"]
+    tip_y = HEIGHT - history[-1]["advance"]
+    path = centreline(snapshot, tip_y)
+    header = ",".join(path)
+    np.savetxt(folder.parent / "sampler_centreline.csv", np.column_stack(list(path.values())),
+               delimiter=",", header=header, comments="")  # fmt: skip
+    eps = path["eps_t"]
+    # the soil that has passed the tip (inside) and the soil still ahead of it
+    inside = path["distance_over_D"] > 0.0
+    ahead = ~inside
+    peak_compression = float(-eps[ahead].min()) if ahead.any() else 0.0
+    peak_extension = float(eps[inside].max()) if inside.any() else 0.0
+    spm = SPM_PEAK * t / D
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for key in ("e_zz", "e_rr", "e_hoop", "e_rz"):
+        ax.plot(path["distance_over_D"], 100 * path[key], label=key)
+    ax.plot(path["distance_over_D"], 100 * eps, "k", lw=2, label="eps_t (axial)")
+    for sign in (1, -1):
+        ax.axhline(100 * sign * spm, color="grey", ls="--", lw=0.8)
+    ax.text(ax.get_xlim()[0], 100 * spm, " SPM 0.385 t/D", va="bottom", color="grey")
+    ax.set_xlabel("(z - z_tip) / D  (> 0: inside the tube)")
+    ax.set_ylabel("centreline strain (%)")
+    ax.set_title(_title(case))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(folder / "sampler_strain_path.png", dpi=120)
+    plt.close(fig)
+
+    H = np.array([r["advance"] for r in history])
+    L = np.array([r["sample_length"] for r in history])
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ok = H > 0
+    ax.plot(H[ok] / D, L[ok] / H[ok], label="L/H (total)")
+    if ok.sum() > 2:
+        ax.plot(H[ok][1:] / D, np.diff(L[ok]) / np.diff(H[ok]), lw=0.8, label="dL/dH (specific)")
+    ax.set_xlabel("advance H / D")
+    ax.set_ylabel("recovery ratio")
+    ax.set_ylim(0, 1.5)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(_title(case))
+    fig.tight_layout()
+    fig.savefig(folder / "sampler_recovery.png", dpi=120)
+    plt.close(fig)
+
+    polys = snapshot.points[snapshot.cells]
+    plastic = next((k for k in snapshot.cell if "plastic" in k), None)
+    shown = [("vertical Almansi strain e_zz", snapshot.cell["almansi_strain"][:, 1], "RdBu_r")]
+    if plastic is not None:
+        shown.append((f"{plastic.replace('_', ' ')}", snapshot.cell[plastic], "viridis"))
+    fig, axes = plt.subplots(1, len(shown), figsize=(5 * len(shown), 6))
+    for ax, (label, values, cmap) in zip(np.atleast_1d(axes), shown):
+        # the strain of the sample, not the particles wrapped around the tip (|e| of 1-5)
+        clim = (-0.2, 0.2) if cmap == "RdBu_r" else (0, np.percentile(values, 98) or 1.0)
+        coll = PolyCollection(polys, array=values, cmap=cmap, clim=clim, edgecolors="none")
+        ax.add_collection(coll)
+        ax.set_xlim(0, 3 * OUTER)
+        ax.set_ylim(tip_y - 1.5 * D, HEIGHT + 0.5 * D)
+        ax.set_aspect("equal")
+        fig.colorbar(coll, ax=ax, label=label, shrink=0.8)
+        ax.set_xlabel("r (m)")
+    np.atleast_1d(axes)[0].set_ylabel("z (m)")
+    fig.suptitle(_title(case))
+    fig.tight_layout()
+    fig.savefig(folder / "sampler_contours.png", dpi=120)
+    plt.close(fig)
+    return {
+        "sampler_centreline": {
+            "peak_compression_ahead": peak_compression,
+            "peak_extension_inside": peak_extension,
+            "spm_estimate": spm,
+            "points": int(eps.size),
+        }
+    }
+
+
+def _title(case: Case) -> str:
+    p = case.parameters
+    shoe = f"{p['taper']:g} deg taper" if p["taper"] > 0 else "round tip"
+    wall = case.contact.bodies[0]
+    rough = f"alpha = {wall.adhesion_factor:g}" if wall.friction == "adhesion" else "smooth"
+    return (f"sampler D/t = {p['d_over_t']:g}, {shoe}, {rough}"
+            + (", piston" if p["piston"] else ""))  # fmt: skip

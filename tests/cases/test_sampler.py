@@ -1,0 +1,76 @@
+"""The tube sampler in its short CI mode, and its geometry switches.
+
+Coarse (t/1.5 in the sample column, t/4 where the tip bites) and 0.2 D of advance in 15
+steps: not a steady state, so the checks are on the outputs and on what must hold at any
+advance: no strain far ahead of the tube, compression on the axis ahead of the tip, a sample
+entering the tube (0.5 < L/H < 2), and the Almansi strain of the written state equal to the
+one recomputed from the particles' positions.
+"""
+
+import numpy as np
+import pytest
+
+from tests.conftest import gpfem, run_case
+
+SHORT = ["parameters.penetration=0.015", "parameters.mesh_factor=2", "loading.steps=15"]
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sampler")
+    return out, run_case("sampler", out, SHORT)
+
+
+def test_sampler_short_run_writes_the_sampling_outputs(short_run):
+    out, result = short_run
+    assert result.exit_code == 0, result.summary["message"]
+    last = result.history[-1]
+    assert last["advance"] == pytest.approx(0.015)
+    assert last["sample_length"] == pytest.approx(0.015 + last["u_sample_top_z"])
+    assert 0.5 < last["recovery_ratio"] < 2.0
+    summary = result.summary
+    assert summary["sampler"]["advance_over_D"] == pytest.approx(0.2)
+    centre = summary["sampler_centreline"]
+    assert centre["peak_compression_ahead"] > 0.0  # the axis ahead of the tip is compressed
+    assert centre["spm_estimate"] == pytest.approx(0.385 / 10)
+    for name in ("sampler_strain_path", "sampler_recovery", "sampler_contours"):
+        assert (out / "plots" / f"{name}.png").exists()
+
+
+def test_centreline_strain_vanishes_far_ahead_of_the_tube(short_run):
+    """Two D and more below the tip the soil has not moved: |eps_t| < 1e-3."""
+    out, _ = short_run
+    data = np.genfromtxt(out / "sampler_centreline.csv", delimiter=",", names=True)
+    assert np.all(np.diff(data["distance_over_D"]) > 0)
+    far = data["distance_over_D"] < -2.0
+    assert far.sum() >= 3
+    assert np.abs(data["eps_t"][far]).max() < 1e-3
+    np.testing.assert_allclose(data["eps_t"], 1 / np.sqrt(1 - 2 * data["e_zz"]) - 1, rtol=1e-12)
+
+
+def test_final_state_holds_the_almansi_strain_of_its_particles(short_run):
+    from gpfem_fenicsx.output.strain import almansi_strain
+
+    out, _ = short_run
+    state = np.load(out / "final_state.npz")
+    e = almansi_strain(state["points"], state["reference"], state["cells"], axisymmetric=True)
+    np.testing.assert_allclose(state["cell:almansi_strain"], e, atol=1e-12)
+    assert state["interface:tube:normal_stress"].size > 0
+    assert np.all(state["interface:tube:normal_stress"] > 0)
+
+
+def test_geometry_switches_rebuild_the_tube():
+    """D/t = 20, a 20 degree shoe and a piston: thinner wall, two bodies; bad values named."""
+    from gpfem_fenicsx.case import CaseError, load_case
+
+    case = load_case("sampler", ["parameters.d_over_t=20", "parameters.taper=20",
+                                 "parameters.piston=1"]).case  # fmt: skip
+    assert case.parameters["thickness"] == pytest.approx(0.075 / 20)
+    assert [b.name for b in case.contact.bodies] == ["tube", "piston"]
+    wall = np.reshape(case.contact.bodies[0].parts[0], (-1, 2))
+    assert wall[:, 0].min() == pytest.approx(0.0375 - 0.00375)
+    with pytest.raises(CaseError, match=r"parameters\.d_over_t"):
+        load_case("sampler", ["parameters.d_over_t=2"])
+    proc = gpfem("validate", "sampler", "--set", "parameters.taper=95")
+    assert proc.returncode == 2 and "parameters.taper" in proc.stderr
+    assert "Traceback" not in proc.stderr
