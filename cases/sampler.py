@@ -118,7 +118,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
         ),
         material=Tresca(E=E, nu=NU, Su=SU, integration="implicit", tolerance=1e-4),
         loading=Loading(
-            steps=max(10, round(penetration / (0.2 * t))),
+            steps=max(10, round(penetration / (0.1 * t))),
             dirichlet=(
                 Dirichlet("left", 0, "0"),
                 Dirichlet("right", 0, "0"),

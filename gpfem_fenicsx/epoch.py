@@ -356,6 +356,28 @@ class Epoch:
         self._relax_from, self._relax_duration = t, duration
         return self.relative_norm(self._imbalance)
 
+    def residual_peaks(self) -> dict[str, tuple[float, float, float]]:
+        """Per field: the largest |entry| of the last residual and where (all ranks agree).
+
+        After a failed Newton solve this tells which equation and which particle stall.
+        """
+        scene = self.scene
+        residual = self.solver.b.array_r
+        owned = self.solver.b.getLocalSize()
+        out = {}
+        for name, to_solution in scene.dof_maps.items():
+            V = scene.spaces[name]
+            bs = V.dofmap.index_map_bs
+            local = np.flatnonzero(to_solution < owned)
+            values = np.abs(residual[to_solution[local]]) if local.size else np.zeros(0)
+            k = int(np.argmax(values)) if values.size else 0
+            value = float(values[k]) if values.size else -1.0
+            xy = V.tabulate_dof_coordinates()[local[k] // bs, :2] if values.size else np.zeros(2)
+            best = scene.comm.allreduce((value, scene.comm.rank), op=MPI.MAX)
+            xy = scene.comm.bcast(xy, root=best[1])
+            out[name] = (best[0], float(xy[0]), float(xy[1]))
+        return out
+
     def imbalance_location(self) -> tuple[float, float]:
         """Position of the particle with the largest transfer imbalance (all ranks agree)."""
         scene = self.scene

@@ -134,8 +134,14 @@ def _solve(solver, contact, case, scene, max_corrections: int = 10):
 
 def _failure_reason(epoch) -> str:
     bridge, scene = epoch.bridge, epoch.scene
-    if not bridge.failed_points:
-        return ""
+    failed = scene.comm.allreduce(bridge.failed_points)  # collective: every rank takes a branch
+    if failed and not bridge.failed_points:
+        return f"; kernel failed at {failed} point(s) on other ranks"
+    if not failed:
+        peaks = epoch.residual_peaks()
+        return "; largest residual: " + ", ".join(
+            f"{name} {v:.3g} at ({x:.4g}, {y:.4g})" for name, (v, x, y) in peaks.items()
+        )
     cell, f_bad = bridge.failed_at
     xc = scene.cell_centroid.x.array.reshape(-1, 2)[cell]
     det = (f_bad[0] * f_bad[3] - f_bad[1] * f_bad[2]) * f_bad[4]

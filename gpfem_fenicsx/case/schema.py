@@ -657,6 +657,8 @@ class SolverSpec:
         max_iterations: Newton iterations before a step counts as failed.
         line_search: SNES line search, ``basic`` (full Newton step) or ``bt``.
         linear_solver: ``mumps`` or ``superlu_dist`` (direct LU).
+        monitor: print every Newton iterate's residual norm (PETSc ``snes_monitor``), to
+            see why a step stalls.
     """
 
     rtol: float = 1.0e-9
@@ -664,6 +666,7 @@ class SolverSpec:
     max_iterations: int = 25
     line_search: str = "basic"
     linear_solver: str = "mumps"
+    monitor: bool = False
 
     def validate(self, prefix: str = "solver") -> None:
         """Check tolerances and names."""

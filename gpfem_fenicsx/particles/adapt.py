@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import csr_matrix
+from scipy.spatial import cKDTree
 
 from .geometry import cell_angles, cell_sizes, directed_side_lookup, unique_edges
 
@@ -92,6 +93,26 @@ def _turn_angle(points, boundary, incoming, outgoing, nodes):
     cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
     dot = np.einsum("ij,ij->i", u, v)
     return np.degrees(np.abs(np.arctan2(cross, dot)))
+
+
+def _clean_wrap(points, a: int, b: int, candidates: np.ndarray, tree) -> bool:
+    """Whether particles projected onto a body keep the split boundary a simple path.
+
+    They must advance along the chord a -> b in order, and none may come closer to an
+    existing particle (other than a and b) than a third of their spacing: a projected
+    particle landing on particles already lying on the body's face would make a zero-width
+    spike of the boundary that the constrained triangulation cannot recover.
+    """
+    chord = points[b] - points[a]
+    path = np.vstack([points[a], candidates, points[b]])
+    if np.any(np.diff(path @ chord) <= 0.0):
+        return False
+    spacing = np.linalg.norm(chord) / (candidates.shape[0] + 1)
+    for point in candidates:
+        for k in tree.query_ball_point(point, spacing / 3.0):
+            if k != a and k != b:
+                return False
+    return True
 
 
 def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
@@ -222,12 +243,15 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     h_edge = np.minimum(edge_target[new_boundary[:, 0]], edge_target[new_boundary[:, 1]])
     pieces = np.where(edge_length > 2.0 * h_edge, np.rint(edge_length / h_edge), 1).astype(int)
     split_edges, split_tags, split_sides = [], [], []
+    tree = cKDTree(points) if project is not None else None
     for e in np.flatnonzero(pieces > 1):
         a, b = new_boundary[e]
         w = np.arange(1, pieces[e]) / pieces[e]
         candidates = (1.0 - w)[:, None] * points[a] + w[:, None] * points[b]
         if project is not None:
             candidates = project(candidates)
+            if not _clean_wrap(points, a, b, candidates, tree):
+                continue
         elif forbidden is not None and np.any(forbidden(candidates)):
             continue
         split_sides.append((a, b))

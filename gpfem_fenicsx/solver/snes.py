@@ -45,7 +45,7 @@ def _reason_name(reason: int) -> str:
 
 def petsc_options(spec, atol: float) -> dict:
     """SNES/KSP options for a :class:`~gpfem_fenicsx.case.schema.SolverSpec`."""
-    return {
+    options = {
         "snes_type": "newtonls",
         "snes_linesearch_type": spec.line_search,
         "snes_rtol": spec.rtol,
@@ -61,6 +61,9 @@ def petsc_options(spec, atol: float) -> dict:
         # default estimate (INFOG(1) = -9 on Cook's membrane, u-J-p).
         "mat_mumps_icntl_14": 100,
     }
+    if getattr(spec, "monitor", False):
+        options["snes_monitor"] = ""
+    return options
 
 
 class NonlinearSolver:

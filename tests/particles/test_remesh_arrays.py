@@ -304,3 +304,19 @@ def test_interior_particle_on_a_boundary_edge_is_dropped():
                       touched=np.zeros(4, bool))  # fmt: skip
     _drop_from_plan(plan, cells, 5, np.arange(5), 4)
     assert not plan.keep[4] and plan.keep[:4].all() and plan.touched.all()
+
+
+def test_projection_onto_existing_particles_is_refused():
+    """A split whose projected particles would land on a particle already on the body's face
+    (or fold back along the chord) is not made: the boundary stays a simple path."""
+    from scipy.spatial import cKDTree
+
+    from gpfem_fenicsx.particles.adapt import _clean_wrap
+
+    points = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, -0.2]])
+    tree = cKDTree(points)
+    assert _clean_wrap(points, 0, 1, np.array([[0.25, -0.1], [0.75, -0.1]]), tree)
+    # a projected particle on top of particle 2
+    assert not _clean_wrap(points, 0, 1, np.array([[0.5, -0.19]]), tree)
+    # projected particles out of order along the chord
+    assert not _clean_wrap(points, 0, 1, np.array([[0.7, -0.1], [0.3, -0.1]]), tree)
