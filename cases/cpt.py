@@ -13,10 +13,10 @@ base u_z = 0; the total overburden sigma_v0 + pw0 acts as a follower pressure on
 that fades out over R below the original surface (the surface particles the cone drags down
 line its face and shaft and must not carry it: with it q_c stayed below sigma_v0); the far
 side and the base are drained at pw0, the surface is not (its particles end up on the cone's
-face and shaft, which are impermeable).  Work in progress: the default run gives up at about
-5 R (q_t levels at about 305 kPa from 3.2 R, still rising by 2 % per R).  Remeshing every
-4 steps or below 15 degrees, refinement to ``min_size`` = R/6 where the soil yields (the
-initial mesh is R/6 within 3 R of the axis at the surface).
+face and shaft, which are impermeable).  The mesh is R/6 in the column the cone crosses
+(``mesh.refine_boxes``), refined to ``min_size`` = R/6 where the soil yields, and remeshed
+after every step (or below 15 degrees).  The default run (serial, about 11 min) reaches
+7.9 R with a q_c plateau from 4 R; see the README for the numbers.
 The cone is one rigid body (shoulder and apex rounded with radius R / 4: soil particles
 turning a sharp shoulder inverted cells, and a sharp apex pushes one particle on the axis
 ahead of the others) with three zones: the tip below the shoulder (the u2 level of
@@ -30,7 +30,7 @@ compression from the initial state, Gauss-point driver), Ir, Delta, N_kt = (qt -
 and the Teh & Houlsby (1991) and Lu et al (2004) cone factors for the same Ir and Delta.
 Short CI run (``tests/cases/test_cpt.py``): ``--set parameters.penetration=0.01784 --set
 loading.schedule.0.steps=8 --set loading.schedule.0.duration=0.892 --set mesh.size_near=0.006
---set remeshing.min_size=0.006``.
+--set remeshing.min_size=0.006 --set mesh.refine_boxes.0.size=0.006``.
 """
 
 import math
@@ -147,8 +147,10 @@ def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) 
         solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-7),
         # wrap_bodies: the soil boundary follows the cone (a stretched edge across the tip is
         # split onto its surface) instead of bridging across it with one long cell
+        # every step: with every 4 steps the run stalled at 2.9-3.5 R (the cone had moved
+        # 0.2 R past the particles on its face); every step it reaches the plateau
         remeshing=RemeshingSpec(
-            enabled=True, every=4, min_angle=15.0, min_size=R / 6, wrap_bodies=True
+            enabled=True, every=1, min_angle=15.0, min_size=R / 6, wrap_bodies=True
         ),
         output=OutputSpec(
             fields_every=10,
@@ -193,7 +195,9 @@ def results(case: Case, history: list[dict]) -> dict:
     mean = {k: float(np.mean([r[k] for r, s in zip(history, steady) if s]))
             for k in ("qc", "qt", "fs", "pw_u1", "pw_u2", "pw_u3")}  # fmt: skip
     qc = np.array([r["qc"] for r in history])[steady]
-    drift = float((qc[-1] - qc[0]) / max(abs(mean["qc"]), 1e-30)) if qc.size > 1 else 0.0
+    # the plateau's trend: least-squares slope of q_c against depth, per R, over its mean
+    slope = float(np.polyfit(depth[steady] / R, qc, 1)[0]) if qc.size > 2 else 0.0
+    drift = slope / max(abs(mean["qc"]), 1e-30)
     strength = undrained_strength(case)
     su, ir = strength["Su"], strength["Ir"]
     sigma_v0_total = case.parameters["overburden"]
@@ -202,7 +206,7 @@ def results(case: Case, history: list[dict]) -> dict:
         "cpt": {
             **{f"steady_{k}": v for k, v in mean.items()},
             "steady_window_depth": [float(depth[steady][0]), float(depth[-1])],
-            "steady_qc_change": drift,
+            "steady_qc_slope_per_R": drift,
             **strength,
             "Delta": delta,
             "N_kt": (mean["qt"] - sigma_v0_total) / su,

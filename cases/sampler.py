@@ -39,6 +39,7 @@ from gpfem_fenicsx.case import (
     MeshSpec,
     OutputSpec,
     PointProbe,
+    Pressure,
     Rectangle,
     RefineBox,
     RemeshingSpec,
@@ -64,7 +65,8 @@ def wall_thickness(d_over_t: float) -> float:
 
 
 def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
-         penetration: float = 2 * D, mesh_factor: float = 1.0) -> Case:  # fmt: skip
+         penetration: float = 2 * D, mesh_factor: float = 1.0,
+         in_situ_stress: float = 0.0) -> Case:  # fmt: skip
     """The sampler; ``mesh_factor`` scales every mesh size (2: the coarse CI mode)."""
     if not 4 <= d_over_t <= 200:
         raise CaseError("parameters.d_over_t", f"must be in [4, 200], got {d_over_t:g}")
@@ -76,6 +78,8 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
         raise CaseError("parameters.penetration", f"must be in (0, {HEIGHT - 0.1:g}] m")
     if mesh_factor <= 0:
         raise CaseError("parameters.mesh_factor", "must be > 0")
+    if in_situ_stress < 0:
+        raise CaseError("parameters.in_situ_stress", "must be >= 0 (compression positive)")
     t = wall_thickness(d_over_t)
     inner = OUTER - t
     length = penetration + 0.1
@@ -111,12 +115,20 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
             size=0.025 * mesh_factor,
             refine_boxes=(
                 RefineBox(0.0, OUTER + 1.6 * t, HEIGHT - penetration - 0.5 * D, HEIGHT, h, 0.5 * D),
-                # where the tip first bites: the nodal contact needs particles finer than the
-                # tip's radius, or the tip slips between two surface particles
-                RefineBox(inner - t, OUTER + t, HEIGHT - t, HEIGHT, tip_h, 2 * t),
+                # the column the wall cuts: the nodal contact needs particles finer than the
+                # tip's radius, or the tip slips between two particles and a cell bridges it
+                RefineBox(inner - t, OUTER + t, HEIGHT - penetration - t, HEIGHT, tip_h, 2 * t),
             ),
         ),
-        material=Tresca(E=E, nu=NU, Su=SU, integration="implicit", tolerance=1e-4),
+        material=Tresca(
+            E=E,
+            nu=NU,
+            Su=SU,
+            integration="implicit",
+            tolerance=1e-4,
+            sigma_v0=in_situ_stress,
+            sigma_h0=in_situ_stress,
+        ),
         loading=Loading(
             steps=max(10, round(penetration / (0.1 * t))),
             dirichlet=(
@@ -125,6 +137,13 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
                 Dirichlet("bottom", 0, "0"),
                 Dirichlet("bottom", 1, "0"),
             ),
+            # the in-situ stress is balanced by a surcharge on the free surface that fades out
+            # over t below it (the particles the tube drags down line its walls)
+            pressure=(
+                (Pressure("top", "in_situ_stress", fade_level=HEIGHT, fade_below=t),)
+                if in_situ_stress > 0
+                else ()
+            ),
         ),
         contact=ContactSpec(bodies=tuple(bodies), penalty=100.0, active_set="fixed"),
         solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-6),
@@ -132,7 +151,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
             enabled=True,
             every=1,
             min_angle=15.0,
-            min_size=0.75 * h,
+            min_size=tip_h,
             contact_size=tip_h,
             wrap_bodies=True,
         ),
@@ -154,6 +173,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
             "piston": piston,
             "mesh_factor": mesh_factor,
             "thickness": t,
+            "in_situ_stress": in_situ_stress,
         },
     )
 

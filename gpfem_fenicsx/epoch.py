@@ -551,7 +551,7 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
             forbidden = project = None
             if epoch.contact is not None:  # no new particle inside a body, beyond twice the
                 contact = epoch.contact  # penetration the penalty leaves at the particles
-                reach = contact.deepest_penetration(cloud.points)
+                reach = contact.typical_penetration(cloud.points)
 
                 def forbidden(points, contact=contact, reach=reach):
                     return contact.inside_bodies(points, 2.0 * reach)

@@ -136,13 +136,18 @@ class NodalContact:
             out += depth[:, None] * n
         return out
 
-    def deepest_penetration(self, points: np.ndarray) -> float:
-        """The largest depth of any of ``points`` inside any body (0 if none is inside)."""
-        deepest = 0.0
+    def typical_penetration(self, points: np.ndarray, quantile: float = 0.9) -> float:
+        """The ``quantile`` of the depths of the points inside a body (0 if none is inside).
+
+        The penetration the penalty leaves under a body; a quantile, not the maximum, so one
+        particle driven deep into a tool does not licence new particles inside it.
+        """
+        depths = []
         for body, offset in zip(self.bodies, self.previous_offsets):
             depth, _ = body.penetration(points, offset)
-            deepest = max(deepest, float(np.max(depth, initial=0.0)))
-        return deepest
+            depths.append(depth[depth > 0.0])
+        inside = np.concatenate(depths) if depths else np.zeros(0)
+        return float(np.quantile(inside, quantile)) if inside.size else 0.0
 
     def continue_from(self, previous: NodalContact, slips: list[np.ndarray] | None) -> None:
         """Take over the body positions of the last converged step (after a remesh).
@@ -175,7 +180,9 @@ class NodalContact:
     def update_active_set(self, x_local: np.ndarray) -> int:
         """Correct the frozen set after a solve; returns the changes on this rank.
 
-        Held nodes now outside (in tension) are released, free nodes now inside are added;
+        Held nodes now outside (in tension) are released, free nodes now inside are added,
+        and so are free nodes whose path through the step crossed the body (a node released
+        and then carried through a thin tool by its neighbours ends outside it: tunnelling);
         0 changes means the solution satisfies the contact conditions exactly.
         """
         du = np.stack([x_local[self.rows[:, 0]], x_local[self.rows[:, 1]]], 1)
@@ -184,7 +191,9 @@ class NodalContact:
         for k in range(len(self.bodies)):
             signed, _ = self._signed_depth(k, current)
             depth, _ = self.bodies[k].penetration(current, self.offsets[k], self.faces[k])
-            new = np.where(self.fixed_set[k], signed > 0.0, depth > 0.0)
+            crossed = self.bodies[k].swept(self.positions, current, self.previous_offsets[k],
+                                           self.offsets[k])  # fmt: skip
+            new = np.where(self.fixed_set[k], signed > 0.0, (depth > 0.0) | crossed)
             changes += int(np.count_nonzero(new != self.fixed_set[k]))
             self.fixed_set[k] = new
         return changes

@@ -55,6 +55,29 @@ class ConvexPart:
         """Face index (n,) of the largest signed distance (the face a point enters by)."""
         return np.argmax(self.signed_distances(points, offset), axis=1)
 
+    def swept(self, start: np.ndarray, end: np.ndarray, offset_start, offset_end) -> np.ndarray:
+        """True for points whose path crossed the part during a step (n,).
+
+        In the part's frame a point moves on the segment a + s (b - a), s in [0, 1], with
+        a = start - offset_start and b = end - offset_end; it is inside where every
+        (a + s (b - a) - v_i) . n_i < 0.  Liang-Barsky clipping against the faces: the
+        segment enters the part from outside when the clipped interval (s_in, s_out) is not
+        empty with s_in > 0.  A point that ends outside after passing through (tunnelling) is
+        caught; a point that starts inside (the penalty leaves touching nodes slightly
+        inside) and leaves is not.
+        """
+        a = np.asarray(start, float) - np.asarray(offset_start, float)
+        b = np.asarray(end, float) - np.asarray(offset_end, float)
+        normals = self.normals
+        num = np.einsum("pk,fk->pf", a, normals) - np.einsum("fk,fk->f", self.vertices, normals)
+        den = np.einsum("pk,fk->pf", b - a, normals)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bound = -num / den
+        s_in = np.max(np.where(den < 0.0, bound, 0.0), axis=1)
+        s_out = np.min(np.where(den > 0.0, bound, 1.0), axis=1)
+        parallel_outside = np.any((den == 0.0) & (num >= 0.0), axis=1)
+        return (s_in > 0.0) & (s_in < s_out) & ~parallel_outside
+
     def penetration(self, points: np.ndarray, offset, faces=None) -> tuple[np.ndarray, np.ndarray]:
         """Depth d (n,) (0 outside) and normal (n, 2) against the part moved by offset.
 
@@ -75,6 +98,13 @@ class RigidBody:
 
     name: str
     parts: tuple[ConvexPart, ...]
+
+    def swept(self, start: np.ndarray, end: np.ndarray, offset_start, offset_end) -> np.ndarray:
+        """True for points whose path crossed any part during the step (n,)."""
+        crossed = np.zeros(np.asarray(start).shape[0], dtype=bool)
+        for part in self.parts:
+            crossed |= part.swept(start, end, offset_start, offset_end)
+        return crossed
 
     def entry_faces(self, points: np.ndarray, offset) -> list[np.ndarray]:
         """Entry face of every point for every part."""

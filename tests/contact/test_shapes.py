@@ -34,3 +34,20 @@ def test_round_tube_ends_in_a_half_circle():
     depth, normal = RigidBody("tube", (part,)).penetration(np.array([[0.031, 0.45]]), (0, 0))
     np.testing.assert_allclose(depth, [0.001], atol=1e-12)
     np.testing.assert_allclose(normal, [[-1.0, 0.0]], atol=1e-12)
+
+
+def test_swept_path_catches_a_particle_tunnelling_through_a_thin_wall():
+    """A particle that passes through the wall in one step ends outside it but is caught;
+    one moving beside it, or starting inside and leaving, is not; the wall's motion counts."""
+    import numpy as np
+
+    from gpfem_fenicsx.contact.rigid_body import ConvexPart
+
+    wall = ConvexPart(np.array([[0.0, 0.0], [0.01, 0.0], [0.01, 1.0], [0.0, 1.0]]))
+    start = np.array([[-0.005, 0.5], [-0.005, 0.5], [0.002, 0.5], [-0.005, 0.5]])
+    end = np.array([[0.02, 0.5], [-0.005, 0.9], [0.02, 0.5], [-0.004, -0.2]])
+    crossed = wall.swept(start, end, (0.0, 0.0), (0.0, 0.0))
+    np.testing.assert_array_equal(crossed, [True, False, False, False])
+    # a fixed particle the wall sweeps over: in the wall's frame it crosses it
+    assert wall.swept(np.array([[0.02, 0.5]]), np.array([[0.02, 0.5]]), (0, 0), (0.03, 0))[0]
+    assert not wall.swept(np.array([[0.02, 0.5]]), np.array([[0.02, 0.5]]), (0, 0), (0, 0.1))[0]
