@@ -27,7 +27,8 @@ the sharp cone), the friction sleeve (7.5 R above it) and the shaft.  history.cs
 contact normal stresses ``sn_*``.  summary.json: ``cpt`` with the steady-state (last 30 % of
 the depth) qc, qt, u2, fs, the undrained strength Su of this MCC (undrained triaxial
 compression from the initial state, Gauss-point driver), Ir, Delta, N_kt = (qt - sigma_v0)/Su
-and the Teh & Houlsby (1991) and Lu et al (2004) cone factors for the same Ir and Delta.
+and the Teh & Houlsby (1991) and Lu et al (2004) cone factors for the same Ir, Delta and
+roughness alpha (0 smooth, the adhesion factor, or 1 for Coulomb friction).
 Short CI run (``tests/cases/test_cpt.py``): ``--set parameters.penetration=0.01784 --set
 loading.schedule.0.steps=8 --set loading.schedule.0.duration=0.892 --set mesh.size_near=0.006
 --set remeshing.min_size=0.006 --set mesh.refine_boxes.0.size=0.006``.
@@ -202,6 +203,11 @@ def results(case: Case, history: list[dict]) -> dict:
     su, ir = strength["Su"], strength["Ir"]
     sigma_v0_total = case.parameters["overburden"]
     delta = (SIGMA_V0 - SIGMA_H0) / (2 * su)
+    # interface roughness alpha = tau_max / Su of the formulas: adhesion gives it directly;
+    # Coulomb on sigma'_n (tan(delta) sigma'_n exceeds Su on the face here) counts as fully
+    # rough, alpha = 1, on the face and the shaft alike
+    body = case.contact.bodies[0]
+    alpha = {"frictionless": 0.0, "adhesion": body.adhesion_factor}.get(body.friction, 1.0)
     return {
         "cpt": {
             **{f"steady_{k}": v for k, v in mean.items()},
@@ -211,8 +217,12 @@ def results(case: Case, history: list[dict]) -> dict:
             "Delta": delta,
             "N_kt": (mean["qt"] - sigma_v0_total) / su,
             "N_c": (mean["qc"] - sigma_v0_total) / su,
-            "teh_houlsby_1991": (4 / 3) * (1 + math.log(ir)) * (1.25 + ir / 2000) - 1.8 * delta,
-            "lu_2004": 3.4 + 1.6 * math.log(ir) - 1.9 * delta,
+            "alpha": alpha,
+            "teh_houlsby_1991": (4 / 3) * (1 + math.log(ir)) * (1.25 + ir / 2000)
+            - 1.8 * delta
+            + 2.4 * alpha
+            - 0.2 * alpha,
+            "lu_2004": 3.4 + 1.6 * math.log(ir) - 1.9 * delta + 1.3 * alpha,
             "excess_u2_over_su": (mean["pw_u2"] - PW0) / su,
         }
     }

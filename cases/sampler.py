@@ -14,8 +14,14 @@ Variants, all by ``--set parameters.<name>=...`` (the geometry is rebuilt):
 Roughness: smooth by default; rough ``--set contact.bodies.0.friction=adhesion`` with
 ``contact.bodies.0.adhesion_factor`` = 0.5 (|tau| <= alpha Su, the seed's f = tau - alpha Su).
 Domain: r in [0, 0.2] m, z in [0, 0.35] m, the surface at the top; axis and far side u_r = 0,
-base fixed.  Mesh t/3 in the column the tube and the sample cross (to 1.6 t outside the wall),
-refined to t/4 where the soil yields; remeshing every 4 steps or below 15 degrees.
+base fixed; ``in_situ_stress`` (Pa, default 0) starts the soil under an isotropic total
+stress balanced by a surcharge that fades out over t below the surface.  Mesh: t/3 in the
+column the tube and the sample cross, t/8 in the column the wall cuts (the nodal contact needs
+particles finer than the tip's radius: with t/3 the tip slipped between two particles and a
+cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 10 steps
+per t of advance; contact set held within each solve (``contact.active_set = fixed``).
+Work in progress: at full resolution the run stops at about 0.3 D of advance (a Newton stall
+beside the wall), before the sampling reaches a steady state.
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
 the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio
 dL/dH over the last third of the advance, the centreline peaks (compression ahead of the tip,

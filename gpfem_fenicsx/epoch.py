@@ -548,7 +548,7 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
         indicator = cloud.cell_data.pop("indicator")[:, 0, 0]
         in_contact = cloud.nodal.pop("in_contact", np.zeros(cloud.num_points)) > 0.5
         try:
-            forbidden = project = None
+            forbidden = project = deep = None
             if epoch.contact is not None:  # no new particle inside a body, beyond twice the
                 contact = epoch.contact  # penetration the penalty leaves at the particles
                 reach = contact.typical_penetration(cloud.points)
@@ -556,12 +556,19 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
                 def forbidden(points, contact=contact, reach=reach):
                     return contact.inside_bodies(points, 2.0 * reach)
 
+                # particles far deeper than the penalty leaves them (a quarter of the
+                # smallest particle spacing) are removed: their force stalls Newton
+                settings = manager.settings.adapt
+                spacing = settings.contact_size or settings.min_size
+                if spacing > 0:
+                    deep = contact.inside_bodies(cloud.points, max(0.25 * spacing, 4 * reach))
+
                 if epoch.case.remeshing.wrap_bodies:
                     project = contact.project_outside
 
             cloud, report = manager.remesh(cloud, scene.quadrature_points, kinds, indicator,
                                            in_contact, reason, step, forbidden,
-                                           project)  # fmt: skip
+                                           project, deep)  # fmt: skip
             outcome = report
         except RemeshError as err:
             outcome = err

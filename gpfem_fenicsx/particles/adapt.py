@@ -116,7 +116,8 @@ def _clean_wrap(points, a: int, b: int, candidates: np.ndarray, tree) -> bool:
 
 
 def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
-          settings: AdaptSettings, forbidden=None, project=None) -> Adaptation:  # fmt: skip
+          settings: AdaptSettings, forbidden=None, project=None,
+          deep=None) -> Adaptation:  # fmt: skip
     """Decide the removals and insertions for one remesh (see the module docstring).
 
     Args:
@@ -134,6 +135,10 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
             instead of bridging across it).
         forbidden: optional ``points (k, 2) -> bool (k,)``, True where no particle may be
             inserted (inside a rigid body: a chord across a footing corner).
+        deep: optional (n,) bool, particles driven deep into a rigid body (far beyond the
+            penetration the penalty leaves): they are removed, a boundary one by merging its
+            two edges (the merged edge, across the body, is then split onto its surface when
+            ``project`` is given).  Their penalty force would otherwise stall Newton.
     """
     n = points.shape[0]
     contact_size = settings.contact_size or settings.min_size
@@ -195,18 +200,26 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     sliver_boundary = np.zeros(n, dtype=bool)
     sliver_boundary[obtuse[on_boundary[obtuse]]] = True
 
+    deep = np.zeros(n, dtype=bool) if deep is None else np.asarray(deep, dtype=bool)
+    for v in np.flatnonzero(deep & ~on_boundary & ~removed):  # interior ones simply go
+        removed[v] = True
+        removed_interior += 1
+
     # crowded boundary particles on straight stretches of one tag: merge their two edges
+    # (and boundary particles deep inside a body, wherever they are)
     incoming, outgoing = _boundary_neighbours(boundary, n)
     candidates = np.flatnonzero(on_boundary & (incoming >= 0) & (outgoing >= 0))
     same_tag = boundary_tags[incoming[candidates]] == boundary_tags[outgoing[candidates]]
-    candidates = candidates[same_tag]
+    candidates = candidates[same_tag | deep[candidates]]
     turn = _turn_angle(points, boundary, incoming, outgoing, candidates)
     # a particle touching a rigid body is merged only on a straight stretch (the footing base)
     flat_sliver = sliver_boundary[candidates] & (turn < 45.0) & ~in_contact[candidates]
+    flat_sliver |= deep[candidates]
     eligible = (turn < settings.boundary_angle) | flat_sliver
     candidates, flat_sliver = candidates[eligible], flat_sliver[eligible]
     shortest = np.minimum(chord_length[incoming[candidates]], chord_length[outgoing[candidates]])
     crowd = np.where(flat_sliver, 0.0, shortest / target[candidates])
+    crowd = np.where(deep[candidates], -1.0, crowd)  # first, whatever the remove fraction
     keep_edge = np.ones(boundary.shape[0], dtype=bool)
     new_boundary = boundary.copy()
     removed_boundary = 0

@@ -118,8 +118,8 @@ class ParticleManager:
 
     def remesh(self, cloud: NodeCloud, reference_points: np.ndarray, kinds: dict,
                indicator: np.ndarray, in_contact: np.ndarray, reason: str = "",
-               step: int = 0, forbidden=None,
-               project=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
+               step: int = 0, forbidden=None, project=None,
+               deep=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
         """One remesh of ``cloud`` (rank 0).
 
         Args:
@@ -132,13 +132,14 @@ class ParticleManager:
             step: the converged step after which it happens (schedule counter).
             forbidden: optional ``points -> bool``, where no particle may be inserted.
             project: optional ``points -> points`` onto the bodies' surface (``adapt``).
+            deep: optional (n,) bool, particles driven deep into a body (removed).
 
         Raises:
             RemeshError: the boundary folded or the triangulation lost area.
         """
         try:
             return self._remesh(cloud, reference_points, kinds, indicator, in_contact, reason,
-                                step, forbidden, project)  # fmt: skip
+                                step, forbidden, project, deep)  # fmt: skip
         except RemeshError:
             if project is None:
                 raise
@@ -146,10 +147,11 @@ class ParticleManager:
             # that face, which the constrained triangulation then cannot recover: retry
             # without splitting the edges that cross a body
             return self._remesh(cloud, reference_points, kinds, indicator, in_contact,
-                                reason + ", unwrapped", step, forbidden, None)  # fmt: skip
+                                reason + ", unwrapped", step, forbidden, None,
+                                deep)  # fmt: skip
 
     def _remesh(self, cloud, reference_points, kinds, indicator, in_contact, reason, step,
-                forbidden, project) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
+                forbidden, project, deep=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
         tic = time.perf_counter()
         s = self.settings
         points, cells = cloud.points, cloud.cells
@@ -157,7 +159,8 @@ class ParticleManager:
         target = target_sizes(cells, n, indicator > s.adapt.refine_threshold,
                               cloud.nodal[INITIAL_SIZE], s.adapt.min_size)  # fmt: skip
         plan = adapt(points, cells, cloud.boundary, cloud.boundary_tags, target, indicator,
-                     np.asarray(in_contact, dtype=bool), s.adapt, forbidden, project)  # fmt: skip
+                     np.asarray(in_contact, dtype=bool), s.adapt, forbidden, project,
+                     deep)  # fmt: skip
         quality = minimum_angles(points, cells)
         for attempt in range(4):
             kept_nodes = np.flatnonzero(plan.keep)

@@ -320,3 +320,29 @@ def test_projection_onto_existing_particles_is_refused():
     assert not _clean_wrap(points, 0, 1, np.array([[0.5, -0.19]]), tree)
     # projected particles out of order along the chord
     assert not _clean_wrap(points, 0, 1, np.array([[0.7, -0.1], [0.3, -0.1]]), tree)
+
+
+def test_particles_deep_inside_a_body_are_removed():
+    """A deep interior particle is dropped; a deep boundary particle is merged out of the
+    contour whatever its turn angle (its two edges become one)."""
+    from gpfem_fenicsx.particles.adapt import AdaptSettings as Settings
+    from gpfem_fenicsx.particles.adapt import adapt
+
+    pts, cells = structured(4, 4)
+    n = pts.shape[0]
+    boundary = boundary_edges(cells)
+    target = np.full(n, 0.25)
+    settings = Settings(min_size=0.0, remove_fraction=0.0, boundary_clearance=0.0,
+                        sliver_angle=0.0)  # fmt: skip
+    interior = int(np.argmin(np.hypot(pts[:, 0] - 0.5, pts[:, 1] - 0.5)))
+    corner = int(np.argmin(np.hypot(pts[:, 0] - 1.0, pts[:, 1] - 1.0)))  # a 90 deg turn
+    deep = np.zeros(n, bool)
+    deep[[interior, corner]] = True
+    args = (pts, cells, boundary, np.ones(boundary.shape[0], np.int32), target,
+            np.zeros(cells.shape[0]), np.zeros(n, bool), settings)  # fmt: skip
+    plan = adapt(*args, deep=deep)
+    assert not plan.keep[interior] and not plan.keep[corner]
+    assert plan.keep.sum() == n - 2
+    assert not np.isin(corner, plan.boundary)
+    assert plan.boundary.shape[0] == boundary.shape[0] - 1
+    assert adapt(*args).keep.all()  # nothing goes without the mask
