@@ -141,10 +141,11 @@ def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) 
             initial_pore_pressure="pw0",
             drained=tuple(DrainedBoundary(b, "pw0") for b in ("right", "bottom")),
         ),
-        # the contact set is held within each solve and corrected between solves: with the
-        # set re-detected at every iterate a particle reaching the cone's tip chattered in
-        # and out and Newton stalled 0.2-0.6 R into the soil
-        contact=ContactSpec(bodies=(cone,), penalty=100.0, active_set="fixed"),
+        # the contact set only grows within a solve (releases wait for its end): re-detected
+        # at every iterate, a particle at the cone's tip chattered in and out and Newton
+        # stalled 0.2-0.6 R into the soil; held fixed, free particles sank into the cone
+        # during a solve (the run took 4 times longer and gave up at 7.9 R)
+        contact=ContactSpec(bodies=(cone,), penalty=100.0, active_set="growing"),
         solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-7),
         # wrap_bodies: the soil boundary follows the cone (a stretched edge across the tip is
         # split onto its surface) instead of bridging across it with one long cell

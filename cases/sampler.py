@@ -19,7 +19,7 @@ stress balanced by a surcharge that fades out over t below the surface.  Mesh: t
 column the tube and the sample cross, t/8 in the column the wall cuts (the nodal contact needs
 particles finer than the tip's radius: with t/3 the tip slipped between two particles and a
 cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 10 steps
-per t of advance; contact set held within each solve (``contact.active_set = fixed``).
+per t of advance; the contact set only grows within a solve (``contact.active_set = growing``).
 Work in progress: at full resolution the run stops at about 0.3 D of advance (a Newton stall
 beside the wall), before the sampling reaches a steady state.
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
@@ -151,7 +151,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
                 else ()
             ),
         ),
-        contact=ContactSpec(bodies=tuple(bodies), penalty=100.0, active_set="fixed"),
+        contact=ContactSpec(bodies=tuple(bodies), penalty=100.0, active_set="growing"),
         solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-6),
         remeshing=RemeshingSpec(
             enabled=True,

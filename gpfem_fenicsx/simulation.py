@@ -111,10 +111,10 @@ def _solve(solver, contact, case, scene, max_corrections: int = 10):
     With ``contact.active_set = fixed`` the contact set is held during each solve and
     corrected between solves until it no longer changes (at most ``max_corrections``).
     """
-    if contact is None or case.contact.active_set != "fixed":
+    if contact is None or case.contact.active_set == "newton":
         return solver.solve()
     x = scene.solution.x.array
-    contact.freeze_active_set(x)
+    contact.freeze_active_set(x, growing=case.contact.active_set == "growing")
     iterations = evaluations = 0
     try:
         for _ in range(max_corrections):

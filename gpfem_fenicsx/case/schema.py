@@ -808,7 +808,10 @@ class ContactSpec:
             modulus).  The load error is O(1 / penalty).
         active_set: ``newton`` (the contact set is re-detected at every Newton iterate) or
             ``fixed`` (held fixed during a solve, then corrected and re-solved until it stops
-            changing: a node can neither chatter in and out nor take tension at the end).
+            changing: a node can neither chatter in and out nor take tension at the end) or
+            ``growing`` (as fixed, but a node that penetrates at any iterate joins the set at
+            once, so a free node cannot sink deep into a thin tool during a solve; releases
+            still wait for the end of the solve).
     """
 
     bodies: tuple[RigidBodySpec, ...] = ()
@@ -820,7 +823,7 @@ class ContactSpec:
         from gpfem_fenicsx.contact.rigid_body import ConvexPart
 
         _positive(f"{prefix}.penalty", self.penalty)
-        _one_of(f"{prefix}.active_set", self.active_set, ("newton", "fixed"))
+        _one_of(f"{prefix}.active_set", self.active_set, ("newton", "fixed", "growing"))
         names = set()
         for i, body in enumerate(self.bodies):
             key = f"{prefix}.bodies.{i}"

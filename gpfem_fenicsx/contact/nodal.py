@@ -172,10 +172,15 @@ class NodalContact:
         face = self.faces[k][0]
         return -s[np.arange(current.shape[0]), face], part.normals[face]
 
-    def freeze_active_set(self, x_local: np.ndarray) -> None:
+    #: with ``growing``, nodes that penetrate at an iterate join the held set at once
+    growing = False
+
+    def freeze_active_set(self, x_local: np.ndarray, growing: bool = False) -> None:
         """Hold the nodes that penetrate at x as the active set of the next solve."""
         self.fixed_set = None
+        self.growing = False
         self.fixed_set = [d > 0.0 for d, _, _, _ in self._state(x_local)]
+        self.growing = growing
 
     def update_active_set(self, x_local: np.ndarray) -> int:
         """Correct the frozen set after a solve; returns the changes on this rank.
@@ -201,6 +206,7 @@ class NodalContact:
     def release_active_set(self) -> None:
         """Back to the active set detected at every evaluation."""
         self.fixed_set = None
+        self.growing = False
 
     def commit(self) -> None:
         """Accept the last evaluation's tangential state and body positions (converged step)."""
@@ -228,6 +234,8 @@ class NodalContact:
         for k, (body, offset) in enumerate(zip(self.bodies, self.offsets)):
             depth, n = body.penetration(current, offset, self.faces[k])
             if self.fixed_set is not None:  # the step's frozen active set (signed depth)
+                if self.growing:  # nodes penetrating at this iterate join it
+                    self.fixed_set[k] |= depth > 0.0
                 signed, n = self._signed_depth(k, current)
                 depth = np.where(self.fixed_set[k], signed, 0.0)
             area = np.maximum(-np.einsum("ni,ni->n", self.area_vector, n), 0.0)

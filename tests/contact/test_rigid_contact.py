@@ -226,9 +226,11 @@ def test_coulomb_limit_is_on_the_effective_normal_stress():
     np.testing.assert_allclose(total, mu * eps_n * depth * -np.sign(slip), rtol=1e-14)
 
 
-def test_fixed_active_set_reaches_the_same_contact_solution(tmp_path):
-    """``contact.active_set = fixed`` (set held within a solve, corrected between solves)
-    converges to the same punch load as the per-iterate active set (1e-6)."""
+@pytest.mark.parametrize("mode", ["fixed", "growing"])
+def test_fixed_active_set_reaches_the_same_contact_solution(tmp_path, mode):
+    """``contact.active_set = fixed`` (set held within a solve, corrected between solves) and
+    ``growing`` (nodes join at any iterate) converge to the same punch load as the
+    per-iterate active set (1e-6)."""
     newton = _q("rigid_punch", tmp_path, "loading.steps=6")
-    fixed = _q("rigid_punch", tmp_path, "loading.steps=6", "contact.active_set=fixed")
-    assert fixed == pytest.approx(newton, rel=1e-6)
+    held = _q("rigid_punch", tmp_path, "loading.steps=6", f"contact.active_set={mode}")
+    assert held == pytest.approx(newton, rel=1e-6)
