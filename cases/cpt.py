@@ -23,8 +23,10 @@ ahead of the others) with three zones: the tip below the shoulder (the u2 level 
 the sharp cone), the friction sleeve (7.5 R above it) and the shaft.  history.csv: ``depth``
 (m, of the tip),
 ``qc`` = F_tip / (pi R^2), ``qt`` = qc + (1 - a) u2 (net area ratio a = 0.8), ``fs`` = F_sleeve
-/ (2 pi R 7.5 R) (Pa), and ``pw_u1|u2|u3`` (mid-face, shoulder, 7.5 R above it) with the
-contact normal stresses ``sn_*``.  summary.json: ``cpt`` with the steady-state (last 30 % of
+/ (2 pi R 7.5 R) (Pa), and ``pw_u1|u2|u3`` (mid-face, shoulder, 7.5 R above it; the mean
+over the particles touching the cone within R/4, a filter's size: the nearest particle alone
+flipped u2 by 100 kPa from step to step) with the contact normal stresses ``sn_*``.
+summary.json: ``cpt`` with the steady-state (last 30 % of
 the depth) qc, qt, u2, fs, the undrained strength Su of this MCC (undrained triaxial
 compression from the initial state, Gauss-point driver), Ir, Delta, N_kt = (qt - sigma_v0)/Su
 and the Teh & Houlsby (1991) and Lu et al (2004) cone factors for the same Ir, Delta and
@@ -89,9 +91,9 @@ def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) 
         zone_names=("tip", "sleeve", "shaft"),
     )
     probes = (
-        ToolProbe("u1", "cone", 0.5 * R, height + 0.5 * SHOULDER),
-        ToolProbe("u2", "cone", R, height + SHOULDER),
-        ToolProbe("u3", "cone", R, height + SHOULDER + SLEEVE),
+        ToolProbe("u1", "cone", 0.5 * R, height + 0.5 * SHOULDER, radius=R / 4),
+        ToolProbe("u2", "cone", R, height + SHOULDER, radius=R / 4),
+        ToolProbe("u3", "cone", R, height + SHOULDER + SLEEVE, radius=R / 4),
     )
     area = math.pi * R**2
     return Case(

@@ -96,7 +96,7 @@ class Recorder:
         }
         bodies = [b.name for b in case.contact.bodies]
         #: points attached to rigid bodies: (name, body index, (x, y))
-        self.tool_probes = [(p.name, bodies.index(p.body), (p.x, p.y))
+        self.tool_probes = [(p.name, bodies.index(p.body), (p.x, p.y), p.radius)
                             for p in case.output.tool_probes]  # fmt: skip
         #: pore pressure at the point probes (hydro-mechanical scenes only)
         self.point_pressure_dofs = {}
@@ -147,10 +147,17 @@ class Recorder:
             for name, dof in self.point_pressure_dofs.items():
                 out[f"pw_{name}"] = comm.allreduce(float(pw[dof]) if dof is not None else 0.0)
         x = self.scene.solution.x.array
-        for name, body, point in self.tool_probes:
-            distance, pw, normal = self.contact.tool_probe(x, body, point)
-            winner = comm.allreduce((distance, comm.rank), op=MPI.MIN)[1]
-            pw, normal = comm.bcast((pw, normal), root=winner)
+        for name, body, point, radius in self.tool_probes:
+            count = 0
+            if radius > 0:  # the average over the touching particles within the radius
+                sums = self.contact.tool_probe_sums(x, body, point, radius)
+                count, pw_sum, normal_sum = (comm.allreduce(v) for v in sums)
+                if count:
+                    pw, normal = pw_sum / count, normal_sum / count
+            if count == 0:  # the nearest particle (none touches within the radius)
+                distance, pw, normal = self.contact.tool_probe(x, body, point)
+                winner = comm.allreduce((distance, comm.rank), op=MPI.MIN)[1]
+                pw, normal = comm.bcast((pw, normal), root=winner)
             if self.scene.flow is not None:
                 out[f"pw_{name}"] = pw
             out[f"sn_{name}"] = normal

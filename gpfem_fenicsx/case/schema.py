@@ -699,13 +699,16 @@ class ToolProbe:
     ``x``, ``y`` are in the body's original coordinates (they move with it).  history.csv
     gets ``pw_<name>`` (the pore pressure there, Pa; pore-pressure formulations) and
     ``sn_<name>``, the contact normal stress of that particle on the body (Pa, compression
-    positive; 0 if it does not touch).  CPT u1 / u2 / u3 filters.
+    positive; 0 if it does not touch).  CPT u1 / u2 / u3 filters.  ``radius`` > 0 averages
+    over the soil particles touching the body within that distance of the point instead (a
+    filter's area: the nearest particle changes as particles stream past a shoulder).
     """
 
     name: str
     body: str
     x: float
     y: float
+    radius: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -750,6 +753,7 @@ class OutputSpec:
         for i, probe in enumerate(self.tool_probes):
             if not probe.name.isidentifier():
                 raise CaseError(f"{prefix}.tool_probes.{i}.name", "must be an identifier")
+            _non_negative(f"{prefix}.tool_probes.{i}.radius", probe.radius)
         for i, probe in enumerate(self.point_probes):
             if not probe.name.isidentifier():
                 raise CaseError(f"{prefix}.point_probes.{i}.name", "must be an identifier")

@@ -326,6 +326,21 @@ class NodalContact:
             "pore_pressure": pw,
         }
 
+    def tool_probe_sums(self, x_local: np.ndarray, body: int, point,
+                        radius: float) -> tuple[int, float, float]:  # fmt: skip
+        """(count, sum of pw, sum of sigma_n) of this rank's nodes touching a body near a point.
+
+        Nodes within ``radius`` of the point (in the body's original coordinates); the sums
+        are added over the ranks for the average.
+        """
+        if self.nodes.size == 0:
+            return 0, 0.0, 0.0
+        depth, _, _, _ = self._state(x_local)[body]
+        target = np.asarray(point, dtype=float) + self.offsets[body]
+        near = (np.hypot(*(self.current - target).T) <= radius) & (depth > 0.0)
+        pw = float(x_local[self.pw_rows[near]].sum()) if self.pw_rows is not None else 0.0
+        return int(near.sum()), pw, float((self.eps * depth)[near].sum())
+
     def tool_probe(self, x_local: np.ndarray, body: int, point) -> tuple[float, float, float]:
         """(distance, pw, sigma_n) of this rank's boundary node nearest to a point of a body.
 

@@ -44,4 +44,29 @@ def test_cpt_short_run_writes_the_cone_outputs(tmp_path):
     assert deep and max(abs(v - (57.5 + 2 * 28.9) / 3) for v in deep) < 0.2
     interface = result.summary["cpt_interface"]
     assert interface["particles"] > 0 and interface["max_pore_pressure"] > 80.0e3
+    # u1 is the mean pw of the particles touching the cone within R/4 of the mid-face point
+    import numpy as np
+
+    state = np.load(tmp_path / "final_state.npz")
+    R, top = 0.01784, 40 * 0.01784
+    point = np.array([0.5 * R, top + 0.5 * R / math.tan(math.radians(30)) - 0.01784])
+    x, y = state["interface:cone:x"], state["interface:cone:y"]
+    near = np.hypot(x - point[0], y - point[1]) <= R / 4
+    assert near.any()
+    expected = state["interface:cone:pore_pressure"][near].mean()
+    assert last["pw_u1"] == pytest.approx(expected, rel=1e-9)
     assert (tmp_path / "fields" / "solution.pvd").exists()
+
+
+@pytest.mark.slow
+def test_cpt_full_resolution_reaches_a_plateau_between_the_cone_factor_formulas(tmp_path):
+    """The default run (R/6, 200 steps over 10 R; about 3 min): past 8 R, q_c flat to 2 % per
+    R over the last 30 % of the depth, and N_c = (q_c - sigma_v0)/Su within 10 % of the
+    range of Teh & Houlsby (1991) and Lu et al (2004) for the same Ir and Delta (7.45-8.60;
+    the run gave 7.92)."""
+    result = run_case("cpt", tmp_path)
+    cpt = result.summary["cpt"]
+    assert result.history[-1]["depth"] > 8 * 0.01784
+    assert abs(cpt["steady_qc_slope_per_R"]) < 0.02
+    low, high = sorted((cpt["teh_houlsby_1991"], cpt["lu_2004"]))
+    assert 0.9 * low < cpt["N_c"] < 1.1 * high
