@@ -67,6 +67,14 @@ class Predictor:
         self.dt = dt
 
 
+def stress_invariants(sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean stress p = tr(sigma)/3 and sqrt(J2), J2 = s:s/2, of (n, 4) [xx, yy, xy, hoop]."""
+    mean = (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3.0
+    dev = sigma - mean[:, None] * np.array([1.0, 1.0, 0.0, 1.0])
+    j2 = 0.5 * (dev[:, 0] ** 2 + dev[:, 1] ** 2 + dev[:, 3] ** 2) + dev[:, 2] ** 2
+    return mean, np.sqrt(j2)
+
+
 class Recorder:
     """Reactions, probes and field output for the current scene."""
 
@@ -218,17 +226,14 @@ class Recorder:
         ncells = scene.mesh.topology.index_map(scene.mesh.topology.dim).size_local
         npts = scene.quadrature_points.shape[0]
         sigma = self.cell_stress()[:ncells]
-        mean = (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3.0
-        dev = sigma - mean[:, None] * np.array([1.0, 1.0, 0.0, 1.0])
-        j2 = 0.5 * (dev[:, 0] ** 2 + dev[:, 1] ** 2 + dev[:, 3] ** 2) + dev[:, 2] ** 2
-        cell = {"cauchy_stress": sigma, "mean_stress": mean, "sqrt_J2": np.sqrt(j2),
+        mean, sqrt_j2 = stress_invariants(sigma)
+        cell = {"cauchy_stress": sigma, "mean_stress": mean, "sqrt_J2": sqrt_j2,
                 "almansi_strain": self.almansi_strain()[:ncells]}  # fmt: skip
         for name, values in self.bridge.material.scalar_state(scene.material_history).items():
             cell[name] = values.reshape(scene.num_cells, npts).mean(axis=1)[:ncells]
         nodal = {}
         if scene.flow is not None:
-            pw = np.zeros(scene.mesh.geometry.x.shape[0])
-            pw[:] = scene.field_values("pore_pressure")[scene.node_blocks("pore_pressure")]
+            pw = scene.field_values("pore_pressure")[scene.node_blocks("pore_pressure")]
             nodal["pore_pressure"] = pw
         interfaces = {}
         if self.contact is not None:
@@ -256,9 +261,8 @@ class Recorder:
         tensor = np.zeros((scene.num_cells, 3, 3))
         tensor[:, 0, 0], tensor[:, 1, 1], tensor[:, 2, 2] = sigma[:, 0], sigma[:, 1], sigma[:, 3]
         tensor[:, 0, 1] = tensor[:, 1, 0] = sigma[:, 2]
-        mean = (sigma[:, 0] + sigma[:, 1] + sigma[:, 3]) / 3.0
-        dev = tensor - mean[:, None, None] * np.eye(3)
-        von_mises = np.sqrt(1.5 * np.einsum("cij,cij->c", dev, dev))
+        mean, sqrt_j2 = stress_invariants(sigma)
+        von_mises = np.sqrt(3.0) * sqrt_j2
         e = self.almansi_strain()
         almansi = np.zeros((scene.num_cells, 3, 3))
         almansi[:, 0, 0], almansi[:, 1, 1], almansi[:, 2, 2] = e[:, 0], e[:, 1], e[:, 3]

@@ -60,3 +60,12 @@ def test_axis_profile_averages_the_cells_at_each_axis_particle():
     np.testing.assert_allclose(y, [0.0, 0.5, 1.0])
     # areas 0.25, 0.5, 0.25: (0, 0) has cell 0, (0, 1) cell 2, (0, 0.5) all three
     np.testing.assert_allclose(v, [1.0, (0.25 * 1 + 0.5 * 5 + 0.25 * 3) / 1.0, 3.0])
+
+
+def test_stress_invariants_of_uniaxial_and_pure_shear_states():
+    """Uniaxial sigma: p = sigma/3, sqrt(J2) = sigma/sqrt(3); pure shear tau: sqrt(J2) = tau."""
+    from gpfem_fenicsx.epoch import stress_invariants
+
+    mean, sqrt_j2 = stress_invariants(np.array([[0.0, 6.0, 0.0, 0.0], [0.0, 0.0, 2.5, 0.0]]))
+    np.testing.assert_allclose(mean, [2.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(sqrt_j2, [6.0 / np.sqrt(3.0), 2.5], rtol=1e-14)
