@@ -18,7 +18,7 @@ base fixed; ``in_situ_stress`` (Pa, default 0) starts the soil under an isotropi
 stress balanced by a surcharge that fades out over t below the surface.  Mesh: t/3 in the
 column the tube and the sample cross, t/8 in the column the wall cuts (the nodal contact needs
 particles finer than the tip's radius: with t/3 the tip slipped between two particles and a
-cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 10 steps
+cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 20 steps
 per t of advance; the contact set only grows within a solve (``contact.active_set = growing``).
 Work in progress: at full resolution the run stops at about 0.3 D of advance (a Newton stall
 beside the wall), before the sampling reaches a steady state.
@@ -136,7 +136,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
             sigma_h0=in_situ_stress,
         ),
         loading=Loading(
-            steps=max(10, round(penetration / (0.1 * t))),
+            steps=max(10, round(penetration / (0.05 * t))),
             dirichlet=(
                 Dirichlet("left", 0, "0"),
                 Dirichlet("right", 0, "0"),
