@@ -20,8 +20,8 @@ column the tube and the sample cross, t/8 in the column the wall cuts (the nodal
 particles finer than the tip's radius: with t/3 the tip slipped between two particles and a
 cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 20 steps
 per t of advance; the contact set only grows within a solve (``contact.active_set = growing``).
-Work in progress: at full resolution the run stops at about 0.3 D of advance (a Newton stall
-beside the wall), before the sampling reaches a steady state.
+The default run (D/t = 10, smooth, round tip) reaches 2 D in about 30 min serial with a steady
+specific recovery ratio (see the README for the numbers).
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
 the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio
 dL/dH over the last third of the advance, the centreline peaks (compression ahead of the tip,
@@ -262,7 +262,7 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
         ax.plot(H[ok][1:] / D, np.diff(L[ok]) / np.diff(H[ok]), lw=0.8, label="dL/dH (specific)")
     ax.set_xlabel("advance H / D")
     ax.set_ylabel("recovery ratio")
-    ax.set_ylim(0, 1.5)
+    ax.set_ylim(0, 2.0)
     ax.grid(alpha=0.3)
     ax.legend()
     ax.set_title(_title(case))
