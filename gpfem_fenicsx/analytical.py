@@ -140,6 +140,44 @@ def hencky_cylinder_expansion(a0: float, b0: float, a: float, E: float, nu: floa
     }
 
 
+def tresca_cavity_expansion(a0: float, b0: float, a: float, G: float, Su: float) -> dict:
+    """Plane-strain cylindrical cavity in incompressible Hencky-Tresca soil, expanded a0 -> a.
+
+    Derived here (large strain, exact for an incompressible material).  Incompressibility
+    and eps_z = 0 fix the motion: r^2 - R^2 = c = a^2 - a0^2 for every particle, so the
+    principal axes stay radial/hoop and each point follows an isochoric path with log strains
+    (eps_r, eps_theta, eps_z) = (-eps, eps, 0), eps = ln(r/R) = -ln(1 - c/r^2) / 2.  On such a
+    coaxial path Hencky elasticity with multiplicative plasticity is exactly small-strain
+    plasticity in log strains, so the Kirchhoff (= Cauchy, J = 1) deviator is
+    s(eps) = sigma_theta - sigma_r = min(4 G eps, 2 Su) (Tresca, tau_z the mean: Lode angle 0,
+    away from the rounded corners).  Radial equilibrium d sigma_r/dr = s/r with
+    dr/r = -d eps / (exp(2 eps) - 1) gives the cavity pressure over the outer face (free):
+
+        p(a) = int_{eps_b}^{eps_a} s(eps) / (exp(2 eps) - 1) d eps,
+
+    eps_a = ln(a/a0), eps_b = ln(b/b0), b^2 = b0^2 + c.  The plastic part integrates in closed
+    form, Su [ln(1 - exp(-2 eps))] between its limits; the elastic part by Gauss-Legendre.
+    As a/a0 -> infinity and b0 -> infinity it tends to Su (1 + ln(G/Su)) (Gibson & Anderson).
+
+    Returns the inner pressure, the outer radius and the elastic-plastic radius.
+    """
+    c = a * a - a0 * a0
+    b = math.sqrt(b0 * b0 + c)
+    eps_a, eps_b = math.log(a / a0), math.log(b / b0)
+    eps_y = Su / (2.0 * G)
+    pressure = 0.0
+    top = min(eps_y, eps_a)
+    if top > eps_b:  # elastic zone: 4 G eps / (exp(2 eps) - 1), smooth, -> 2 G as eps -> 0
+        x, w = np.polynomial.legendre.leggauss(40)
+        eps = 0.5 * (top - eps_b) * x + 0.5 * (top + eps_b)
+        pressure += 0.5 * (top - eps_b) * float(np.sum(w * 4.0 * G * eps / np.expm1(2.0 * eps)))
+    low = max(eps_y, eps_b)
+    if eps_a > low:  # plastic zone: 2 Su / (exp(2 eps) - 1) = Su d/d eps ln(1 - exp(-2 eps))
+        pressure += Su * (math.log(-math.expm1(-2.0 * eps_a)) - math.log(-math.expm1(-2.0 * low)))
+    plastic_radius = math.sqrt(c / -math.expm1(-2.0 * eps_y)) if eps_a > eps_y else a
+    return {"inner_pressure": pressure, "outer_radius": b, "plastic_radius": plastic_radius}
+
+
 # --------------------------------------------------------------------------- consolidation
 def terzaghi_pressure(depth_ratio, Tv: float, terms: int = 200) -> np.ndarray:
     """Terzaghi's excess pore pressure u / u0 at Z = z / H_dr from the drained face.

@@ -6,7 +6,11 @@ import math
 import numpy as np
 import pytest
 
-from gpfem_fenicsx.analytical import hencky_cylinder_expansion, lame_thick_cylinder
+from gpfem_fenicsx.analytical import (
+    hencky_cylinder_expansion,
+    lame_thick_cylinder,
+    tresca_cavity_expansion,
+)
 from tests.conftest import run_case
 
 TOLERANCES = {
@@ -17,6 +21,8 @@ TOLERANCES = {
     "verification/thick_cylinder_lame": 1e-2,
     # P1 at h = wall/20, a/a0 = 2 (observed 1.2e-5): 1e-3
     "verification/thick_cylinder_large": 1e-3,
+    # P1 at h = a0/20, Tresca cavity to a/a0 = 2 (observed 8e-7; the compressibility bound 1e-6)
+    "verification/cavity_expansion": 1e-4,
 }
 
 
@@ -55,6 +61,23 @@ def test_shooting_reference_matches_lame_at_small_expansion():
     assert ref["outer_radius"] - b0 == pytest.approx(lame["u_r"][1], rel=1e-3)
     assert ref["sigma_r"][-1] == pytest.approx(0.0, abs=1e-9 * E)
     assert np.all(np.diff(ref["sigma_r"]) > 0)  # compression decays outward
+
+
+def test_cavity_reference_limits():
+    """The large-strain cavity reduces to Lame when elastic and to Gibson-Anderson at large a/a0.
+
+    Elastic, incompressible: p = 2 G (u/a) (1 - a^2/b^2) to O(u/a) (1e-3 at u/a = 1e-4);
+    limit (a/a0, b0 -> infinity): p -> Su (1 + ln(G/Su)) to O(Su/G) (5e-3 at G/Su = 100).
+    """
+    G, su = 100.0, 1.0
+    elastic = tresca_cavity_expansion(1.0, 20.0, 1.0 + 1e-4, G, su)
+    assert elastic["inner_pressure"] == pytest.approx(2 * G * 1e-4 * (1 - 1 / 400), rel=1e-3)
+    limit = tresca_cavity_expansion(1.0, 1e7, 1e4, G, su)
+    assert limit["inner_pressure"] == pytest.approx(su * (1 + math.log(G / su)), rel=5e-3)
+    # the plastic radius of the default case: r_p^2 = c / (1 - exp(-Su/G)), c = 3 a0^2
+    case = tresca_cavity_expansion(1.0, 20.0, 2.0, G, su)
+    assert case["plastic_radius"] == pytest.approx(math.sqrt(3 / -math.expm1(-su / G)), rel=1e-12)
+    assert 1.0 < case["plastic_radius"] < case["outer_radius"]
 
 
 def test_step_cut_back_restores_state(tmp_path):
