@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..timing import timed
 from .adapt import AdaptSettings, adapt, target_sizes
 from .cloud import NodeCloud
 from .geometry import (
@@ -116,6 +117,7 @@ class ParticleManager:
             return "quality"
         return None
 
+    @timed("particle_manager")
     def remesh(self, cloud: NodeCloud, reference_points: np.ndarray, kinds: dict,
                indicator: np.ndarray, in_contact: np.ndarray, reason: str = "",
                step: int = 0, forbidden=None, project=None,
@@ -197,9 +199,10 @@ class ParticleManager:
             flat = values.reshape(n, -1)
             added = plan.interpolation @ flat
             nodal[name] = (np.vstack([flat[kept_nodes], added]), values.shape[1:])
-        new_points, kept_cells, kept, cavity, boundary, nodal, cleaned = _remove_slivers(
-            new_points, kept_cells, kept, cavity, boundary, nodal, s.adapt.sliver_angle
-        )
+        new_points, kept_cells, kept, cavity, boundary, nodal, cleaned, boundary_tags = (
+            _remove_slivers(new_points, kept_cells, kept, cavity, boundary, nodal,
+                            s.adapt.sliver_angle, plan.boundary_tags)
+        )  # fmt: skip
         nodal = {name: rows.reshape((-1, *shape)) for name, (rows, shape) in nodal.items()}
         new_cells = np.vstack([kept, cavity]).astype(np.int64)
         old_area = float(np.sum(signed_areas(points, cells)))
@@ -213,7 +216,7 @@ class ParticleManager:
                                              cloud.cell_data, kinds, s.mapping)  # fmt: skip
         cell_data = {name: np.concatenate([np.asarray(v)[kept_cells], mapped[name]])
                      for name, v in cloud.cell_data.items()}  # fmt: skip
-        new = NodeCloud(new_points, new_cells, boundary, plan.boundary_tags, nodal, cell_data)
+        new = NodeCloud(new_points, new_cells, boundary, boundary_tags, nodal, cell_data)
         seconds = time.perf_counter() - tic
         report = RemeshReport(
             reason=reason,
@@ -276,41 +279,144 @@ def _drop_from_plan(plan, cells: np.ndarray, n: int, kept_nodes: np.ndarray, k: 
     plan.inserted_interior -= 1
 
 
-def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_angle,
-                    passes: int = 3):  # fmt: skip
-    """Remove the obtuse interior vertex of new cells flatter than ``sliver_angle``.
+def _kept_across(kept: np.ndarray, flat_cells: np.ndarray, obtuse: np.ndarray) -> np.ndarray:
+    """Mask of the kept cells sharing the edge opposite each flat cell's obtuse vertex."""
+    local = np.arange(3)
+    edges = np.array([np.sort(cell[local != k]) for cell, k in zip(flat_cells, obtuse)])
+    release = np.zeros(kept.shape[0], dtype=bool)
+    for a, b in edges:
+        release |= np.any(kept == a, axis=1) & np.any(kept == b, axis=1)
+    return release
 
-    A constrained re-triangulation can leave a sliver where an inserted or kept particle
-    sits almost on the segment between two others (typically beside the boundary).  Such a
-    particle is dropped (its nodal values go with it; the others are unchanged) and the
-    cells around it are re-triangulated; kept cells that touch it join the cavity (their
-    history is then mapped).  Boundary particles are never removed.  Returns the updated
-    (points, kept_cells, kept, cavity, boundary, nodal, removed count).
+
+def _flip_ears(points: np.ndarray, cavity: np.ndarray, ears: np.ndarray,
+               corners: np.ndarray) -> np.ndarray | None:  # fmt: skip
+    """Flip the long edge of each flat ear (v on segment a-b) with the cavity cell across it.
+
+    The ear (v, a, b) and its neighbour (p, q, w) (p-q = a-b, counter-clockwise) become
+    (p, v, w) and (v, q, w): the neighbour split at v, which lies on its edge; the ear itself
+    may be inverted by round-off.  A flip is made only when both new cells are positive and it
+    raises the smallest angle of the pair.  None when nothing was flipped.
     """
+    cavity = cavity.copy()
+    done = False
+    for ear, corner in zip(ears, corners):
+        if ear < 0:
+            continue  # a kept cell: not ours to flip
+        v = cavity[ear, corner]
+        a, b = cavity[ear, (corner + 1) % 3], cavity[ear, (corner + 2) % 3]
+        across = np.flatnonzero(np.any(cavity == a, axis=1) & np.any(cavity == b, axis=1))
+        across = across[across != ear]
+        if across.size != 1:
+            continue
+        # the neighbour, rotated to (p, q, w): positively oriented, so the pair's new cells
+        # (p, v, w) and (v, q, w) are too when v lies across p-q (a flat ear may be inverted)
+        cell = cavity[across[0]]
+        k = int(np.flatnonzero((cell != a) & (cell != b))[0])
+        p, q, w = cell[(k + 1) % 3], cell[(k + 2) % 3], cell[k]
+        old = cavity[[ear, across[0]]]
+        new = np.array([(p, v, w), (v, q, w)])
+        if not (np.all(signed_areas(points, new) > 0)
+                and cell_angles(points, new).min() > cell_angles(points, old).min()):  # fmt: skip
+            continue
+        cavity[ear], cavity[across[0]] = new
+        done = True
+    return cavity if done else None
+
+
+def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_angle,
+                    tags=None, passes: int = 4):  # fmt: skip
+    """Clean the new cells flatter than ``sliver_angle`` (degrees).
+
+    A constrained re-triangulation can leave a sliver where a particle sits almost on the
+    segment between two others.  By the kind of its obtuse vertex v:
+    1. v interior: v is dropped (its nodal values go with it; the others are unchanged) and
+       the cells around it are re-triangulated; kept cells that touch it join the cavity
+       (their history is then mapped).
+    2. v on the boundary and the sliver an ear (both its edges at v are boundary edges with
+       one tag: v was inserted on a straight stretch of the contour, and the triangulator
+       closed the three collinear particles into a flat cell), or an ear at another vertex
+       (a spike of the contour): that tip is dropped and its two boundary edges merged; the
+       contour loses the ear's area (a sliver).
+    3. otherwise (v on the boundary, the sliver against a kept cell or a poor cavity cell):
+       the kept cells across the sliver's long edge join the cavity, or else that edge is
+       flipped (``_flip_ears``), so that v connects inward.
+    Returns the updated (points, kept_cells, kept, cavity, boundary, nodal, removed count,
+    tags).
+    """
+    tags = np.zeros(boundary.shape[0], dtype=np.int64) if tags is None else np.asarray(tags)
     removed_total = 0
-    on_boundary = np.zeros(points.shape[0], dtype=bool)
-    on_boundary[boundary.ravel()] = True
     for _ in range(passes):
+        on_boundary = np.zeros(points.shape[0], dtype=bool)
+        on_boundary[boundary.ravel()] = True
         cells = np.vstack([kept, cavity])
         angles = cell_angles(points, cells)
         flat = np.flatnonzero(angles.min(axis=1) < sliver_angle)
         if flat.size == 0:
             break
-        vertices = cells[flat, np.argmax(angles[flat], axis=1)]
+        obtuse = np.argmax(angles[flat], axis=1)
+        vertices = cells[flat, obtuse]
         drop = np.unique(vertices[~on_boundary[vertices]])
         if drop.size == 0:
-            break
+            boundary, tags, merged = _merge_ears(boundary, tags, cells[flat], obtuse)
+            drop = merged
+        if drop.size == 0:
+            ears, corners = flat, obtuse
+            release = _kept_across(kept, cells[ears], corners)
+            if release.any():
+                kept_cells, kept = kept_cells[~release], kept[~release]
+                try:
+                    cavity = cavity_triangulation(points, kept, boundary)
+                except TriangulationError as err:
+                    raise RemeshError(str(err)) from None
+                continue
+            flipped = _flip_ears(points, cavity, ears - kept.shape[0], corners)
+            if flipped is None:
+                break
+            cavity = flipped
+            continue
         alive = np.ones(points.shape[0], dtype=bool)
         alive[drop] = False
         renumber = np.full(points.shape[0], -1, dtype=np.int64)
         renumber[alive] = np.arange(int(alive.sum()))
         stay = np.all(alive[kept], axis=1)
         kept_cells, kept = kept_cells[stay], renumber[kept[stay]]
-        points, boundary, on_boundary = points[alive], renumber[boundary], on_boundary[alive]
+        points, boundary = points[alive], renumber[boundary]
         nodal = {name: (rows[alive], shape) for name, (rows, shape) in nodal.items()}
         try:
             cavity = cavity_triangulation(points, kept, boundary)
         except TriangulationError as err:
             raise RemeshError(str(err)) from None
         removed_total += int(drop.size)
-    return points, kept_cells, kept, cavity, boundary, nodal, removed_total
+    return points, kept_cells, kept, cavity, boundary, nodal, removed_total, tags
+
+
+def _merge_ears(boundary: np.ndarray, tags: np.ndarray, flat_cells: np.ndarray,
+                obtuse: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Merge the two boundary edges at the tip v of each ear (a, v), (v, b) -> (a, b).
+
+    An ear: a flat cell (v, a, b) whose edges v-a and v-b are both boundary edges with the
+    same tag.  The tip is the obtuse vertex (three collinear particles) or else a sharp
+    spike of the contour (a one-cell-thick flap of soil; removing the tip shaves it, as the
+    alpha-shape of PFEM boundary recognition would).  Returns the new boundary, its tags and
+    the merged (now free) particles.
+    """
+    boundary, tags = boundary.copy(), tags.copy()
+    keep = np.ones(boundary.shape[0], dtype=bool)
+    merged: list[int] = []
+    for cell, first in zip(flat_cells, obtuse):
+        for k in (first, (first + 1) % 3, (first + 2) % 3):
+            v = int(cell[k])
+            others = {int(cell[(k + 1) % 3]), int(cell[(k + 2) % 3])}
+            incoming = np.flatnonzero(keep & (boundary[:, 1] == v))
+            outgoing = np.flatnonzero(keep & (boundary[:, 0] == v))
+            if incoming.size != 1 or outgoing.size != 1 or keep.sum() <= 3 or others & set(merged):
+                continue
+            i, o = incoming[0], outgoing[0]
+            if {int(boundary[i, 0]), int(boundary[o, 1])} != others or tags[i] != tags[o]:
+                continue
+            boundary[i, 1] = boundary[o, 1]
+            keep[o] = False
+            merged.append(v)
+            break
+    return boundary[keep], tags[keep], np.unique(np.asarray(merged, dtype=np.int64))

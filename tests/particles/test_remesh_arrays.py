@@ -22,7 +22,7 @@ from gpfem_fenicsx.particles.geometry import (
     signed_areas,
 )
 from gpfem_fenicsx.particles.manager import initial_sizes
-from gpfem_fenicsx.particles.triangulate import constrained_triangulation
+from gpfem_fenicsx.particles.triangulate import cavity_triangulation, constrained_triangulation
 
 CENTROID = np.array([[1.0 / 3.0, 1.0 / 3.0]])
 
@@ -242,7 +242,7 @@ def test_sliver_left_by_the_triangulation_loses_its_obtuse_interior_particle():
     assert cell_angles(pts, cavity).min() < 5.0  # the sliver is there
     values = pts[:, 0] + 2 * pts[:, 1]
     empty = np.zeros((0, 3), dtype=np.int64)
-    new_pts, _, kept, cavity, new_boundary, nodal, removed = _remove_slivers(
+    new_pts, _, kept, cavity, new_boundary, nodal, removed, _ = _remove_slivers(
         pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary,
         {"v": (values[:, None], ())}, sliver_angle=10.0,
     )  # fmt: skip
@@ -253,6 +253,72 @@ def test_sliver_left_by_the_triangulation_loses_its_obtuse_interior_particle():
     assert abs(signed_areas(new_pts, cells).sum() - 1.0) < 1e-14
     np.testing.assert_array_equal(nodal["v"][0][:, 0], values[:9])
     np.testing.assert_array_equal(new_pts[new_boundary], pts[boundary])
+
+
+def test_flat_ear_at_a_tag_change_releases_the_kept_cell_across_it():
+    """A boundary particle (almost) on the segment of its neighbours, where two tagged sides
+    meet, with a kept cell across: the ear cannot be merged (the tag changes), so the kept
+    cell joins the cavity and the particle is connected inward: no sliver, area kept."""
+    from gpfem_fenicsx.particles.manager import _remove_slivers
+
+    pts = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, -1e-6]], dtype=float)
+    boundary = np.array([[0, 4], [4, 1], [1, 2], [2, 3], [3, 0]])
+    kept = np.array([[0, 1, 2], [0, 2, 3]])
+    cavity = cavity_triangulation(pts, kept, boundary)
+    assert cell_angles(pts, cavity).min() < 1e-3  # the ear
+    tags = np.array([1, 2, 2, 2, 2])  # the side changes at particle 4
+    new_pts, kept_cells, kept, cavity, _, _, removed, _ = _remove_slivers(
+        pts, np.array([7, 8]), kept, cavity, boundary, {"v": (pts[:, :1], ())}, sliver_angle=5.0,
+        tags=tags,
+    )  # fmt: skip
+    cells = np.vstack([kept, cavity])
+    assert removed == 0 and new_pts.shape[0] == 5
+    np.testing.assert_array_equal(kept_cells, [8])  # cell 7 (across the ear) was released
+    assert cell_angles(new_pts, cells).min() > 18.0
+    assert abs(signed_areas(new_pts, cells).sum() - (1 + 5e-7)) < 1e-14
+
+
+def test_flat_ear_at_a_tag_change_is_flipped():
+    """The triangulator's flat ear (v, a, b), v on a-b at a tag change, against a cavity
+    cell: the cleanup flips a-b so that v connects to the particle across it: no sliver,
+    same area, no particle lost."""
+    from gpfem_fenicsx.particles.manager import _remove_slivers
+
+    pts = np.array([[0, 0], [1, 0], [0.5, -1e-7], [0.5, 1]], dtype=float)
+    boundary = np.array([[0, 2], [2, 1], [1, 3], [3, 0]])
+    cavity = np.array([[2, 1, 0], [3, 0, 1]])  # the ear and the cell across its long edge
+    empty = np.zeros((0, 3), dtype=np.int64)
+    new_pts, _, _, cavity, _, _, removed, _ = _remove_slivers(
+        pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary, {"v": (pts[:, :1], ())},
+        sliver_angle=10.0, tags=np.array([1, 2, 2, 2]),
+    )  # fmt: skip
+    assert removed == 0 and new_pts.shape[0] == 4
+    assert cell_angles(new_pts, cavity).min() > 26.0
+    assert np.all(signed_areas(new_pts, cavity) > 0)
+    assert abs(signed_areas(new_pts, cavity).sum() - (0.5 + 5e-8)) < 1e-14
+
+
+def test_flat_ear_on_a_straight_side_is_merged():
+    """The sampler's sample top: two particles inserted on one straight boundary edge, the
+    triangulator closed the three collinear ones into a 1e-6 deg ear.  The middle particle is
+    dropped and its two edges merged (same tag): no sliver, tags follow, nodal rows kept."""
+    from gpfem_fenicsx.particles.manager import _remove_slivers
+
+    pts = np.array([[0, 0], [1, 0], [0.5, -1e-7], [0.5, 1]], dtype=float)
+    boundary = np.array([[0, 2], [2, 1], [1, 3], [3, 0]])
+    tags = np.array([5, 5, 6, 7])
+    cavity = np.array([[2, 1, 0], [3, 0, 1]])
+    values = pts[:, 0] + 3 * pts[:, 1]
+    empty = np.zeros((0, 3), dtype=np.int64)
+    new_pts, _, _, cavity, new_boundary, nodal, removed, new_tags = _remove_slivers(
+        pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary, {"v": (values[:, None], ())},
+        sliver_angle=10.0, tags=tags,
+    )  # fmt: skip
+    assert removed == 1 and new_pts.shape[0] == 3
+    np.testing.assert_array_equal(new_boundary, [[0, 1], [1, 2], [2, 0]])
+    np.testing.assert_array_equal(new_tags, [5, 6, 7])
+    np.testing.assert_array_equal(nodal["v"][0][:, 0], values[[0, 1, 3]])
+    assert cavity.shape[0] == 1 and cell_angles(new_pts, cavity).min() > 53.0
 
 
 def test_long_boundary_edge_across_a_body_is_split_onto_its_surface():
