@@ -15,7 +15,7 @@ export NUMBA_NUM_THREADS := 1
 export OMP_NUM_THREADS  := 1
 export MPLBACKEND       := Agg
 
-.PHONY: install run run-mpi test test-slow lint clean
+.PHONY: install run run-mpi test test-slow bench lint clean
 
 install: $(STAMP)
 
@@ -35,6 +35,13 @@ run-mpi: install
 
 test: install
 	$(BIN)/python -m pytest -m "not slow" $(PYTEST_ARGS)
+
+# error against run time, stability and scaling (about an hour on 2 cores), then docs/benchmarks.md
+bench: install
+	$(BIN)/gpfem bench accuracy
+	$(BIN)/gpfem bench stability
+	$(BIN)/gpfem bench scaling
+	$(BIN)/gpfem bench docs
 
 test-slow: install
 	$(BIN)/python -m pytest -m slow $(PYTEST_ARGS)

@@ -1,4 +1,4 @@
-"""Command line: ``gpfem run | validate | list | material-test``.  Parses, logs, reports.
+"""Command line: ``gpfem run | validate | list | material-test | bench``.  Parses, logs, reports.
 
 Exit codes: 0 done, 2 invalid input (one line ``error: <key>: <reason>`` on stderr),
 3 the solver gave up after its step cut-backs (results so far are kept).
@@ -49,6 +49,21 @@ def _parser() -> argparse.ArgumentParser:
                     help="output directory (default results/material_test/MODEL_PATH)")  # fmt: skip
     mt.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a material key, e.g. material.OCR=2 (repeatable)")  # fmt: skip
+    bench = sub.add_parser("bench", help="accuracy, stability and scaling studies")
+    bench.add_argument("study", choices=("accuracy", "stability", "scaling", "docs"),
+                       help="accuracy: error against wall time and dofs; stability: extreme "
+                            "cases; scaling: time per step and its split, 1 and 2 ranks; "
+                            "docs: write docs/benchmarks.md from the results")  # fmt: skip
+    bench.add_argument("--quick", action="store_true",
+                       help="the short version (coarse levels, fewer formulations)")  # fmt: skip
+    bench.add_argument("--out", type=Path, default=None,
+                       help="output directory (default results/bench/STUDY)")  # fmt: skip
+    bench.add_argument("--problem", action="append", default=None, metavar="NAME",
+                       help="only this problem (repeatable)")  # fmt: skip
+    bench.add_argument("--ranks", type=int, nargs="+", default=[1, 2],
+                       help="scaling: MPI ranks to run (default 1 2)")  # fmt: skip
+    bench.add_argument("--max-dofs", type=float, default=None,
+                       help="scaling: the largest size in dofs (default 1e6)")  # fmt: skip
     return p
 
 
@@ -76,6 +91,10 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "material-test":
             return _material_test(args)
+        if args.command == "bench":
+            from gpfem_fenicsx.bench.cli import run_bench
+
+            return run_bench(args)
         loaded = load_case(args.case, args.overrides)
         if args.command == "validate":
             print(f"{loaded.case.name}: valid ({loaded.source})")

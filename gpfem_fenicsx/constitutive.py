@@ -21,6 +21,10 @@ import numpy as np
 from dolfinx import fem
 
 from gpfem_fenicsx.materials.layout import P_DT, P_TANGENT
+from gpfem_fenicsx.timing import timed
+
+#: kernels already called in this process (their numba code is loaded)
+_LOADED_KERNELS: set[int] = set()
 
 
 class ConstitutiveBridge:
@@ -58,6 +62,18 @@ class ConstitutiveBridge:
         self.parameters[P_DT] = dt
 
     def update(self, tangent: bool = True) -> bool:
+        """Kinematics -> kernel -> stress (and tangent); timed as ``kernel``.
+
+        The first call of a kernel in a process also loads its numba code from the cache:
+        that call is timed as ``jit`` (reported with the set-up).
+        """
+        kernel = self.material.kernel
+        with timed("kernel" if id(kernel) in _LOADED_KERNELS else "jit"):
+            ok = self._update(tangent)
+        _LOADED_KERNELS.add(id(kernel))
+        return ok
+
+    def _update(self, tangent: bool) -> bool:
         """Kinematics -> kernel -> stress (and tangent) Functions.  False if any point failed.
 
         ``tangent=False`` (residual evaluations, line searches) skips the plastic points'

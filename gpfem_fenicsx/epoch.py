@@ -32,6 +32,7 @@ from gpfem_fenicsx.particles.cloud import scatter_to_nodes
 from gpfem_fenicsx.particles.manager import initial_sizes
 from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import NonlinearSolver, petsc_options
+from gpfem_fenicsx.timing import timed
 
 
 class Predictor:
@@ -115,6 +116,7 @@ class Recorder:
             }
         self.fields = fields
 
+    @timed("output")
     def reactions(self, solver: NonlinearSolver) -> dict[str, float]:
         """Reaction force on each listed boundary and each rigid body (N/m or N/rad)."""
         out = {}
@@ -135,6 +137,7 @@ class Recorder:
         vec.destroy()
         return out
 
+    @timed("output")
     def probes(self, total: np.ndarray) -> dict[str, float]:
         """Mean total displacement of each listed boundary (m) and the point probes.
 
@@ -248,6 +251,7 @@ class Recorder:
             return None
         return StateSnapshot.merge(pieces, scene.axisymmetric)
 
+    @timed("output")
     def write_fields(self, t: float, total: np.ndarray) -> None:
         """Displacement (P1) and cell averages of stress and state.
 
@@ -539,6 +543,7 @@ def initial_node_sizes(epoch: Epoch) -> None:
     epoch.initial_size = scatter_to_nodes(scene.mesh, cloud, sizes)
 
 
+@timed("remesh_epoch")
 def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, reason: str,
                  step: int):  # fmt: skip
     """Gather, remesh on rank 0, distribute: (the new epoch, its total displacement, report).

@@ -18,6 +18,7 @@ from gpfem_fenicsx.compat import MPI, dolfinx
 
 import numpy as np
 
+from gpfem_fenicsx import timing
 from gpfem_fenicsx.case.loader import LoadedCase
 from gpfem_fenicsx.constitutive import ConstitutiveBridge
 from gpfem_fenicsx.diagnostics import minimum_angle, minimum_shape_quality
@@ -157,6 +158,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     case = loaded.case
     rank = comm.rank
     wall0 = time.perf_counter()
+    timing.reset()
+    timing.begin("setup")
     out_dir = Path(out_dir)
     if rank == 0:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -175,6 +178,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         manager = ParticleManager(_remesh_settings(case, epoch.scene.num_nodes()))
         initial_node_sizes(epoch)
     history = HistoryWriter(out_dir / "history.csv", rank)
+    timing.end()
     setup_time = time.perf_counter() - wall0
     scene = epoch.scene
     initial_counts = {"initial_nodes": scene.num_nodes(), "initial_cells": scene.num_global_cells()}
@@ -297,7 +301,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             }
             row.update(columns(row))
             cuts_before = 0
-            history.write(row)
+            with timing.timed("output"):
+                history.write(row)
             if (every and step % every == 0) or stepping.done:
                 epoch.recorder.write_fields(stepping.t, total)
                 written_at = step
@@ -355,6 +360,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         "setup_time": setup_time,
         "solve_time": solve_time,
         "kernel_evaluations": epoch.bridge.evaluations,
+        # seconds per phase, the largest over the ranks (timing.breakdown)
+        "timings": _max_over_ranks(comm, timing.breakdown(wall)),
         "dofs": scene.num_dofs(),
         "cells": scene.num_global_cells(),
         "nodes": scene.num_nodes(),
@@ -389,6 +396,10 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         f"{remeshes} remeshes, {wall:.2f} s; results in {out_dir}"
     )
     return RunResult(exit_code, summary, history.rows)
+
+
+def _max_over_ranks(comm, parts: dict[str, float]) -> dict[str, float]:
+    return {name: comm.allreduce(value, op=MPI.MAX) for name, value in parts.items()}
 
 
 def _plot(case, rows, out_dir: Path) -> None:

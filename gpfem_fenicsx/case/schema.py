@@ -656,7 +656,11 @@ class SolverSpec:
             material stiffness and the geometry), so one value suits every case.
         max_iterations: Newton iterations before a step counts as failed.
         line_search: SNES line search, ``basic`` (full Newton step) or ``bt``.
-        linear_solver: ``mumps`` or ``superlu_dist`` (direct LU).
+        linear_solver: ``mumps`` or ``superlu_dist`` (direct LU), or ``gamg`` (GMRES with
+            smoothed-aggregation algebraic multigrid and the rigid-body modes as its near
+            null space; relative tolerance ``linear_rtol``), for large displacement-only
+            (``u``) runs: the mixed forms' saddle-point systems need the direct solvers.
+        linear_rtol: relative tolerance of the ``gamg`` Krylov solve.
         monitor: print every Newton iterate's residual norm (PETSc ``snes_monitor``), to
             see why a step stalls.
     """
@@ -666,6 +670,7 @@ class SolverSpec:
     max_iterations: int = 25
     line_search: str = "basic"
     linear_solver: str = "mumps"
+    linear_rtol: float = 1.0e-8
     monitor: bool = False
 
     def validate(self, prefix: str = "solver") -> None:
@@ -675,7 +680,9 @@ class SolverSpec:
         if not (isinstance(self.max_iterations, int) and self.max_iterations > 0):
             raise CaseError(f"{prefix}.max_iterations", "must be a positive integer")
         _one_of(f"{prefix}.line_search", self.line_search, ("basic", "bt", "l2", "cp"))
-        _one_of(f"{prefix}.linear_solver", self.linear_solver, ("mumps", "superlu_dist"))
+        _one_of(f"{prefix}.linear_solver", self.linear_solver, ("mumps", "superlu_dist", "gamg"))
+        if not 0.0 < self.linear_rtol < 1.0:
+            raise CaseError(f"{prefix}.linear_rtol", f"must be in (0, 1), got {self.linear_rtol}")
 
 
 # --------------------------------------------------------------------------- output
@@ -1073,6 +1080,9 @@ class Case:
             raise CaseError("name", "must be a non-empty string")
         _one_of("analysis", self.analysis, ANALYSES)
         _one_of("formulation", self.formulation, FORMULATION_NAMES)
+        if self.solver.linear_solver == "gamg" and self.formulation != "u":
+            raise CaseError("solver.linear_solver", "gamg needs formulation = u (the mixed "
+                            "forms' saddle-point systems need mumps or superlu_dist)")  # fmt: skip
         _non_negative("stabilization", self.stabilization)
         self.geometry.validate()
         if self.analysis == "axisymmetric" and self.geometry.x_range[0] < 0:

@@ -20,6 +20,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
 
+from ..timing import timed
+
 MAPPINGS = ("centroid", "least-squares")
 #: how a cell field is mapped: "plain" (linearly), "positive" (its log), "tensor" (the log of
 #: a symmetric positive definite (11, 22, 12, 33) tensor)
@@ -136,6 +138,7 @@ def _least_squares_map(old_gp, old_values, cell, query, patches, scale):
     return out
 
 
+@timed("transfer")
 def transfer_cell_data(old_points, old_cells, new_points, new_cells, reference_points,
                        fields: dict, kinds: dict, mapping: str = "centroid"):  # fmt: skip
     """Map Gauss-point fields from the old to the new triangulation.

@@ -21,6 +21,8 @@ import dolfinx.fem.petsc as fem_petsc
 import numpy as np
 from dolfinx import fem
 
+from gpfem_fenicsx.timing import timed
+
 _prefix_counter = itertools.count()
 
 
@@ -61,9 +63,40 @@ def petsc_options(spec, atol: float) -> dict:
         # default estimate (INFOG(1) = -9 on Cook's membrane, u-J-p).
         "mat_mumps_icntl_14": 100,
     }
+    if spec.linear_solver == "gamg":  # displacement-only systems (checked by the schema)
+        for key in ("pc_factor_mat_solver_type", "mat_mumps_icntl_14"):
+            del options[key]
+        options.update({"ksp_type": "gmres", "ksp_rtol": spec.linear_rtol,
+                        "ksp_max_it": 1000, "ksp_gmres_restart": 100, "pc_type": "gamg",
+                        "pc_gamg_type": "agg", "pc_gamg_agg_nsmooths": 1,
+                        "pc_gamg_threshold": 0.01, "mg_levels_ksp_type": "chebyshev",
+                        "mg_levels_pc_type": "jacobi"})  # fmt: skip
     if getattr(spec, "monitor", False):
         options["snes_monitor"] = ""
     return options
+
+
+def rigid_body_modes(V) -> PETSc.NullSpace:
+    """Near null space of 2-D elasticity on a blocked P1 space: two translations, a rotation.
+
+    The vectors (1, 0), (0, 1) and (-y, x) at the dofs, orthonormalised (modified
+    Gram-Schmidt with global dot products), as GAMG's smoothed aggregation needs them.
+    """
+    owned = V.dofmap.index_map.size_local
+    x = V.tabulate_dof_coordinates()[:owned]
+    vectors = [fem_petsc.create_vector(V) for _ in range(3)]
+    modes = np.zeros((3, owned, 2))
+    modes[0, :, 0] = 1.0
+    modes[1, :, 1] = 1.0
+    modes[2, :, 0], modes[2, :, 1] = -x[:, 1], x[:, 0]
+    for k, vec in enumerate(vectors):
+        with vec.localForm() as local:
+            local.set(0.0)
+        vec.array[: 2 * owned] = modes[k].ravel()
+        for previous in vectors[:k]:
+            vec.axpy(-vec.dot(previous), previous)
+        vec.normalize()
+    return PETSc.NullSpace().create(vectors=vectors, comm=V.mesh.comm)
 
 
 class NonlinearSolver:
@@ -106,11 +139,19 @@ class NonlinearSolver:
         self.snes.setFromOptions()
         # kept until destroy(): factorization options (MUMPS ICNTL) are read at PCSetUp
         self._option_keys = [f"{prefix}{key}" for key in options]
+        self._near_nullspace = None
+        if options.get("pc_type") == "gamg":
+            self._near_nullspace = rigid_body_modes(V)
+            self.A.setNearNullSpace(self._near_nullspace)
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self._evaluations = 0
 
     def _residual(self, _snes, x, b) -> None:
+        with timed("residual_callback"):
+            self._assemble_residual(x, b)
+
+    def _assemble_residual(self, x, b) -> None:
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         fem_petsc.assign(x, self.u)
         ok = self.before_residual()
@@ -132,6 +173,10 @@ class NonlinearSolver:
         b.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
 
     def _jacobian(self, _snes, x, A, _P) -> None:
+        with timed("jacobian_callback"):
+            self._assemble_jacobian(x, A)
+
+    def _assemble_jacobian(self, x, A) -> None:
         if self.before_jacobian is not None:
             x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
             fem_petsc.assign(x, self.u)
@@ -147,7 +192,8 @@ class NonlinearSolver:
         """Newton from the current value of ``u``; ``u`` holds the last iterate afterwards."""
         self._evaluations = 0
         fem_petsc.assign(self.u, self.x)
-        self.snes.solve(None, self.x)
+        with timed("snes"):
+            self.snes.solve(None, self.x)
         self.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         fem_petsc.assign(self.x, self.u)
         reason = self.snes.getConvergedReason()
@@ -165,7 +211,7 @@ class NonlinearSolver:
         """Owned entries of the residual (contact, Dirichlet rows) at the current unknown."""
         fem_petsc.assign(self.u, self.x)
         saved, self.residual_offset = self.residual_offset, None
-        self._residual(None, self.x, self.b)
+        self._assemble_residual(self.x, self.b)
         self.residual_offset = saved
         return self.b.array_r.copy()
 
@@ -179,6 +225,8 @@ class NonlinearSolver:
         """Free the PETSc objects."""
         for obj in (self.snes, self.A, self.b, self.x):
             obj.destroy()
+        if self._near_nullspace is not None:
+            self._near_nullspace.destroy()
         opts = PETSc.Options()
         for key in self._option_keys:
             if opts.hasName(key):

@@ -1,0 +1,198 @@
+"""``gpfem bench stability``: the formulations on stiff and extreme cases.
+
+Each scenario is a verification or application case pushed to an extreme by ``--set``
+overrides, run with every formulation that applies.  Recorded: did it converge (the run
+reached its final time), Newton iterations per step, step cut-backs, the pressure
+oscillation indicator (``pressure_oscillation`` in summary.json: the RMS jump of the cell
+pressure between neighbours over its RMS, about 2 for a checkerboard and near 0.1 for a
+smooth field) and the final error against the case's closed form.  The recommendation
+table picks, per scenario group, the formulation that converged everywhere with the lowest
+worst error (ties: fewer Newton iterations).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .accuracy import HYDRO, ONE_PHASE, quick_formulations
+from .report import markdown_table, write_csv
+from .runner import run_one
+
+#: the cavity's Su and nu (cases/verification/cavity_expansion.py)
+_CAVITY_NU = 0.49999
+
+
+def _cavity_E(rigidity: float) -> float:
+    return 2.0 * (1.0 + _CAVITY_NU) * rigidity  # Su = 1
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One extreme setting of one case."""
+
+    group: str
+    name: str
+    case: str
+    overrides: tuple[str, ...]
+    formulations: tuple[str, ...] = ONE_PHASE
+    error: str = "reference.relative_error"
+    quick: bool = False
+
+
+CAVITY = ("parameters.cells_per_radius=8",)
+PUNCH = ("mesh.size_near=0.0625", "mesh.size=0.5")
+SCENARIOS = (
+    # near incompressibility (Cook's membrane, 16 per side, against 8.0 mm)
+    *(Scenario("incompressibility", f"Cook nu = {nu}", "verification/cook",
+               ("mesh.divisions=16", f"material.nu={nu}"), quick=nu == 0.4999)
+      for nu in (0.4999, 0.49999)),
+    # rigidity index (the exact Tresca cavity, 8 cells per radius)
+    *(Scenario("rigidity", f"cavity Ir = {ir}", "verification/cavity_expansion",
+               (*CAVITY, f"material.E={_cavity_E(ir)}"), quick=ir == 500)
+      for ir in (100, 500, 2000)),
+    # large load steps
+    *(Scenario("large steps", f"cavity to a/a0 = 2 in {n} step(s)",
+               "verification/cavity_expansion", (*CAVITY, f"loading.steps={n}"),
+               quick=n == 1)
+      for n in (40, 4, 1)),
+    *(Scenario("large steps", f"Prandtl in {n} step(s)", "verification/prandtl",
+               (f"loading.steps={n}",))
+      for n in (30, 3, 1)),
+    # penalty factor over six orders (the contact-driven Prandtl punch, B/16 near the edge)
+    *(Scenario("penalty", f"punch penalty = {p:g}", "verification/rigid_punch",
+               (*PUNCH, f"contact.penalty={p:g}"), quick=p in (1e1, 1e4))
+      for p in (1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6)),
+    # Cam clay: normally and heavily overconsolidated (softening) drained triaxial
+    *(Scenario("cam clay", f"MCC triaxial OCR = {ocr}", "verification/cam_clay_block",
+               ("material.pc0=0", f"material.OCR={ocr}"), quick=ocr == 10)
+      for ocr in (1, 2, 10)),
+    # low permeability and tiny first steps (Mandel, undrained step t* and k)
+    *(Scenario("low permeability", f"Mandel k = {k:g} m/s, first step t* = {t:g}{label}",
+               "verification/mandel",
+               (f"parameters.mobility={k / 9.81e3:.6g}",
+                f"parameters.undrained={t:g}", *extra),
+               HYDRO, error="mandel.max_pressure_error", quick=k == 1e-12 and not extra)
+      for k, t, label, extra in ((1e-6, 1e-6, "", ()), (1e-12, 1e-6, "", ()),
+                                 (1e-12, 1e-12, "", ()),
+                                 (1e-12, 1e-12, ", FPL off", ("hydraulics.fpl=0",)))),
+)  # fmt: skip
+
+#: the heavily distorted mesh: the PFEM strip footing remeshed only below 2 degrees
+DISTORTION = (
+    Scenario("distortion", "footing to 0.3 B, remesh every 4 steps (default)", "strip_footing",
+             ("parameters.penetration=0.3", "loading.steps=30")),
+    Scenario("distortion", "footing to 0.3 B, remesh only below 2 deg", "strip_footing",
+             ("parameters.penetration=0.3", "loading.steps=30", "remeshing.every=0",
+              "remeshing.min_angle=2")),
+)  # fmt: skip
+
+
+def select(quick: bool, groups: list[str] | None = None) -> list[Scenario]:
+    """The scenarios to run (``groups`` filters by group name)."""
+    chosen = [*SCENARIOS, *DISTORTION]
+    if groups:
+        known = {s.group for s in chosen}
+        unknown = set(groups) - known
+        if unknown:
+            from gpfem_fenicsx.case import CaseError
+
+            raise CaseError("--problem", f"unknown {sorted(unknown)}; choose from "
+                            f"{', '.join(sorted(known))}")  # fmt: skip
+        chosen = [s for s in chosen if s.group in groups]
+    if quick:
+        chosen = [s for s in chosen if s.quick]
+    return chosen
+
+
+def run_stability(out: Path, quick: bool = False, groups: list[str] | None = None,
+                  progress=print) -> list[dict]:  # fmt: skip
+    """Run the scenarios; write ``stability.csv``, ``stability.md`` and ``stability.json``."""
+    rows, tic = [], time.perf_counter()
+    for scenario in select(quick, groups):
+        forms = quick_formulations(scenario.formulations) if quick else scenario.formulations
+        for form in forms:
+            run = run_one(scenario.case, (f"formulation={form}", *scenario.overrides))
+            steps = run.get("steps", 0) or 0
+            row = {
+                "group": scenario.group, "scenario": scenario.name, "formulation": form,
+                "converged": run.converged, "status": run.status, "steps": steps,
+                "newton_per_step": run.get("newton_iterations") / steps if steps else math.nan,
+                "cutbacks": run.get("cutbacks"),
+                "oscillation": run.get("pressure_oscillation"),
+                "value": run.get("reference.computed"),
+                "error": run.get(scenario.error) if run.converged else math.nan,
+                "headline": run.get("bearing_factor"),
+                "wall_time_s": run.get("wall_time"), "dofs": run.get("dofs"),
+                "min_angle": run.get("final.min_angle"),
+            }  # fmt: skip
+            rows.append(row)
+            progress(f"  {scenario.name:48s} {form:8s} "
+                     f"{'ok ' if run.converged else 'FAIL'} "
+                     f"newton/step {row['newton_per_step']:.2f} cut-backs {row['cutbacks']} "
+                     f"error {row['error']:.2e} {row['wall_time_s']:.1f} s")  # fmt: skip
+    advice = recommend(rows)
+    write_outputs(out, rows, advice, quick, time.perf_counter() - tic)
+    return rows
+
+
+def recommend(rows: list[dict]) -> list[dict]:
+    """Per group: the formulation converging in every scenario with the smallest worst error."""
+    out = []
+    for group in dict.fromkeys(r["group"] for r in rows):
+        sel = [r for r in rows if r["group"] == group]
+        best = None
+        for form in dict.fromkeys(r["formulation"] for r in sel):
+            mine = [r for r in sel if r["formulation"] == form]
+            if not all(r["converged"] for r in mine):
+                continue
+            errors = [r["error"] for r in mine if isinstance(r["error"], float)
+                      and math.isfinite(r["error"])]  # fmt: skip
+            worst = max(errors) if errors else math.nan
+            newton = sum(r["newton_per_step"] for r in mine) / len(mine)
+            key = (worst if math.isfinite(worst) else 0.0, newton)
+            if best is None or key < best[0]:
+                best = (key, form, worst, newton)
+        failed = sorted({r["formulation"] for r in sel if not r["converged"]})
+        out.append({
+            "group": group, "use": best[1] if best else "none converged",
+            "worst_error": best[2] if best else math.nan,
+            "newton_per_step": best[3] if best else math.nan,
+            "failed": ", ".join(failed) if failed else "none",
+        })  # fmt: skip
+    return out
+
+
+def write_outputs(out: Path, rows: list[dict], advice: list[dict], quick: bool,
+                  seconds: float) -> None:  # fmt: skip
+    """CSV, markdown (per group, then the recommendation) and JSON."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(out / "stability.csv", rows)
+    text = [f"# Stability{' (quick)' if quick else ''}\n",
+            f"{len(rows)} runs in {seconds:.0f} s, serial.\n"]  # fmt: skip
+    columns = ["scenario", "formulation", "converged", "newton_per_step", "cutbacks",
+               "oscillation", "error", "wall_time_s"]  # fmt: skip
+    headers = ["scenario", "formulation", "converged", "Newton/step", "cut-backs",
+               "p oscillation", "error", "wall (s)"]  # fmt: skip
+    for group in dict.fromkeys(r["group"] for r in rows):
+        sel = [r for r in rows if r["group"] == group]
+        text.append(f"\n## {group}\n\n")
+        if group == "distortion":
+            text.append(markdown_table(sel, [*columns[:6], "headline", "min_angle",
+                                             "wall_time_s"],
+                                       [*headers[:6], "bearing factor", "final min angle",
+                                        "wall (s)"]))  # fmt: skip
+        else:
+            text.append(markdown_table(sel, columns, headers))
+    text.append("\n## Which formulation to use when\n\n")
+    text.append(markdown_table(advice, ["group", "use", "worst_error", "newton_per_step",
+                                        "failed"],
+                               ["case family", "use", "its worst error", "Newton/step",
+                                "did not converge somewhere"]))  # fmt: skip
+    (out / "stability.md").write_text("".join(text))
+    (out / "stability.json").write_text(
+        json.dumps({"quick": quick, "seconds": seconds, "rows": rows, "advice": advice}, indent=1)
+    )
