@@ -66,8 +66,9 @@ STUDIES = (
           "sigma_xy at simple shear gamma = 1 (homogeneous)", ONE_PHASE,
           _mesh([(0.5, 0.5), (0.25, 0.25), (0.125, 0.125)])),
     Study("lame", "verification/thick_cylinder_lame",
-          "Lame thick cylinder, bore displacement (small strain)", ONE_PHASE,
-          _mesh([(1 / n, 1 / n) for n in (5, 10, 20, 40)])),
+          "Lame thick cylinder, bore displacement (p/E = 1e-7: linear)", ONE_PHASE,
+          _mesh([(1 / n, 1 / n) for n in (5, 10, 20, 40)],
+                extra=lambda v: ("parameters.pressure=0.001",))),
     Study("cylinder_large", "verification/thick_cylinder_large",
           "Hencky cylinder to a/a0 = 2, bore pressure (1-D shooting reference)", ONE_PHASE,
           _mesh([(1 / n, 1 / n) for n in (5, 10, 20, 40)])),
@@ -141,8 +142,18 @@ def run_accuracy(out: Path, quick: bool = False, problems: list[str] | None = No
                 progress(f"  {study.problem:20s} {form:8s} h = {level.h:<9.4g} "
                          f"dofs {row['dofs']:>7} error {row['error']:.3e} "
                          f"{row['wall_time_s']:.2f} s [{run.status}]")  # fmt: skip
+    seconds = time.perf_counter() - tic
+    previous = out / "accuracy.json"
+    if problems and previous.exists():  # a partial re-run replaces those problems only
+        old = json.loads(previous.read_text())
+        if old.get("quick") == quick:
+            redone = {r["problem"] for r in rows}
+            kept = [r for r in old["rows"] if r["problem"] not in redone]
+            order = [s.problem for s in STUDIES]
+            rows = sorted(kept + rows, key=lambda r: order.index(r["problem"]))
+            seconds += old.get("seconds", 0.0)
     orders = observed_orders(rows)
-    write_outputs(out, rows, orders, quick, time.perf_counter() - tic)
+    write_outputs(out, rows, orders, quick, seconds)
     return rows
 
 

@@ -134,9 +134,27 @@ def run_stability(out: Path, quick: bool = False, groups: list[str] | None = Non
                      f"{'ok ' if run.converged else 'FAIL'} "
                      f"newton/step {row['newton_per_step']:.2f} cut-backs {row['cutbacks']} "
                      f"error {row['error']:.2e} {row['wall_time_s']:.1f} s")  # fmt: skip
+    _distortion_errors(rows)
     advice = recommend(rows)
     write_outputs(out, rows, advice, quick, time.perf_counter() - tic)
     return rows
+
+
+def _distortion_errors(rows: list[dict]) -> None:
+    """Error of the distorted-mesh runs: the bearing factor against the default remeshing.
+
+    They have no closed form; the reference is the same formulation's run remeshed every 4
+    steps (relative difference).
+    """
+    reference = DISTORTION[0].name
+    base = {r["formulation"]: r["headline"] for r in rows if r["scenario"] == reference}
+    for r in rows:
+        if r["group"] == "distortion" and r["converged"] and _finite(base.get(r["formulation"])):
+            r["error"] = abs(r["headline"] / base[r["formulation"]] - 1.0)
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and math.isfinite(value)
 
 
 def recommend(rows: list[dict]) -> list[dict]:
@@ -181,10 +199,11 @@ def write_outputs(out: Path, rows: list[dict], advice: list[dict], quick: bool,
         sel = [r for r in rows if r["group"] == group]
         text.append(f"\n## {group}\n\n")
         if group == "distortion":
-            text.append(markdown_table(sel, [*columns[:6], "headline", "min_angle",
+            text.append(markdown_table(sel, [*columns[:6], "headline", "error", "min_angle",
                                              "wall_time_s"],
-                                       [*headers[:6], "bearing factor", "final min angle",
-                                        "wall (s)"]))  # fmt: skip
+                                       [*headers[:6], "bearing factor",
+                                        "difference from default remeshing",
+                                        "final min angle", "wall (s)"]))  # fmt: skip
         else:
             text.append(markdown_table(sel, columns, headers))
     text.append("\n## Which formulation to use when\n\n")

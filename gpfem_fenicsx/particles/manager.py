@@ -346,7 +346,7 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
     """
     tags = np.zeros(boundary.shape[0], dtype=np.int64) if tags is None else np.asarray(tags)
     removed_total = 0
-    for _ in range(passes):
+    for sweep in range(passes):
         on_boundary = np.zeros(points.shape[0], dtype=bool)
         on_boundary[boundary.ravel()] = True
         cells = np.vstack([kept, cavity])
@@ -358,7 +358,9 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
         vertices = cells[flat, obtuse]
         drop = np.unique(vertices[~on_boundary[vertices]])
         if drop.size == 0:
-            boundary, tags, merged = _merge_ears(boundary, tags, cells[flat], obtuse)
+            # straight-contour merges only in the first pass (each halves a fan's surface)
+            boundary, tags, merged = _merge_ears(points, boundary, tags, cells[flat], obtuse,
+                                                 5.0 if sweep == 0 else 0.0)  # fmt: skip
             drop = merged
         if drop.size == 0:
             ears, corners = flat, obtuse
@@ -391,19 +393,33 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
     return points, kept_cells, kept, cavity, boundary, nodal, removed_total, tags
 
 
-def _merge_ears(boundary: np.ndarray, tags: np.ndarray, flat_cells: np.ndarray,
-                obtuse: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Merge the two boundary edges at the tip v of each ear (a, v), (v, b) -> (a, b).
+def _turn(points: np.ndarray, a: int, v: int, b: int) -> float:
+    """The angle (degrees) by which the contour a -> v -> b turns at v."""
+    d1, d2 = points[v] - points[a], points[b] - points[v]
+    cosine = float(d1 @ d2) / max(float(np.linalg.norm(d1) * np.linalg.norm(d2)), 1e-300)
+    return float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
 
-    An ear: a flat cell (v, a, b) whose edges v-a and v-b are both boundary edges with the
-    same tag.  The tip is the obtuse vertex (three collinear particles) or else a sharp
-    spike of the contour (a one-cell-thick flap of soil; removing the tip shaves it, as the
-    alpha-shape of PFEM boundary recognition would).  Returns the new boundary, its tags and
-    the merged (now free) particles.
+
+def _merge_ears(points: np.ndarray, boundary: np.ndarray, tags: np.ndarray,
+                flat_cells: np.ndarray, obtuse: np.ndarray,
+                straight: float = 5.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Merge the two boundary edges (a, v), (v, b) -> (a, b) at a sliver's boundary vertex v.
+
+    v is merged (both edges with the same tag) when it is
+    - the obtuse vertex of the sliver and the contour turns there by less than ``straight``
+      degrees (a boundary particle on a straight stretch: the ear of three collinear
+      particles, or the apex of a fan of slivers under a finely split surface whose
+      interior was not refined), or
+    - the tip of an ear (the sliver's edges v-a and v-b are both boundary edges): a spike of
+      the contour, a one-cell-thick flap of soil; removing the tip shaves it, as the
+      alpha-shape of PFEM boundary recognition would.
+    Neither neighbour of v may have been merged in the same pass (no run of merges making
+    one long edge).  Returns the new boundary, its tags and the merged (now free) particles.
     """
     boundary, tags = boundary.copy(), tags.copy()
     keep = np.ones(boundary.shape[0], dtype=bool)
     merged: list[int] = []
+    protected: set[int] = set()
     for cell, first in zip(flat_cells, obtuse):
         for k in (first, (first + 1) % 3, (first + 2) % 3):
             v = int(cell[k])
@@ -413,10 +429,15 @@ def _merge_ears(boundary: np.ndarray, tags: np.ndarray, flat_cells: np.ndarray,
             if incoming.size != 1 or outgoing.size != 1 or keep.sum() <= 3 or others & set(merged):
                 continue
             i, o = incoming[0], outgoing[0]
-            if {int(boundary[i, 0]), int(boundary[o, 1])} != others or tags[i] != tags[o]:
+            a, b = int(boundary[i, 0]), int(boundary[o, 1])
+            if tags[i] != tags[o] or a in merged or b in merged or v in protected:
+                continue
+            ear = {a, b} == others
+            if not (ear or (k == first and _turn(points, a, v, b) < straight)):
                 continue
             boundary[i, 1] = boundary[o, 1]
             keep[o] = False
             merged.append(v)
+            protected.update((a, b))  # their edges just grew: not merged in this pass
             break
     return boundary[keep], tags[keep], np.unique(np.asarray(merged, dtype=np.int64))

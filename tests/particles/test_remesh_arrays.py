@@ -321,6 +321,32 @@ def test_flat_ear_on_a_straight_side_is_merged():
     assert cavity.shape[0] == 1 and cell_angles(new_pts, cavity).min() > 53.0
 
 
+def test_fan_of_slivers_under_a_finely_split_surface_is_coarsened_once():
+    """A straight surface split into 20 edges over an empty interior triangulates into fans
+    of 3 deg slivers (the piston sampler's heaving surface).  One pass merges every other
+    straight-stretch particle (never two neighbours: no long edge appears), the smallest
+    angle doubles, the area is unchanged and the sides' tags follow."""
+    from gpfem_fenicsx.particles.manager import _remove_slivers
+
+    top = [[1 - 0.05 * i, 0.0] for i in range(21)]
+    pts = np.array([[0, -0.4], [1, -0.4], *top], dtype=float)
+    n = pts.shape[0]
+    boundary = np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)
+    tags = np.array([1, 2] + [3] * 20 + [4])
+    cavity = constrained_triangulation(pts, boundary)
+    assert cell_angles(pts, cavity).min() < 3.0
+    new_pts, _, _, cavity, new_boundary, _, removed, new_tags = _remove_slivers(
+        pts, np.zeros(0, dtype=np.int64), np.zeros((0, 3), dtype=np.int64), cavity, boundary,
+        {"v": (pts[:, :1], ())}, sliver_angle=10.0, tags=tags,
+    )  # fmt: skip
+    assert removed == 10 and new_pts.shape[0] == 13
+    assert cell_angles(new_pts, cavity).min() > 6.0
+    assert abs(signed_areas(new_pts, cavity).sum() - 0.4) < 1e-14
+    lengths = np.linalg.norm(new_pts[new_boundary[:, 1]] - new_pts[new_boundary[:, 0]], axis=1)
+    assert lengths[new_tags == 3].max() <= 0.1 + 1e-12  # at most two old edges in one
+    np.testing.assert_array_equal(np.unique(new_tags), [1, 2, 3, 4])
+
+
 def test_long_boundary_edge_across_a_body_is_split_onto_its_surface():
     """With ``project`` the stretched top edge is split and its new particles are the
     projections of the chord points (here onto y <= 0.95): the soil wraps the tool."""
