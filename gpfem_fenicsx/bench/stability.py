@@ -6,8 +6,8 @@ reached its final time), Newton iterations per step, step cut-backs, the pressur
 oscillation indicator (``pressure_oscillation`` in summary.json: the RMS jump of the cell
 pressure between neighbours over its RMS, about 2 for a checkerboard and near 0.1 for a
 smooth field) and the final error against the case's closed form.  The recommendation
-table picks, per scenario group, the formulation that converged everywhere with the lowest
-worst error (ties: fewer Newton iterations).
+table picks, per scenario group, among the formulations that finished the most scenarios
+and are within 20 % of the best worst error, the cheapest one (``recommend``).
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ DISTORTION = (
              ("parameters.penetration=0.3", "loading.steps=30")),
     Scenario("distortion", "footing to 0.3 B, remesh only below 2 deg", "strip_footing",
              ("parameters.penetration=0.3", "loading.steps=30", "remeshing.every=0",
-              "remeshing.min_angle=2")),
+              "remeshing.min_angle=2", "output.stop_min_angle=0.5")),
 )  # fmt: skip
 
 
@@ -134,9 +134,18 @@ def run_stability(out: Path, quick: bool = False, groups: list[str] | None = Non
                      f"{'ok ' if run.converged else 'FAIL'} "
                      f"newton/step {row['newton_per_step']:.2f} cut-backs {row['cutbacks']} "
                      f"error {row['error']:.2e} {row['wall_time_s']:.1f} s")  # fmt: skip
+    seconds = time.perf_counter() - tic
+    previous = out / "stability.json"
+    if groups and previous.exists():  # a partial re-run replaces those groups only
+        old = json.loads(previous.read_text())
+        if old.get("quick") == quick:
+            order = list(dict.fromkeys(s.group for s in (*SCENARIOS, *DISTORTION)))
+            kept = [r for r in old["rows"] if r["group"] not in set(groups)]
+            rows = sorted(kept + rows, key=lambda r: order.index(r["group"]))
+            seconds += old.get("seconds", 0.0)
     _distortion_errors(rows)
     advice = recommend(rows)
-    write_outputs(out, rows, advice, quick, time.perf_counter() - tic)
+    write_outputs(out, rows, advice, quick, seconds)
     return rows
 
 
@@ -157,28 +166,41 @@ def _finite(value) -> bool:
     return isinstance(value, (int, float)) and math.isfinite(value)
 
 
-def recommend(rows: list[dict]) -> list[dict]:
-    """Per group: the formulation converging in every scenario with the smallest worst error."""
+def recommend(rows: list[dict], tie: float = 1.2) -> list[dict]:
+    """Per group, the formulation to use.
+
+    Among the formulations that failed the fewest scenarios, those whose worst error is
+    within ``tie`` times the smallest worst error count as equally accurate; of these the
+    one with the least total wall time is chosen.
+    """
     out = []
     for group in dict.fromkeys(r["group"] for r in rows):
         sel = [r for r in rows if r["group"] == group]
-        best = None
+        stats = []
         for form in dict.fromkeys(r["formulation"] for r in sel):
             mine = [r for r in sel if r["formulation"] == form]
-            if not all(r["converged"] for r in mine):
+            failures = sum(not r["converged"] for r in mine)
+            if failures == len(mine):
                 continue
-            errors = [r["error"] for r in mine if isinstance(r["error"], float)
-                      and math.isfinite(r["error"])]  # fmt: skip
-            worst = max(errors) if errors else math.nan
-            newton = sum(r["newton_per_step"] for r in mine) / len(mine)
-            key = (worst if math.isfinite(worst) else 0.0, newton)
-            if best is None or key < best[0]:
-                best = (key, form, worst, newton)
-        failed = sorted({r["formulation"] for r in sel if not r["converged"]})
+            errors = [r["error"] for r in mine if _finite(r["error"])]
+            done = [r for r in mine if r["converged"]]
+            stats.append({"form": form, "failures": failures,
+                          "worst": max(errors) if errors else 0.0,
+                          "newton": sum(r["newton_per_step"] for r in done) / len(done),
+                          "wall": sum(r["wall_time_s"] for r in done)})  # fmt: skip
+        best = None
+        if stats:
+            fewest = min(s["failures"] for s in stats)
+            robust = [s for s in stats if s["failures"] == fewest]
+            floor = min(s["worst"] for s in robust)
+            accurate = [s for s in robust if s["worst"] <= tie * floor]
+            best = min(accurate, key=lambda s: s["wall"])
+        failed = [f"{r['formulation']} ({r['scenario']})" for r in sel if not r["converged"]]
         out.append({
-            "group": group, "use": best[1] if best else "none converged",
-            "worst_error": best[2] if best else math.nan,
-            "newton_per_step": best[3] if best else math.nan,
+            "group": group, "use": best["form"] if best else "none converged",
+            "worst_error": best["worst"] if best else math.nan,
+            "newton_per_step": best["newton"] if best else math.nan,
+            "wall_time_s": best["wall"] if best else math.nan,
             "failed": ", ".join(failed) if failed else "none",
         })  # fmt: skip
     return out
@@ -191,6 +213,9 @@ def write_outputs(out: Path, rows: list[dict], advice: list[dict], quick: bool,
     write_csv(out / "stability.csv", rows)
     text = [f"# Stability{' (quick)' if quick else ''}\n",
             f"{len(rows)} runs in {seconds:.0f} s, serial.\n"]  # fmt: skip
+    text.append(
+        "Newton/step: all iterations (failed attempts included) over the converged steps.\n"
+    )
     columns = ["scenario", "formulation", "converged", "newton_per_step", "cutbacks",
                "oscillation", "error", "wall_time_s"]  # fmt: skip
     headers = ["scenario", "formulation", "converged", "Newton/step", "cut-backs",
@@ -207,10 +232,14 @@ def write_outputs(out: Path, rows: list[dict], advice: list[dict], quick: bool,
         else:
             text.append(markdown_table(sel, columns, headers))
     text.append("\n## Which formulation to use when\n\n")
+    text.append(
+        f"Fewest unfinished runs first; worst errors within {1.2:g} times the best "
+        "count as equal, and then the cheapest (total wall time) is chosen.\n\n"
+    )
     text.append(markdown_table(advice, ["group", "use", "worst_error", "newton_per_step",
-                                        "failed"],
+                                        "wall_time_s", "failed"],
                                ["case family", "use", "its worst error", "Newton/step",
-                                "did not converge somewhere"]))  # fmt: skip
+                                "its wall time (s)", "runs that did not finish"]))  # fmt: skip
     (out / "stability.md").write_text("".join(text))
     (out / "stability.json").write_text(
         json.dumps({"quick": quick, "seconds": seconds, "rows": rows, "advice": advice}, indent=1)
