@@ -17,7 +17,9 @@ def cell_jump_indicator(mesh, values: np.ndarray) -> float:
     over the owned interior facets F and owned cells K.  A smooth field sampled on cells of
     size h gives eta ~ h / L (jumps ~ h |grad v|, variation ~ L |grad v|) and falls under
     refinement; a checkerboard gives eta ~ 2 on any mesh.  ``values`` holds one value per
-    local cell (owned and ghost).  0 for a constant field.
+    local cell (owned and ghost).  0 for a constant field, and for one whose variation is at
+    round-off (below 1e-9 of its magnitude, as in a homogeneous test), where the ratio would
+    be noise over noise.
     """
     tdim = mesh.topology.dim
     mesh.topology.create_connectivity(tdim - 1, tdim)
@@ -38,7 +40,8 @@ def cell_jump_indicator(mesh, values: np.ndarray) -> float:
     variation = comm.allreduce(float(((owned - mean) ** 2).sum()), op=MPI.SUM) / max(count, 1)
     nf = comm.allreduce(int(interior.size), op=MPI.SUM)
     jump = comm.allreduce(float((jumps**2).sum()), op=MPI.SUM) / max(nf, 1)
-    if variation <= 0.0:
+    magnitude = comm.allreduce(float((owned**2).sum()), op=MPI.SUM) / max(count, 1)
+    if variation <= 1e-18 * magnitude or variation <= 0.0:
         return 0.0
     return float(np.sqrt(jump / variation))
 
