@@ -346,6 +346,21 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
     """
     tags = np.zeros(boundary.shape[0], dtype=np.int64) if tags is None else np.asarray(tags)
     removed_total = 0
+    boundary, tags, doubled = _merge_coincident(points, boundary, tags)
+    if doubled.size:  # particles pushed onto one spot (two onto a tool's corner)
+        alive = np.ones(points.shape[0], dtype=bool)
+        alive[doubled] = False
+        renumber = np.full(points.shape[0], -1, dtype=np.int64)
+        renumber[alive] = np.arange(int(alive.sum()))
+        stay = np.all(alive[kept], axis=1)
+        kept_cells, kept = kept_cells[stay], renumber[kept[stay]]
+        points, boundary = points[alive], renumber[boundary]
+        nodal = {name: (rows[alive], shape) for name, (rows, shape) in nodal.items()}
+        try:
+            cavity = cavity_triangulation(points, kept, boundary)
+        except TriangulationError as err:
+            raise RemeshError(str(err)) from None
+        removed_total += int(doubled.size)
     for sweep in range(passes):
         on_boundary = np.zeros(points.shape[0], dtype=bool)
         on_boundary[boundary.ravel()] = True
@@ -391,6 +406,37 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
             raise RemeshError(str(err)) from None
         removed_total += int(drop.size)
     return points, kept_cells, kept, cavity, boundary, nodal, removed_total, tags
+
+
+def _merge_coincident(
+    points: np.ndarray, boundary: np.ndarray, tags: np.ndarray, fraction: float = 1e-3
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Merge boundary edges shorter than ``fraction`` of the median boundary edge.
+
+    The edge (a, v) and the next one (v, b) become (a, b), with the tag of (v, b); v is
+    returned among the merged particles (to be dropped).  Returns the new boundary, its tags
+    and the merged particles.
+    """
+    lengths = np.linalg.norm(points[boundary[:, 1]] - points[boundary[:, 0]], axis=1)
+    short = np.flatnonzero(lengths < fraction * np.median(lengths))
+    if short.size == 0:
+        return boundary, tags, np.zeros(0, dtype=np.int64)
+    boundary, tags = boundary.copy(), tags.copy()
+    keep = np.ones(boundary.shape[0], dtype=bool)
+    merged: list[int] = []
+    for e in short:
+        if not keep[e] or keep.sum() <= 3:
+            continue
+        v = int(boundary[e, 1])
+        outgoing = np.flatnonzero(keep & (boundary[:, 0] == v))
+        if outgoing.size != 1 or v in merged:
+            continue
+        o = outgoing[0]
+        boundary[e, 1] = boundary[o, 1]
+        tags[e] = tags[o]
+        keep[o] = False
+        merged.append(v)
+    return boundary[keep], tags[keep], np.unique(np.asarray(merged, dtype=np.int64))
 
 
 def _turn(points: np.ndarray, a: int, v: int, b: int) -> float:

@@ -347,6 +347,27 @@ def test_fan_of_slivers_under_a_finely_split_surface_is_coarsened_once():
     np.testing.assert_array_equal(np.unique(new_tags), [1, 2, 3, 4])
 
 
+def test_coincident_boundary_particles_are_merged():
+    """Two boundary particles pushed onto one spot (the piston sampler: both onto the tip's
+    corner) make a zero-length boundary edge and a 0 deg cell; the second is dropped, its
+    edges merged, and the rest is re-triangulated without a sliver."""
+    from gpfem_fenicsx.particles.manager import _remove_slivers
+
+    pts = np.array([[0, 0], [1, 0], [1, 1], [1, 1 + 1e-12], [0, 1], [0.5, 0.5]], dtype=float)
+    boundary = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 0]])
+    tags = np.array([1, 2, 2, 3, 4])
+    cavity = np.array([[0, 1, 5], [1, 2, 5], [2, 3, 5], [3, 4, 5], [4, 0, 5]])
+    new_pts, _, _, cavity, new_boundary, nodal, removed, new_tags = _remove_slivers(
+        pts, np.zeros(0, dtype=np.int64), np.zeros((0, 3), dtype=np.int64), cavity, boundary,
+        {"v": (pts[:, :1], ())}, sliver_angle=10.0, tags=tags,
+    )  # fmt: skip
+    assert removed == 1 and new_pts.shape[0] == 5
+    np.testing.assert_array_equal(new_boundary, [[0, 1], [1, 2], [2, 3], [3, 0]])
+    np.testing.assert_array_equal(new_tags, [1, 2, 3, 4])
+    assert cell_angles(new_pts, cavity).min() > 40.0
+    assert abs(signed_areas(new_pts, cavity).sum() - 1.0) < 1e-12
+
+
 def test_long_boundary_edge_across_a_body_is_split_onto_its_surface():
     """With ``project`` the stretched top edge is split and its new particles are the
     projections of the chord points (here onto y <= 0.95): the soil wraps the tool."""
