@@ -2,11 +2,12 @@
 
 The problem is the PFEM strip footing (Tresca, penalty contact, remeshing every other step
 with the history transfer), meshed uniformly at h (mesh.size = size_near = remeshing.min_size
-= h) and pushed to 0.1 B in 4 steps (yielding under the edge), so that every phase runs:
-kernel, assembly, linear solve (MUMPS), remesh, transfer, the rebuild of the mesh epoch,
-output.  Each size runs in
+= h) and pushed by 2 h in 4 steps (half a cell per step at every size, so the work per step
+is alike: the soil yields under the edge and no step needs a cut-back), so that every phase
+runs: kernel, assembly, linear solve (MUMPS), remesh, transfer, the rebuild of the mesh
+epoch, output.  Each size runs in
 its own process under ``mpiexec -n N`` (the per-phase seconds are the largest over the
-ranks, ``timing.breakdown``).  At the largest sizes the displacement-only form ``u`` runs
+ranks, ``timing.breakdown``).  At the two largest sizes up to 5e5 dofs the form ``u`` runs
 with MUMPS and with the ``gamg`` preset (GMRES + smoothed aggregation), the comparison an
 iterative preset needs.
 """
@@ -28,8 +29,9 @@ from gpfem_fenicsx.timing import PARTS
 from .report import markdown_table, write_csv
 
 SIZES = (0.25, 0.125, 0.0625, 0.03125, 0.015625, 0.0093)
-BASE = ("parameters.penetration=0.1", "remeshing.every=2", "output.fields_every=0",
-        "output.plots=false")  # fmt: skip
+BASE = ("remeshing.every=2", "output.fields_every=0", "output.plots=false")
+#: the solver comparison runs at the two largest sizes up to this many dofs
+SOLVER_MAX_DOFS = 5e5
 SPLIT = (*PARTS, "other")
 
 
@@ -44,7 +46,8 @@ def _run(h: float, ranks: int, steps: int, extra: tuple[str, ...] = ()) -> dict:
     with tempfile.TemporaryDirectory(prefix="gpfem_scaling_") as tmp:
         cmd = [gpfem, "run", "strip_footing", "--out", tmp]
         for s in (*BASE, f"loading.steps={steps}", f"mesh.size={h}", f"mesh.size_near={h}",
-                  f"remeshing.min_size={h}", *extra):  # fmt: skip
+                  f"remeshing.min_size={h}", f"parameters.penetration={2 * h}",
+                  *extra):  # fmt: skip
             cmd += ["--set", s]
         if ranks > 1:
             mpiexec = shutil.which("mpiexec", path=str(Path(sys.executable).parent))
@@ -88,16 +91,19 @@ def run_scaling(out: Path, quick: bool = False, ranks=(1, 2), max_dofs: float | 
         for n in ranks:
             s = _run(h, n, steps)
             rows.append(_row(h, n, "mumps", "u-J", s))
+            write_outputs(out, rows, quick, time.perf_counter() - tic)  # so far
             r = rows[-1]
             progress(
                 f"  h = {h:<8g} ranks {n}  dofs {r['dofs']:>8}  {r['per_step_s']:.3f} s/step "
                 f"(kernel {r['kernel_s']:.3f}, assembly {r['assembly_s']:.3f}, solve "
                 f"{r['linear_solve_s']:.3f}, remesh {r['remesh_s']:.3f}) [{r['status']}]"
             )
-    for h in sizes[-2:]:  # the iterative preset against MUMPS on the displacement form
+    compared = [h for h in sizes if estimated_dofs(h, "u") <= SOLVER_MAX_DOFS][-2:]
+    for h in compared:  # the iterative preset against MUMPS on the displacement form
         for solver in ("mumps", "gamg"):
             s = _run(h, 1, steps, ("formulation=u", f"solver.linear_solver={solver}"))
             rows.append(_row(h, 1, solver, "u", s))
+            write_outputs(out, rows, quick, time.perf_counter() - tic)  # so far
             r = rows[-1]
             progress(
                 f"  h = {h:<8g} u, {solver:6s} dofs {r['dofs']:>8}  {r['per_step_s']:.3f} "

@@ -67,7 +67,7 @@ def petsc_options(spec, atol: float) -> dict:
         for key in ("pc_factor_mat_solver_type", "mat_mumps_icntl_14"):
             del options[key]
         options.update({"ksp_type": "gmres", "ksp_rtol": spec.linear_rtol,
-                        "ksp_max_it": 1000, "ksp_gmres_restart": 100, "pc_type": "gamg",
+                        "ksp_max_it": 400, "ksp_gmres_restart": 100, "pc_type": "gamg",
                         "pc_gamg_type": "agg", "pc_gamg_agg_nsmooths": 1,
                         "pc_gamg_threshold": 0.01, "mg_levels_ksp_type": "chebyshev",
                         "mg_levels_pc_type": "jacobi"})  # fmt: skip

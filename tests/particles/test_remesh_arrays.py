@@ -364,6 +364,7 @@ def test_coincident_boundary_particles_are_merged():
     assert removed == 1 and new_pts.shape[0] == 5
     np.testing.assert_array_equal(new_boundary, [[0, 1], [1, 2], [2, 3], [3, 0]])
     np.testing.assert_array_equal(new_tags, [1, 2, 3, 4])
+    np.testing.assert_array_equal(nodal["v"][0][:, 0], pts[[0, 1, 2, 4, 5], 0])
     assert cell_angles(new_pts, cavity).min() > 40.0
     assert abs(signed_areas(new_pts, cavity).sum() - 1.0) < 1e-12
 
