@@ -2,7 +2,9 @@
 
 Reads ``<root>/{accuracy,stability,scaling}/*.json`` and ``*.md`` (any missing study is
 listed as not run), copies the figures to ``docs/benchmarks/`` and adds, per accuracy
-problem, the cheapest run within 1 % and the most accurate one.
+problem, the cheapest run within 1 % and the most accurate one.  A hand-written reading of
+the results, ``docs/benchmarks_reading.md``, is inserted after the introduction when it
+exists (it names the run it reads; regenerate it when the numbers change).
 """
 
 from __future__ import annotations
@@ -94,6 +96,9 @@ def write_docs(root: Path, docs: Path) -> Path:
     figures = docs / "benchmarks"
     figures.mkdir(parents=True, exist_ok=True)
     text = [INTRO.format(machine=_machine()), f"\nGenerated on {date.today().isoformat()}.\n"]
+    reading = docs / "benchmarks_reading.md"
+    if reading.exists():
+        text.append("\n" + reading.read_text())
     for study, (title, about) in SECTIONS.items():
         folder = root / study
         text.append(f"\n## {title}\n\n{about}\n")
