@@ -66,6 +66,7 @@ def loglog_panels(rows: list[dict], x: str, y: str, path: Path, xlabel: str, yla
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     groups = list(dict.fromkeys(r[group] for r in rows))
     ncol = min(3, len(groups))
@@ -79,6 +80,7 @@ def loglog_panels(rows: list[dict], x: str, y: str, path: Path, xlabel: str, yla
             if pts:
                 xs, ys = zip(*pts)
                 ax.loglog(xs, ys, "o-", ms=4, label=label)
+        ax.xaxis.set_minor_formatter(NullFormatter())  # no clutter on a narrow log range
         ax.set_title((titles or {}).get(name, name), fontsize=9)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
