@@ -212,6 +212,13 @@ class ParticleManager:
             signed_areas(new_points, new_cells) <= 0
         ):
             raise RemeshError(f"triangulated area {new_area:.6g} != enclosed {enclosed:.6g}")
+        used = np.zeros(new_points.shape[0], dtype=bool)
+        used[new_cells.ravel()] = True
+        if not used.all():  # a particle in no cell would break the mesh distribution
+            raise RemeshError(f"{int((~used).sum())} particle(s) in no cell, e.g. at "
+                              f"{new_points[np.flatnonzero(~used)[0]]}")  # fmt: skip
+        if np.any(np.sort(new_cells, axis=1)[:, 1:] == np.sort(new_cells, axis=1)[:, :-1]):
+            raise RemeshError("a cell repeats a particle")
         mapped, outside = transfer_cell_data(points, cells, new_points, cavity, reference_points,
                                              cloud.cell_data, kinds, s.mapping)  # fmt: skip
         cell_data = {name: np.concatenate([np.asarray(v)[kept_cells], mapped[name]])
@@ -373,7 +380,9 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
         vertices = cells[flat, obtuse]
         drop = np.unique(vertices[~on_boundary[vertices]])
         if drop.size == 0:
-            # straight-contour merges only in the first pass (each halves a fan's surface)
+            # straight-contour merges only in the first pass (each halves a fan's surface;
+            # a wider turn than 5 deg, or the first boundary pass instead of the first
+            # pass, took the tapered sampler less far)
             boundary, tags, merged = _merge_ears(points, boundary, tags, cells[flat], obtuse,
                                                  5.0 if sweep == 0 else 0.0)  # fmt: skip
             drop = merged
@@ -453,7 +462,7 @@ def _merge_ears(points: np.ndarray, boundary: np.ndarray, tags: np.ndarray,
 
     v is merged (both edges with the same tag) when it is
     - the obtuse vertex of the sliver and the contour turns there by less than ``straight``
-      degrees (a boundary particle on a straight stretch: the ear of three collinear
+      degrees (a boundary particle on a nearly straight stretch: the ear of three collinear
       particles, or the apex of a fan of slivers under a finely split surface whose
       interior was not refined), or
     - the tip of an ear (the sliver's edges v-a and v-b are both boundary edges): a spike of
