@@ -16,7 +16,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .report import fitted_order, loglog_panels, markdown_table, write_csv
+from .report import fitted_order, loglog_panels, markdown_table, merge_rerun, write_csv
 from .runner import run_one
 
 ONE_PHASE = ("u", "u-p", "u-J", "u-J-p")
@@ -143,15 +143,9 @@ def run_accuracy(out: Path, quick: bool = False, problems: list[str] | None = No
                          f"dofs {row['dofs']:>7} error {row['error']:.3e} "
                          f"{row['wall_time_s']:.2f} s [{run.status}]")  # fmt: skip
     seconds = time.perf_counter() - tic
-    previous = out / "accuracy.json"
-    if problems and previous.exists():  # a partial re-run replaces those problems only
-        old = json.loads(previous.read_text())
-        if old.get("quick") == quick:
-            redone = {r["problem"] for r in rows}
-            kept = [r for r in old["rows"] if r["problem"] not in redone]
-            order = [s.problem for s in STUDIES]
-            rows = sorted(kept + rows, key=lambda r: order.index(r["problem"]))
-            seconds += old.get("seconds", 0.0)
+    if problems:  # a partial re-run replaces those problems only
+        rows, seconds = merge_rerun(out / "accuracy.json", rows, "problem",
+                                    [s.problem for s in STUDIES], quick, seconds)  # fmt: skip
     orders = observed_orders(rows)
     write_outputs(out, rows, orders, quick, seconds)
     return rows

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,6 +21,25 @@ def write_csv(path: Path, rows: list[dict]) -> None:
         writer = csv.DictWriter(fh, fieldnames=columns)
         writer.writeheader()
         writer.writerows(rows)
+
+
+def merge_rerun(previous: Path, rows: list[dict], key: str, order: list[str], quick: bool,
+                seconds: float) -> tuple[list[dict], float]:  # fmt: skip
+    """A partial re-run (some ``key`` values) merged into the study's previous table.
+
+    The rows of the re-run values replace their old rows, the others stay; ``order`` sorts
+    by ``key`` (stable within a value).  Nothing is merged across quick and full runs.
+    Returns the rows and the seconds of both runs.
+    """
+    if not previous.exists():
+        return rows, seconds
+    old = json.loads(previous.read_text())
+    if old.get("quick") != quick:
+        return rows, seconds
+    redone = {r[key] for r in rows}
+    kept = [r for r in old["rows"] if r[key] not in redone]
+    merged = sorted(kept + rows, key=lambda r: order.index(r[key]))
+    return merged, seconds + old.get("seconds", 0.0)
 
 
 def _cell(value) -> str:

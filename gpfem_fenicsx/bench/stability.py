@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .accuracy import HYDRO, ONE_PHASE, quick_formulations
-from .report import markdown_table, write_csv
+from .report import markdown_table, merge_rerun, write_csv
 from .runner import run_one
 
 #: the cavity's Su and nu (cases/verification/cavity_expansion.py)
@@ -135,14 +135,10 @@ def run_stability(out: Path, quick: bool = False, groups: list[str] | None = Non
                      f"newton/step {row['newton_per_step']:.2f} cut-backs {row['cutbacks']} "
                      f"error {row['error']:.2e} {row['wall_time_s']:.1f} s")  # fmt: skip
     seconds = time.perf_counter() - tic
-    previous = out / "stability.json"
-    if groups and previous.exists():  # a partial re-run replaces those groups only
-        old = json.loads(previous.read_text())
-        if old.get("quick") == quick:
-            order = list(dict.fromkeys(s.group for s in (*SCENARIOS, *DISTORTION)))
-            kept = [r for r in old["rows"] if r["group"] not in set(groups)]
-            rows = sorted(kept + rows, key=lambda r: order.index(r["group"]))
-            seconds += old.get("seconds", 0.0)
+    if groups:  # a partial re-run replaces those groups only
+        order = list(dict.fromkeys(s.group for s in (*SCENARIOS, *DISTORTION)))
+        rows, seconds = merge_rerun(out / "stability.json", rows, "group", order, quick,
+                                    seconds)  # fmt: skip
     _distortion_errors(rows)
     advice = recommend(rows)
     write_outputs(out, rows, advice, quick, seconds)

@@ -355,18 +355,9 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
     removed_total = 0
     boundary, tags, doubled = _merge_coincident(points, boundary, tags)
     if doubled.size:  # particles pushed onto one spot (two onto a tool's corner)
-        alive = np.ones(points.shape[0], dtype=bool)
-        alive[doubled] = False
-        renumber = np.full(points.shape[0], -1, dtype=np.int64)
-        renumber[alive] = np.arange(int(alive.sum()))
-        stay = np.all(alive[kept], axis=1)
-        kept_cells, kept = kept_cells[stay], renumber[kept[stay]]
-        points, boundary = points[alive], renumber[boundary]
-        nodal = {name: (rows[alive], shape) for name, (rows, shape) in nodal.items()}
-        try:
-            cavity = cavity_triangulation(points, kept, boundary)
-        except TriangulationError as err:
-            raise RemeshError(str(err)) from None
+        points, kept_cells, kept, cavity, boundary, nodal = _drop_particles(
+            points, kept_cells, kept, boundary, nodal, doubled
+        )
         removed_total += int(doubled.size)
     for sweep in range(passes):
         on_boundary = np.zeros(points.shape[0], dtype=bool)
@@ -401,20 +392,32 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
                 break
             cavity = flipped
             continue
-        alive = np.ones(points.shape[0], dtype=bool)
-        alive[drop] = False
-        renumber = np.full(points.shape[0], -1, dtype=np.int64)
-        renumber[alive] = np.arange(int(alive.sum()))
-        stay = np.all(alive[kept], axis=1)
-        kept_cells, kept = kept_cells[stay], renumber[kept[stay]]
-        points, boundary = points[alive], renumber[boundary]
-        nodal = {name: (rows[alive], shape) for name, (rows, shape) in nodal.items()}
-        try:
-            cavity = cavity_triangulation(points, kept, boundary)
-        except TriangulationError as err:
-            raise RemeshError(str(err)) from None
+        points, kept_cells, kept, cavity, boundary, nodal = _drop_particles(
+            points, kept_cells, kept, boundary, nodal, drop
+        )
         removed_total += int(drop.size)
     return points, kept_cells, kept, cavity, boundary, nodal, removed_total, tags
+
+
+def _drop_particles(points, kept_cells, kept, boundary, nodal, drop):
+    """Remove the particles ``drop`` and re-triangulate the cavity around them.
+
+    Their nodal rows go with them; kept cells touching one join the cavity.  Returns the
+    updated (points, kept_cells, kept, cavity, boundary, nodal).
+    """
+    alive = np.ones(points.shape[0], dtype=bool)
+    alive[drop] = False
+    renumber = np.full(points.shape[0], -1, dtype=np.int64)
+    renumber[alive] = np.arange(int(alive.sum()))
+    stay = np.all(alive[kept], axis=1)
+    kept_cells, kept = kept_cells[stay], renumber[kept[stay]]
+    points, boundary = points[alive], renumber[boundary]
+    nodal = {name: (rows[alive], shape) for name, (rows, shape) in nodal.items()}
+    try:
+        cavity = cavity_triangulation(points, kept, boundary)
+    except TriangulationError as err:
+        raise RemeshError(str(err)) from None
+    return points, kept_cells, kept, cavity, boundary, nodal
 
 
 def _merge_coincident(

@@ -152,3 +152,17 @@ def test_gamg_preset_matches_mumps(tmp_path):
     assert math.isfinite(tips["gamg"])
     res = gpfem("validate", "verification/cook", "--set", "solver.linear_solver=gamg")
     assert res.returncode == 2 and "gamg needs formulation = u" in res.stderr
+
+
+def test_partial_rerun_replaces_only_its_rows(tmp_path):
+    """``--problem`` re-runs merge into the previous table (not across quick and full)."""
+    from gpfem_fenicsx.bench.report import merge_rerun
+
+    old = [{"problem": p, "level": k} for p in ("a", "b", "c") for k in (0, 1)]
+    path = tmp_path / "accuracy.json"
+    path.write_text(json.dumps({"quick": False, "seconds": 10.0, "rows": old}))
+    new = [{"problem": "b", "level": 0, "redone": True}]
+    rows, seconds = merge_rerun(path, new, "problem", ["a", "b", "c"], False, 2.0)
+    assert [r["problem"] for r in rows] == ["a", "a", "b", "c", "c"]
+    assert rows[2]["redone"] and seconds == 12.0
+    assert merge_rerun(path, new, "problem", ["a", "b", "c"], True, 2.0) == (new, 2.0)
