@@ -10,6 +10,7 @@ from gpfem_fenicsx.particles import (
     AdaptSettings,
     NodeCloud,
     ParticleManager,
+    RemeshError,
     RemeshSettings,
     transfer_cell_data,
 )
@@ -460,3 +461,22 @@ def test_particles_deep_inside_a_body_are_removed():
     assert not np.isin(corner, plan.boundary)
     assert plan.boundary.shape[0] == boundary.shape[0] - 1
     assert adapt(*args).keep.all()  # nothing goes without the mask
+
+
+def test_a_particle_left_in_no_cell_is_refused():
+    """An interior particle carried outside the contour would be in no cell of the new mesh
+    (and break the mesh distribution): the remesh raises RemeshError, so the run keeps its
+    mesh, instead of handing such a cloud on."""
+    pts, cells = structured(4, 4)
+    centre = np.flatnonzero(np.all(np.isclose(pts, [0.5, 0.5]), axis=1))[0]
+    pts[centre] = [0.5, 1.3]  # above the top side
+    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0,
+                                                  sliver_angle=0.0))  # fmt: skip
+    with pytest.raises(RemeshError, match="in no cell"):
+        ParticleManager(settings).remesh(
+            cloud_of(pts, cells),
+            CENTROID,
+            {},
+            np.zeros(cells.shape[0]),
+            np.zeros(pts.shape[0], bool),
+        )
