@@ -564,27 +564,35 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
         indicator = cloud.cell_data.pop("indicator")[:, 0, 0]
         in_contact = cloud.nodal.pop("in_contact", np.zeros(cloud.num_points)) > 0.5
         try:
-            forbidden = project = deep = None
+            forbidden = project = deep = wrap = None
             if epoch.contact is not None:  # no new particle inside a body, beyond twice the
                 contact = epoch.contact  # penetration the penalty leaves at the particles
-                reach = contact.typical_penetration(cloud.points)
+                # (measured at the particles in contact: once a tool has passed between two
+                # boundary particles the ones it swallowed would inflate it)
+                reach = contact.typical_penetration(cloud.points[in_contact])
 
                 def forbidden(points, contact=contact, reach=reach):
                     return contact.inside_bodies(points, 2.0 * reach)
 
-                # particles far deeper than the penalty leaves them (a quarter of the
-                # smallest particle spacing) are removed: their force stalls Newton
+                # boundary particles far deeper than the penalty leaves them (a quarter of
+                # the smallest particle spacing) are removed: their force stalls Newton;
+                # interior ones inside a body (the contact never sees them) go whatever
+                # their depth
                 settings = manager.settings.adapt
                 spacing = settings.contact_size or settings.min_size
                 if spacing > 0:
                     deep = contact.inside_bodies(cloud.points, max(0.25 * spacing, 4 * reach))
+                    interior = np.ones(cloud.num_points, dtype=bool)
+                    interior[cloud.boundary.ravel()] = False
+                    deep |= interior & contact.inside_bodies(cloud.points, 0.0)
 
                 if epoch.case.remeshing.wrap_bodies:
                     project = contact.project_outside
+                    wrap = contact.wrap_paths
 
             cloud, report = manager.remesh(cloud, scene.quadrature_points, kinds, indicator,
                                            in_contact, reason, step, forbidden,
-                                           project, deep)  # fmt: skip
+                                           project, deep, wrap)  # fmt: skip
             outcome = report
         except RemeshError as err:
             outcome = err

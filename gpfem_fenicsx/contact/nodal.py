@@ -136,6 +136,29 @@ class NodalContact:
             out += depth[:, None] * n
         return out
 
+    def wrap_paths(self, starts: np.ndarray, ends: np.ndarray, reach: float = 0.1) -> list:
+        """The bodies' outlines that boundary chords a -> b cut off (last converged position).
+
+        A tool's corner narrower than the particle spacing can pass between two boundary
+        particles: their chord then crosses the tool and the cell behind it holds the corner,
+        which the nodal contact cannot see.  For each chord whose line crosses a convex part
+        between s = -reach and 1 + reach (its ends on or near the tool) the outline on the
+        soil side (the left of a -> b) is returned as (chord index, path (k + 2, 2) from
+        near a to near b, protrusion: the largest distance of the path from the chord).
+        """
+        starts = np.asarray(starts, float)
+        ends = np.asarray(ends, float)
+        found = {}
+        for body, offset in zip(self.bodies, self.previous_offsets):
+            for part in body.parts:
+                s_in, s_out = part.line_interval(starts, ends, offset)
+                crossing = (s_in < s_out) & (s_in > -reach) & (s_out < 1.0 + reach)
+                for i in np.flatnonzero(crossing):
+                    path, height = part.arc_left_of(starts[i], ends[i], offset)
+                    if height > found.get(i, (None, 0.0))[1]:
+                        found[i] = (path, height)
+        return [(i, path, height) for i, (path, height) in sorted(found.items())]
+
     def typical_penetration(self, points: np.ndarray, quantile: float = 0.9) -> float:
         """The ``quantile`` of the depths of the points inside a body (0 if none is inside).
 

@@ -78,6 +78,52 @@ class ConvexPart:
         parallel_outside = np.any((den == 0.0) & (num >= 0.0), axis=1)
         return (s_in > 0.0) & (s_in < s_out) & ~parallel_outside
 
+    def line_interval(self, start: np.ndarray, end: np.ndarray, offset) -> tuple:
+        """Where the lines x = a + s (b - a) cross the part moved by offset: (s_in, s_out).
+
+        Liang-Barsky clipping of the infinite lines against every face: x is inside where
+        (a - v_i) . n_i + s (b - a) . n_i < 0 for all i.  A line misses the part when
+        s_in >= s_out (both (k,); -inf / +inf where no face bounds them).
+        """
+        a = np.asarray(start, float) - np.asarray(offset, float)
+        d = np.asarray(end, float) - np.asarray(offset, float) - a
+        normals = self.normals
+        num = np.einsum("pk,fk->pf", a, normals) - np.einsum("fk,fk->f", self.vertices, normals)
+        den = np.einsum("pk,fk->pf", d, normals)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bound = -num / den
+        s_in = np.max(np.where(den < 0.0, bound, -np.inf), axis=1)
+        s_out = np.min(np.where(den > 0.0, bound, np.inf), axis=1)
+        miss = np.any((den == 0.0) & (num >= 0.0), axis=1)
+        return np.where(miss, np.inf, s_in), np.where(miss, -np.inf, s_out)
+
+    def arc_left_of(self, start, end, offset) -> tuple[np.ndarray, float]:
+        """The part's outline on the left of the directed chord a -> b, from a's side to b's.
+
+        The chord's line cuts the convex part into two convex pieces; the vertices strictly
+        on its left (cross(b - a, v - a) > 0) form one run of the counter-clockwise outline,
+        which, walked backwards, goes from the entry point near a to the exit point near b.
+        Returns (points (k + 2, 2): entry point, the run, exit point; the protrusion, the
+        largest distance of a vertex from the line).  k = 0 and a protrusion of 0 when no
+        vertex is on the left.
+        """
+        a = np.asarray(start, float)
+        b = np.asarray(end, float)
+        d = b - a
+        length = float(np.hypot(*d))
+        v = self.vertices + np.asarray(offset, float)
+        height = (d[0] * (v[:, 1] - a[1]) - d[1] * (v[:, 0] - a[0])) / max(length, 1e-300)
+        left = height > 0.0
+        s_in, s_out = self.line_interval(a[None], b[None], offset)
+        if not left.any() or not s_in[0] < s_out[0]:
+            return np.vstack([a, b]), 0.0
+        m = v.shape[0]
+        first = next(i for i in range(m) if left[i] and not left[i - 1])  # the run's start
+        run = [(first + j) % m for j in range(int(left.sum()))]
+        arc = v[run[::-1]]
+        ends = a + np.array([s_in[0], s_out[0]])[:, None] * d
+        return np.vstack([ends[0], arc, ends[1]]), float(height.max())
+
     def penetration(self, points: np.ndarray, offset, faces=None) -> tuple[np.ndarray, np.ndarray]:
         """Depth d (n,) (0 outside) and normal (n, 2) against the part moved by offset.
 

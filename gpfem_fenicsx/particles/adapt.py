@@ -47,6 +47,9 @@ class AdaptSettings:
     refine_contact: bool = True
     sliver_angle: float = 10.0  # degrees: the obtuse vertex of a flatter cell is removed
     contact_size: float = 0.0  # target size of particles touching a body (0: min_size)
+    #: a tool corner protruding through a boundary chord by more than this fraction of the
+    #: target size is wrapped (``adapt``'s ``wrap``)
+    wrap_tolerance: float = 0.1
 
 
 @dataclass
@@ -115,9 +118,43 @@ def _clean_wrap(points, a: int, b: int, candidates: np.ndarray, tree) -> bool:
     return True
 
 
+def _wrapped_chords(points, boundary, h_edge, on_boundary, removed, wrap, tolerance):
+    """(edge, new particles along the tool's outline) for the chords a tool protrudes through.
+
+    The outline from ``wrap`` is resampled at equal arc length, round(L / h) pieces (at least
+    two, so the corner gets a particle).  Interior particles within a third of that spacing
+    of a new particle are removed (marked in ``removed``); a boundary particle there (another
+    stretch of the contour) vetoes the wrap, which would fold the boundary.
+    """
+    alive = np.flatnonzero(~removed)
+    tree = cKDTree(points[alive])
+    out = []
+    for e, path, height in wrap(points[boundary[:, 0]], points[boundary[:, 1]]):
+        h = h_edge[e]
+        if height <= tolerance * h:
+            continue
+        steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        along = np.concatenate([[0.0], np.cumsum(steps)])
+        pieces = max(2, int(np.rint(along[-1] / h)))
+        s = along[-1] * np.arange(1, pieces) / pieces
+        chain_points = np.column_stack([np.interp(s, along, path[:, 0]),
+                                        np.interp(s, along, path[:, 1])])  # fmt: skip
+        spacing = along[-1] / pieces
+        a, b = boundary[e]
+        near = set()
+        for hits in tree.query_ball_point(chain_points, spacing / 3.0):
+            near.update(int(alive[k]) for k in hits)
+        near -= {int(a), int(b)}
+        if any(on_boundary[k] for k in near):
+            continue
+        removed[list(near)] = True
+        out.append((e, chain_points))
+    return out
+
+
 def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
           settings: AdaptSettings, forbidden=None, project=None,
-          deep=None) -> Adaptation:  # fmt: skip
+          deep=None, wrap=None) -> Adaptation:  # fmt: skip
     """Decide the removals and insertions for one remesh (see the module docstring).
 
     Args:
@@ -139,6 +176,12 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
             penetration the penalty leaves): they are removed, a boundary one by merging its
             two edges (the merged edge, across the body, is then split onto its surface when
             ``project`` is given).  Their penalty force would otherwise stall Newton.
+        wrap: optional ``(starts (k, 2), ends (k, 2)) -> [(i, path, protrusion), ...]``, the
+            bodies' outlines that boundary chords cut off on the soil side (``NodalContact.
+            wrap_paths``): a chord that a tool's corner protrudes through by more than
+            ``wrap_tolerance`` of its target size gets particles on that outline, spaced at
+            the target size, so the soil boundary goes round the corner instead of bridging
+            it (the nodal contact only sees particles).
     """
     n = points.shape[0]
     contact_size = settings.contact_size or settings.min_size
@@ -242,7 +285,6 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     new_tags = boundary_tags[keep_edge]
 
     # insertion at the centroids of yielding cells, largest indicator first
-    touched = np.any(removed[cells], axis=1)
     rows, cols, weights, new_points = [], [], [], []
     inserted_interior = inserted_boundary = 0
     budget = np.inf
@@ -256,6 +298,31 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     h_edge = np.minimum(edge_target[new_boundary[:, 0]], edge_target[new_boundary[:, 1]])
     pieces = np.where(edge_length > 2.0 * h_edge, np.rint(edge_length / h_edge), 1).astype(int)
     split_edges, split_tags, split_sides = [], [], []
+    if wrap is not None:  # chords a tool's corner protrudes through: go round the corner
+        for e, chain_points in _wrapped_chords(
+            points, new_boundary, h_edge, on_boundary, removed, wrap, settings.wrap_tolerance
+        ):
+            a, b = new_boundary[e]
+            pieces[e] = 1  # not split again below
+            split_sides.append((a, b))
+            chord = points[b] - points[a]
+            w_all = np.clip((chain_points - points[a]) @ chord / (chord @ chord), 0.0, 1.0)
+            chain = [a]
+            for point, w in zip(chain_points, w_all):
+                if len(new_points) >= budget:
+                    break
+                j = n + len(new_points)
+                new_points.append(point)
+                rows += [j - n, j - n]
+                cols += [a, b]
+                weights += [1.0 - w, w]
+                chain.append(j)
+                inserted_boundary += 1
+            chain.append(b)
+            new_boundary[e] = chain[:2]
+            for k in range(1, len(chain) - 1):
+                split_edges.append(chain[k : k + 2])
+                split_tags.append(new_tags[e])
     tree = cKDTree(points) if project is not None else None
     for e in np.flatnonzero(pieces > 1):
         a, b = new_boundary[e]
@@ -288,6 +355,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     if split_edges:
         new_boundary = np.vstack([new_boundary, np.array(split_edges, dtype=np.int64)])
         new_tags = np.concatenate([new_tags, np.array(split_tags, dtype=new_tags.dtype)])
+    touched = np.any(removed[cells], axis=1)
     if settings.min_size > 0:
         sizes = cell_sizes(points, cells)
         live = ~np.any(removed[cells], axis=1)
@@ -319,7 +387,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
         boundary=new_boundary,
         boundary_tags=new_tags,
         touched=touched,
-        removed_interior=removed_interior,
+        removed_interior=int(removed.sum()) - removed_boundary,
         removed_boundary=removed_boundary,
         inserted_interior=inserted_interior,
         inserted_boundary=inserted_boundary,

@@ -120,8 +120,8 @@ class ParticleManager:
     @timed("particle_manager")
     def remesh(self, cloud: NodeCloud, reference_points: np.ndarray, kinds: dict,
                indicator: np.ndarray, in_contact: np.ndarray, reason: str = "",
-               step: int = 0, forbidden=None, project=None,
-               deep=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
+               step: int = 0, forbidden=None, project=None, deep=None,
+               wrap=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
         """One remesh of ``cloud`` (rank 0).
 
         Args:
@@ -135,25 +135,27 @@ class ParticleManager:
             forbidden: optional ``points -> bool``, where no particle may be inserted.
             project: optional ``points -> points`` onto the bodies' surface (``adapt``).
             deep: optional (n,) bool, particles driven deep into a body (removed).
+            wrap: optional, the bodies' outlines that boundary chords cut off (``adapt``).
 
         Raises:
             RemeshError: the boundary folded or the triangulation lost area.
         """
         try:
             return self._remesh(cloud, reference_points, kinds, indicator, in_contact, reason,
-                                step, forbidden, project, deep)  # fmt: skip
+                                step, forbidden, project, deep, wrap)  # fmt: skip
         except RemeshError:
-            if project is None:
+            if project is None and wrap is None:
                 raise
             # particles projected onto a body's face can sit on a boundary edge lying along
             # that face, which the constrained triangulation then cannot recover: retry
             # without splitting the edges that cross a body
             return self._remesh(cloud, reference_points, kinds, indicator, in_contact,
                                 reason + ", unwrapped", step, forbidden, None,
-                                deep)  # fmt: skip
+                                deep, None)  # fmt: skip
 
     def _remesh(self, cloud, reference_points, kinds, indicator, in_contact, reason, step,
-                forbidden, project, deep=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
+                forbidden, project, deep=None,
+                wrap=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
         tic = time.perf_counter()
         s = self.settings
         points, cells = cloud.points, cloud.cells
@@ -162,7 +164,7 @@ class ParticleManager:
                               cloud.nodal[INITIAL_SIZE], s.adapt.min_size)  # fmt: skip
         plan = adapt(points, cells, cloud.boundary, cloud.boundary_tags, target, indicator,
                      np.asarray(in_contact, dtype=bool), s.adapt, forbidden, project,
-                     deep)  # fmt: skip
+                     deep, wrap)  # fmt: skip
         quality = minimum_angles(points, cells)
         for attempt in range(4):
             kept_nodes = np.flatnonzero(plan.keep)

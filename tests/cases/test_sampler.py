@@ -74,3 +74,34 @@ def test_geometry_switches_rebuild_the_tube():
     proc = gpfem("validate", "sampler", "--set", "parameters.taper=95")
     assert proc.returncode == 2 and "parameters.taper" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def _deepest_particle_in_the_tube(out, overrides) -> float:
+    from gpfem_fenicsx.case import load_case
+    from gpfem_fenicsx.contact.rigid_body import ConvexPart
+
+    case = load_case("sampler", overrides).case
+    state = np.load(out / "final_state.npz")
+    advance = float(np.genfromtxt(out / "history.csv", delimiter=",", names=True)["advance"][-1])
+    wall = ConvexPart(np.reshape(case.contact.bodies[0].parts[0], (-1, 2)))
+    return float(wall.penetration(state["points"], (0.0, -advance))[0].max())
+
+
+def test_the_wall_stays_outside_the_soil(short_run):
+    """Every particle is outside the tube but for the penalty's micrometres: the round tip
+    never passes between two particles."""
+    out, _ = short_run
+    assert _deepest_particle_in_the_tube(out, SHORT) < 1e-5
+
+
+def test_a_cutting_shoe_narrower_than_the_particles_is_wrapped(tmp_path):
+    """The 20 degree shoe ends in a t/8 round edge, a quarter of the coarse particle spacing:
+    it used to pass between two surface particles at the first contact and cut through the
+    soil unseen (cells bridging it, particles 3 mm inside the wall).  The remesher now puts
+    particles round the edge (``NodalContact.wrap_paths``): after 0.1 D no particle is deeper
+    in the wall than the penalty leaves it."""
+    overrides = ["parameters.taper=20", "parameters.penetration=0.0075",
+                 "parameters.mesh_factor=2", "loading.steps=10"]  # fmt: skip
+    result = run_case("sampler", tmp_path, overrides)
+    assert result.exit_code == 0, result.summary["message"]
+    assert _deepest_particle_in_the_tube(tmp_path, overrides) < 1e-5

@@ -480,3 +480,60 @@ def test_a_particle_left_in_no_cell_is_refused():
             np.zeros(cells.shape[0]),
             np.zeros(pts.shape[0], bool),
         )
+
+
+def _tip_contact():
+    """A tool whose corner pokes 0.1 down through the top side of the unit square between
+    the particles at x = 0.25 and 0.5 (its wrap_paths, as NodalContact computes them)."""
+    from types import SimpleNamespace
+
+    from gpfem_fenicsx.contact.nodal import NodalContact
+    from gpfem_fenicsx.contact.rigid_body import ConvexPart, RigidBody
+
+    tip = ConvexPart(np.array([[0.375, 0.9], [0.45, 1.2], [0.3, 1.2]]))
+    stub = SimpleNamespace(bodies=[RigidBody("tool", (tip,))], previous_offsets=[np.zeros(2)])
+    return tip, lambda starts, ends: NodalContact.wrap_paths(stub, starts, ends)
+
+
+def test_a_tool_corner_between_two_boundary_particles_is_wrapped():
+    """The corner is narrower than the particle spacing, so the nodal contact never sees it:
+    the chord it protrudes through gets a particle at the corner, and the remeshed soil goes
+    round it.  Its area falls by exactly the triangle (0.25, 1), (0.375, 0.9), (0.5, 1),
+    0.0125, and no cell overlaps the tool."""
+    pts, cells = structured(4, 4)
+    tip, wrap = _tip_contact()
+    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0,
+                                                  sliver_angle=0.0))  # fmt: skip
+    args = (cloud_of(pts, cells), CENTROID, {}, np.zeros(cells.shape[0]),
+            np.zeros(pts.shape[0], bool))  # fmt: skip
+    new, _ = ParticleManager(settings).remesh(*args, wrap=wrap)
+    assert np.any(np.all(np.isclose(new.points, [0.375, 0.9]), axis=1))
+    area = polygon_area(new.points, new.boundary)
+    assert abs(area - (1.0 - 0.0125)) < 1e-12
+    centroids = new.points[new.cells].mean(axis=1)
+    assert np.all(tip.penetration(centroids, (0.0, 0.0))[0] == 0.0)
+    # without the wrap the chord stays and the tool's corner lies inside a cell
+    old, _ = ParticleManager(settings).remesh(*args)
+    assert abs(polygon_area(old.points, old.boundary) - 1.0) < 1e-12
+
+
+def test_only_chords_a_tool_protrudes_through_are_wrapped():
+    """wrap_paths returns the outline on the soil side (from a's end to b's) for the chord
+    across the corner, none for a chord beside the tool or along its face; a protrusion below
+    ``wrap_tolerance`` of the target size is left to the nodal contact."""
+    from gpfem_fenicsx.particles.adapt import _wrapped_chords
+
+    _, wrap = _tip_contact()
+    starts = np.array([[0.5, 1.0], [0.75, 1.0], [0.45, 1.2]])
+    ends = np.array([[0.25, 1.0], [0.5, 1.0], [0.3, 1.2]])
+    found = wrap(starts, ends)
+    assert [i for i, _, _ in found] == [0]
+    _, path, protrusion = found[0]
+    np.testing.assert_allclose(path, [[0.4, 1.0], [0.375, 0.9], [0.35, 1.0]], atol=1e-12)
+    assert protrusion == pytest.approx(0.1)
+    points = np.vstack([starts, ends])
+    boundary = np.array([[0, 3]])
+    none = np.zeros(points.shape[0], bool)
+    kept = _wrapped_chords(points, boundary, np.array([0.25]), none, none.copy(), wrap, 0.1)
+    np.testing.assert_allclose(kept[0][1], [[0.375, 0.9]], atol=1e-12)
+    assert not _wrapped_chords(points, boundary, np.array([2.0]), none, none.copy(), wrap, 0.1)
