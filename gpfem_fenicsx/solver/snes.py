@@ -62,9 +62,15 @@ def petsc_options(spec, atol: float) -> dict:
         # magnitude smaller than the momentum rows; the delayed pivots overflowed the
         # default estimate (INFOG(1) = -9 on Cook's membrane, u-J-p).
         "mat_mumps_icntl_14": 100,
+        # MUMPS: three steps of iterative refinement.  On an AMD EPYC (Zen 3) machine the
+        # factorisation of the hydro-mechanical blocks was inaccurate enough to stall Newton
+        # (Mandel u-J-pw: |R| ~ 5 after 4e-3; Cam clay u-p'-pw with K_w = 1e12: a vanishing
+        # update at |R| ~ 1e20) where SuperLU_DIST converged quadratically; the refinement
+        # restores it at the cost of a few extra triangular solves per Newton iteration.
+        "mat_mumps_icntl_10": -3,
     }
     if spec.linear_solver == "gamg":  # displacement-only systems (checked by the schema)
-        for key in ("pc_factor_mat_solver_type", "mat_mumps_icntl_14"):
+        for key in ("pc_factor_mat_solver_type", "mat_mumps_icntl_14", "mat_mumps_icntl_10"):
             del options[key]
         options.update({"ksp_type": "gmres", "ksp_rtol": spec.linear_rtol,
                         "ksp_max_it": 400, "ksp_gmres_restart": 100, "pc_type": "gamg",
@@ -143,9 +149,38 @@ class NonlinearSolver:
         if options.get("pc_type") == "gamg":
             self._near_nullspace = rigid_body_modes(V)
             self.A.setNearNullSpace(self._near_nullspace)
+        #: tolerances of the residual test, and the step's first residual norm: a stop on a
+        #: vanishing Newton update (CONVERGED_SNORM_RELATIVE) counts only near them
+        self._rtol = float(options.get("snes_rtol", 1e-9))
+        self._atol = float(options.get("snes_atol", 0.0))
+        self._first_norm = np.inf
+        self.snes.setMonitor(self._monitor)
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self._evaluations = 0
+
+    def _monitor(self, _snes, iteration: int, norm: float) -> None:
+        if iteration == 0:
+            self._first_norm = float(norm)
+
+    #: a stagnated Newton is accepted only if its residual is within this factor of the
+    #: tolerance max(atol, rtol |R_0|): round-off, not a singular or wild Jacobian
+    STAGNATION_FACTOR = 100.0
+
+    def _accepted(self, reason: int, norm: float) -> bool:
+        """Converged: a positive reason, a finite residual, and no stagnation far from it.
+
+        A Newton update smaller than stol |x| (PETSc's CONVERGED_SNORM_RELATIVE) also stops
+        a solve whose Jacobian has gone singular or huge (a nearly incompressible mixed block
+        with its tangent blown up), with the residual still large: that step must be cut,
+        not accepted.
+        """
+        if reason <= 0 or not np.isfinite(norm):
+            return False
+        if reason == PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE:
+            tolerance = max(self._atol, self._rtol * self._first_norm)
+            return norm <= self.STAGNATION_FACTOR * tolerance
+        return True
 
     def _residual(self, _snes, x, b) -> None:
         with timed("residual_callback"):
@@ -191,6 +226,7 @@ class NonlinearSolver:
     def solve(self) -> SolveReport:
         """Newton from the current value of ``u``; ``u`` holds the last iterate afterwards."""
         self._evaluations = 0
+        self._first_norm = np.inf
         fem_petsc.assign(self.u, self.x)
         with timed("snes"):
             self.snes.solve(None, self.x)
@@ -198,13 +234,17 @@ class NonlinearSolver:
         fem_petsc.assign(self.x, self.u)
         reason = self.snes.getConvergedReason()
         norm = self.snes.getFunctionNorm()
+        accepted = self._accepted(reason, float(norm))
+        name = _reason_name(reason)
+        if reason > 0 and not accepted:
+            name = f"STAGNATED ({name} with |R| = {float(norm):.3g})"
         return SolveReport(
-            converged=reason > 0 and bool(np.isfinite(norm)),
+            converged=accepted,
             reason=reason,
             iterations=self.snes.getIterationNumber(),
             residual_evaluations=self._evaluations,
             residual_norm=float(norm),
-            reason_name=_reason_name(reason),
+            reason_name=name,
         )
 
     def residual_at_current(self) -> np.ndarray:
