@@ -235,6 +235,12 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     ahead = ~inside
     peak_compression = float(-eps[ahead].min()) if ahead.any() else 0.0
     peak_extension = float(eps[inside].max()) if inside.any() else 0.0
+    # the sample's steady part: a quarter D above the tip to half a D below its top (the
+    # centreline values scatter by a few % from cell to cell, so the peak alone overstates)
+    top_over_D = history[-1]["sample_length"] / D
+    steady = inside & (path["distance_over_D"] > 0.25)
+    steady &= path["distance_over_D"] < top_over_D - 0.5
+    plateau = float(np.median(eps[steady])) if steady.sum() >= 3 else float("nan")
     spm = SPM_PEAK * t / D
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -295,6 +301,7 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
         "sampler_centreline": {
             "peak_compression_ahead": peak_compression,
             "peak_extension_inside": peak_extension,
+            "median_extension_inside": plateau,
             "spm_estimate": spm,
             "points": int(eps.size),
         }

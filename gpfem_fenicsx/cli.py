@@ -1,4 +1,6 @@
-"""Command line: ``gpfem run | validate | list | material-test | bench``.  Parses, logs, reports.
+"""Command line: ``gpfem run | validate | list | replot | material-test | bench``.
+
+Parses, logs, reports.
 
 Exit codes: 0 done, 2 invalid input (one line ``error: <key>: <reason>`` on stderr),
 3 the solver gave up after its step cut-backs (results so far are kept).
@@ -34,6 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("case")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     sub.add_parser("list", help="list the case scripts")
+    rp = sub.add_parser("replot", help="redo a finished run's summary and plots (no solve)")
+    rp.add_argument("folder", type=Path, help="the run's output folder (holds case.toml)")
     mt = sub.add_parser("material-test", help="drive one material point along a lab path")
     mt.add_argument("case", nargs="?", default=None,
                     help="take the material from this case (else --model, defaults)")  # fmt: skip
@@ -91,6 +95,12 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "material-test":
             return _material_test(args)
+        if args.command == "replot":
+            from gpfem_fenicsx.simulation import replot
+
+            summary = replot(args.folder)
+            print(f"{summary.get('case', args.folder)}: summary and plots redone in {args.folder}")
+            return 0
         if args.command == "bench":
             from gpfem_fenicsx.bench.cli import run_bench
 

@@ -127,6 +127,8 @@ class Recorder:
                     out[f"reaction_{name}_{label}"] = self.scene.comm.allreduce(float(value))
             touching = int(np.count_nonzero(self.contact.touching))
             out["contact_nodes"] = self.scene.comm.allreduce(touching)
+            for name, depth in self.contact.deepest_particles(x).items():
+                out[f"deepest_in_{name}"] = self.scene.comm.allreduce(depth, op=MPI.MAX)
         if not self.reaction_dofs:
             return out
         vec = solver.internal_force()

@@ -165,7 +165,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "plots").mkdir(exist_ok=True)
     comm.barrier()
-    write_case(out_dir / "case.toml", case, loaded.source, rank)
+    write_case(out_dir / "case.toml", case, loaded.script or loaded.source, rank)
 
     material = bind(case.material)
     fields = FieldWriter(out_dir / "fields", comm)
@@ -400,6 +400,50 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
 
 def _max_over_ranks(comm, parts: dict[str, float]) -> dict[str, float]:
     return {name: comm.allreduce(value, op=MPI.MAX) for name, value in parts.items()}
+
+
+def replot(folder: Path) -> dict:
+    """Redo a finished run's summaries and figures from what it wrote (no solve).
+
+    Reads ``case.toml`` (with the hooks of the case script its header names),
+    ``history.csv`` and ``final_state.npz``; calls the script's ``results``, ``reference``,
+    ``final`` and ``plots`` hooks and the generic history plots again; updates
+    ``summary.json``.  For a changed post-processing on a long run.
+
+    Raises:
+        CaseError: a file is missing or the history is empty.
+    """
+    import json
+
+    from gpfem_fenicsx.case import CaseError, load_case
+    from gpfem_fenicsx.output.snapshot import StateSnapshot
+    from gpfem_fenicsx.output.writers import read_history
+
+    folder = Path(folder)
+    for name in ("case.toml", "history.csv", "summary.json"):
+        if not (folder / name).is_file():
+            raise CaseError("DIR", f"{folder / name} does not exist (not a run's output folder?)")
+    loaded = load_case(str(folder / "case.toml"))
+    case = loaded.case
+    rows = read_history(folder / "history.csv")
+    if not rows:
+        raise CaseError("DIR", f"{folder / 'history.csv'} has no converged step")
+    summary = json.loads((folder / "summary.json").read_text())
+    if loaded.results is not None:
+        summary.update(loaded.results(case, rows))
+    if loaded.reference is not None and summary.get("exit_code") == EXIT_OK:
+        summary["reference"] = loaded.reference(case, rows)
+    (folder / "plots").mkdir(exist_ok=True)
+    state = folder / "final_state.npz"
+    if loaded.final is not None and state.is_file():
+        snapshot = StateSnapshot.load(state, case.analysis == "axisymmetric")
+        summary.update(loaded.final(case, snapshot, rows, folder / "plots"))
+    write_summary(folder / "summary.json", summary, 0)
+    if case.output.plots:
+        _plot(case, rows, folder)
+        if loaded.plots is not None:
+            loaded.plots(case, rows, folder / "plots")
+    return summary
 
 
 def _plot(case, rows, out_dir: Path) -> None:

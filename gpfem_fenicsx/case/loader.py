@@ -42,6 +42,9 @@ class LoadedCase:
     #: contour plots from the final state (``output.snapshot.StateSnapshot``), merged into
     #: summary.json
     final: Callable | None = None
+    #: the case script the hooks come from: ``source`` itself, or the script a run's
+    #: ``case.toml`` names in its header (None for a hand-written TOML)
+    script: Path | None = None
 
 
 def case_directories() -> list[Path]:
@@ -145,15 +148,34 @@ def _case_arguments(function, overrides: list[str]) -> tuple[dict, list[str]]:
     return arguments, rest
 
 
+SOURCE_HEADER = "# resolved case, from "
+
+
+def _source_script(path: Path) -> Path | None:
+    """The case script a resolved ``case.toml`` names in its first line, if it still exists."""
+    with open(path) as fh:
+        first = fh.readline().strip()
+    if not first.startswith(SOURCE_HEADER):
+        return None
+    script = Path(first[len(SOURCE_HEADER) :])
+    return script if script.suffix == ".py" and script.is_file() else None
+
+
 def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
     """Load, override and validate a case; raise :class:`CaseError` on any bad input."""
     path = resolve(spec)
-    reference = results = plots = final = None
+    reference = results = plots = final = script = None
     if path.suffix == ".toml":
         try:
             data = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as err:
             raise CaseError("CASE", f"{path.name} is not valid TOML: {err}") from None
+        script = _source_script(path)
+        if script is not None:  # a run's case.toml: its script's hooks (outputs, plots)
+            module = _import_script(script)
+            reference, results, plots, final = (
+                getattr(module, name, None) for name in ("reference", "results", "plots", "final")
+            )
     else:
         module = _import_script(path)
         if not callable(getattr(module, "case", None)):
@@ -170,10 +192,11 @@ def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
         if not isinstance(built, Case):
             raise CaseError("CASE", f"{path.name}: case() must return a Case")
         data = to_dict(built)
+        script = path
         reference = getattr(module, "reference", None)
         results = getattr(module, "results", None)
         plots = getattr(module, "plots", None)
         final = getattr(module, "final", None)
     data = apply_overrides(data, list(overrides or []))
     return LoadedCase(case=from_dict(data), source=path, reference=reference, results=results,
-                      plots=plots, final=final)  # fmt: skip
+                      plots=plots, final=final, script=script)  # fmt: skip

@@ -900,6 +900,10 @@ class RemeshingSpec:
         wrap_bodies: a long boundary edge whose chord crosses a rigid body is split too,
             its new particles projected onto the body's surface (the soil wraps a tool such
             as a cone instead of bridging across it); off: such an edge is not split.
+            With it, a boundary edge that a tool's corner protrudes through (a cutting shoe
+            narrower than the particle spacing, passing between two particles) gets
+            particles on the tool's outline on the soil side, and interior particles inside
+            a body are removed whatever their depth.
         sliver_angle: the obtuse vertex of a cell flatter than this (degrees) is removed (an
             interior particle) or merged (a boundary particle between edges of one tag).
         local: re-triangulate only the cells a remesh changes or finds poorly shaped, with one

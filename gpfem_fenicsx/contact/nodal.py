@@ -68,6 +68,9 @@ class NodalContact:
         self.nodes = np.asarray(nodes[nodes < V.dofmap.index_map.size_local], dtype=np.int64)
         to_solution = scene.dof_maps["displacement"]
         self.rows = np.stack([to_solution[2 * self.nodes], to_solution[2 * self.nodes + 1]], 1)
+        owned = np.arange(V.dofmap.index_map.size_local, dtype=np.int64)
+        #: solution rows of every owned node, boundary or not (``deepest_particles``)
+        self._all_rows = np.stack([to_solution[2 * owned], to_solution[2 * owned + 1]], 1)
         constrained = np.zeros(scene.solution.x.array.size, dtype=bool)
         for bc in scene.bcs:
             constrained[np.asarray(bc.dof_indices()[0])] = True
@@ -158,6 +161,18 @@ class NodalContact:
                     if height > found.get(i, (None, 0.0))[1]:
                         found[i] = (path, height)
         return [(i, path, height) for i, (path, height) in sorted(found.items())]
+
+    def deepest_particles(self, x_local: np.ndarray) -> dict[str, float]:
+        """Per body, the largest depth (m) of any owned particle inside it, interior ones too.
+
+        The penalty leaves the particles in contact a small depth eps ~ sigma_n h / (c E); a
+        depth of the order of the particle spacing means the tool has passed between two
+        boundary particles and cut into the soil, which the nodal contact cannot see.
+        """
+        coords = self.scene.spaces["displacement"].tabulate_dof_coordinates()
+        current = coords[: self._all_rows.shape[0], :2] + x_local[self._all_rows]
+        return {body.name: float(body.penetration(current, offset)[0].max(initial=0.0))
+                for body, offset in zip(self.bodies, self.offsets)}  # fmt: skip
 
     def typical_penetration(self, points: np.ndarray, quantile: float = 0.9) -> float:
         """The ``quantile`` of the depths of the points inside a body (0 if none is inside).

@@ -70,6 +70,23 @@ class StateSnapshot:
         np.savez_compressed(path, **arrays)
         return Path(path)
 
+    @classmethod
+    def load(cls, path: Path, axisymmetric: bool = False) -> StateSnapshot:
+        """Read back a ``final_state.npz`` written by :meth:`save`."""
+        cell, nodal, interfaces = {}, {}, {}
+        with np.load(path) as data:
+            for key in data.files:
+                kind, _, name = key.partition(":")
+                if kind == "cell":
+                    cell[name] = data[key]
+                elif kind == "nodal":
+                    nodal[name] = data[key]
+                elif kind == "interface":
+                    body, _, name = name.partition(":")
+                    interfaces.setdefault(body, {})[name] = data[key]
+            return cls(data["points"], data["reference"], data["cells"], cell, nodal,
+                       interfaces, axisymmetric)  # fmt: skip
+
     def _values(self, field_or_values) -> np.ndarray:
         if isinstance(field_or_values, str):
             return np.asarray(self.cell[field_or_values])

@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 from gpfem_fenicsx.case.convert import to_dict
+from gpfem_fenicsx.case.loader import SOURCE_HEADER
 from gpfem_fenicsx.case.toml_io import dumps
 
 
@@ -40,6 +41,22 @@ class HistoryWriter:
             self._file = None
 
 
+def read_history(path: Path) -> list[dict]:
+    """The rows of a history.csv back as dicts of floats (ints for whole-number columns)."""
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    out = []
+    for row in rows:
+        parsed = {}
+        for key, text in row.items():
+            try:
+                parsed[key] = int(text)
+            except ValueError:
+                parsed[key] = float(text)
+        out.append(parsed)
+    return out
+
+
 def _fmt(value):
     if isinstance(value, float):
         return repr(value)
@@ -67,7 +84,7 @@ def write_summary(path: Path, summary: dict, rank: int) -> None:
 def write_case(path: Path, case, source: Path | None, rank: int) -> None:
     """The resolved case as TOML (rerunnable with ``gpfem run DIR/case.toml``)."""
     if rank == 0:
-        header = f"# resolved case, from {source}\n" if source else ""
+        header = f"{SOURCE_HEADER}{source}\n" if source else ""
         path.write_text(header + dumps(to_dict(case)) + "\n")
 
 

@@ -90,8 +90,13 @@ def _deepest_particle_in_the_tube(out, overrides) -> float:
 def test_the_wall_stays_outside_the_soil(short_run):
     """Every particle is outside the tube but for the penalty's micrometres: the round tip
     never passes between two particles."""
-    out, _ = short_run
-    assert _deepest_particle_in_the_tube(out, SHORT) < 1e-5
+    out, result = short_run
+    deepest = _deepest_particle_in_the_tube(out, SHORT)
+    assert deepest < 1e-5
+    # the run's own record of it, every step (history.csv deepest_in_tube)
+    depths = [row["deepest_in_tube"] for row in result.history]
+    assert max(depths) < 1e-5
+    assert depths[-1] == pytest.approx(deepest, rel=1e-6, abs=1e-12)
 
 
 def test_a_cutting_shoe_narrower_than_the_particles_is_wrapped(tmp_path):
@@ -105,3 +110,32 @@ def test_a_cutting_shoe_narrower_than_the_particles_is_wrapped(tmp_path):
     result = run_case("sampler", tmp_path, overrides)
     assert result.exit_code == 0, result.summary["message"]
     assert _deepest_particle_in_the_tube(tmp_path, overrides) < 1e-5
+    assert max(row["deepest_in_tube"] for row in result.history) < 1e-5
+
+
+def test_replot_redoes_the_summary_and_plots_from_the_written_run(short_run, tmp_path):
+    """``gpfem replot DIR``: the case script's hooks from case.toml's header, the same
+    numbers from history.csv and final_state.npz, the plots written again."""
+    import json
+    import shutil
+
+    from gpfem_fenicsx.case import load_case
+
+    out, result = short_run
+    copy = tmp_path / "run"
+    shutil.copytree(out, copy)
+    shutil.rmtree(copy / "plots")
+    loaded = load_case(str(copy / "case.toml"))
+    assert loaded.final is not None and loaded.script.name == "sampler.py"
+    proc = gpfem("replot", str(copy))
+    assert proc.returncode == 0, proc.stderr
+    again = json.loads((copy / "summary.json").read_text())
+    for key in ("sampler", "sampler_centreline"):
+        for name, value in result.summary[key].items():
+            if isinstance(value, float) and np.isfinite(value):
+                assert again[key][name] == pytest.approx(value, rel=1e-12), (key, name)
+    for name in ("sampler_strain_path", "sampler_recovery", "sampler_contours", "reactions"):
+        assert (copy / "plots" / f"{name}.png").exists()
+    bad = gpfem("replot", str(tmp_path / "nowhere"))
+    assert bad.returncode == 2 and bad.stderr.startswith("error: DIR:")
+    assert "Traceback" not in bad.stderr
