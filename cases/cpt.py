@@ -152,9 +152,18 @@ def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) 
         # wrap_bodies: the soil boundary follows the cone (a stretched edge across the tip is
         # split onto its surface) instead of bridging across it with one long cell
         # every step: with every 4 steps the run stalled at 2.9-3.5 R (the cone had moved
-        # 0.2 R past the particles on its face); every step it reaches the plateau
+        # 0.2 R past the particles on its face); every step it reaches the plateau.
+        # wrap_tolerance 0.5: the rounded shoulder is wider than the particles, so a chord
+        # across it overlaps the cone by less than half a spacing, which the penalty
+        # handles; wrapping such chords (0.1, 0.3) put particles just off the chord and the
+        # run stopped on a 3-degree cell at the shoulder at 6.5 R instead of reaching 10 R
         remeshing=RemeshingSpec(
-            enabled=True, every=1, min_angle=15.0, min_size=R / 6, wrap_bodies=True
+            enabled=True,
+            every=1,
+            min_angle=15.0,
+            min_size=R / 6,
+            wrap_bodies=True,
+            wrap_tolerance=0.5,
         ),
         output=OutputSpec(
             fields_every=10,

@@ -20,7 +20,7 @@ column the tube and the sample cross, t/8 in the column the wall cuts (the nodal
 particles finer than the tip's radius: with t/3 the tip slipped between two particles and a
 cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 20 steps
 per t of advance; the contact set only grows within a solve (``contact.active_set = growing``).
-The default run (D/t = 10, smooth, round tip) reaches 2 D in about 30 min serial with a steady
+The default run (D/t = 10, smooth, round tip) reaches 2 D in about 20 min serial with a steady
 specific recovery ratio (see the README for the numbers).
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
 the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio

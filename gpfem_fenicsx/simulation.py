@@ -102,6 +102,7 @@ def _remesh_settings(case, initial_nodes: int):
             refine_contact=r.refine_contact,
             contact_size=r.contact_size,
             sliver_angle=r.sliver_angle,
+            wrap_tolerance=r.wrap_tolerance,
         ),
     )
 

@@ -904,6 +904,9 @@ class RemeshingSpec:
             narrower than the particle spacing, passing between two particles) gets
             particles on the tool's outline on the soil side, and interior particles inside
             a body are removed whatever their depth.
+        wrap_tolerance: the protrusion of a tool's corner through a boundary chord, as a
+            fraction of the chord's target size, above which the chord is wrapped round it
+            (smaller overlaps are left to the penalty and the next refinement).
         sliver_angle: the obtuse vertex of a cell flatter than this (degrees) is removed (an
             interior particle) or merged (a boundary particle between edges of one tag).
         local: re-triangulate only the cells a remesh changes or finds poorly shaped, with one
@@ -929,6 +932,7 @@ class RemeshingSpec:
     refine_contact: bool = True
     contact_size: float = 0.0
     wrap_bodies: bool = False
+    wrap_tolerance: float = 0.3
     sliver_angle: float = 10.0
     local: bool = True
     quality_angle: float = 20.0
@@ -944,6 +948,7 @@ class RemeshingSpec:
         for name, high, unit in (("min_angle", 60, " degrees"), ("min_quality", 1, ""),
                                  ("remove_fraction", 1, ""), ("boundary_clearance", 1, ""),
                                  ("boundary_angle", 90, " degrees"),
+                                 ("wrap_tolerance", 1, ""),
                                  ("sliver_angle", 60, " degrees"),
                                  ("quality_angle", 60, " degrees")):  # fmt: skip
             _in_range(f"{prefix}.{name}", getattr(self, name), 0, high, unit)

@@ -48,8 +48,8 @@ class AdaptSettings:
     sliver_angle: float = 10.0  # degrees: the obtuse vertex of a flatter cell is removed
     contact_size: float = 0.0  # target size of particles touching a body (0: min_size)
     #: a tool corner protruding through a boundary chord by more than this fraction of the
-    #: target size is wrapped (``adapt``'s ``wrap``)
-    wrap_tolerance: float = 0.1
+    #: target size is wrapped (``adapt``'s ``wrap``; ``remeshing.wrap_tolerance``)
+    wrap_tolerance: float = 0.3
 
 
 @dataclass
@@ -76,6 +76,37 @@ def target_sizes(cells, num_points, plastic_cells, base_size, min_size):
         nodes = np.unique(cells[plastic_cells].ravel())
         target[nodes] = np.minimum(target[nodes], min_size)
     return target
+
+
+def graded_piece_count(length, h_start, h_end):
+    """N = int_0^L ds / h(s) for a size varying linearly from h_start to h_end over L.
+
+    N = L ln(h_end / h_start) / (h_end - h_start), and L / h where the two are equal.  The
+    number of pieces that resolve both ends' targets without the fan of slivers a uniform
+    split at the smaller one leaves above coarse interior particles (a 21 mm surface edge
+    between targets of 0.94 and 13 mm: 23 pieces uniform, 5 graded).
+    """
+    length = np.asarray(length, float)
+    h_start = np.asarray(h_start, float)
+    h_end = np.asarray(h_end, float)
+    ratio = h_end / h_start
+    close = np.abs(ratio - 1.0) < 1e-9
+    with np.errstate(divide="ignore", invalid="ignore"):
+        graded = length * np.log(ratio) / (h_end - h_start)
+    return np.where(close, length / h_start, graded)
+
+
+def graded_split(pieces: int, h_start: float, h_end: float) -> np.ndarray:
+    """Fractions 0 < w_1 < ... < w_{N-1} < 1 of the split points of an edge into N pieces.
+
+    Equal increments of int ds / h for h linear in s: h(w_k) = h_start (h_end / h_start)^(k/N)
+    (piece sizes in geometric progression), w_k = (h(w_k) - h_start) / (h_end - h_start);
+    equal pieces when the two targets agree.
+    """
+    k = np.arange(1, pieces) / pieces
+    if abs(h_end / h_start - 1.0) < 1e-9:
+        return k
+    return (h_start * (h_end / h_start) ** k - h_start) / (h_end - h_start)
 
 
 def _boundary_neighbours(boundary: np.ndarray, n: int):
@@ -290,13 +321,16 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     budget = np.inf
     if settings.max_nodes > 0:
         budget = max(settings.max_nodes - (n - int(removed.sum())), 0)
-    # long boundary edges first (a stretched contour, the soil beside a footing): split into
-    # round(L / h_t) equal pieces, h_t the smaller target of the two ends (contact_size where
-    # a particle touches a rigid body)
+    # long boundary edges first (a stretched contour, the soil beside a footing): split where
+    # longer than twice the smaller target of the two ends (contact_size where a particle
+    # touches a rigid body), into pieces graded from one end's target to the other's
     edge_target = target
     edge_length = np.linalg.norm(points[new_boundary[:, 1]] - points[new_boundary[:, 0]], axis=1)
-    h_edge = np.minimum(edge_target[new_boundary[:, 0]], edge_target[new_boundary[:, 1]])
-    pieces = np.where(edge_length > 2.0 * h_edge, np.rint(edge_length / h_edge), 1).astype(int)
+    h_start, h_end = edge_target[new_boundary[:, 0]], edge_target[new_boundary[:, 1]]
+    h_edge = np.minimum(h_start, h_end)
+    pieces = np.where(edge_length > 2.0 * h_edge,
+                      np.maximum(np.rint(graded_piece_count(edge_length, h_start, h_end)), 2),
+                      1).astype(int)  # fmt: skip
     split_edges, split_tags, split_sides = [], [], []
     if wrap is not None:  # chords a tool's corner protrudes through: go round the corner
         for e, chain_points in _wrapped_chords(
@@ -326,8 +360,8 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     tree = cKDTree(points) if project is not None else None
     for e in np.flatnonzero(pieces > 1):
         a, b = new_boundary[e]
-        w = np.arange(1, pieces[e]) / pieces[e]
-        candidates = (1.0 - w)[:, None] * points[a] + w[:, None] * points[b]
+        fractions = graded_split(pieces[e], h_start[e], h_end[e])
+        candidates = (1.0 - fractions)[:, None] * points[a] + fractions[:, None] * points[b]
         if project is not None:
             candidates = project(candidates)
             if not _clean_wrap(points, a, b, candidates, tree):
@@ -339,7 +373,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
         for i in range(1, pieces[e]):
             if len(new_points) >= budget:
                 break
-            w = i / pieces[e]
+            w = fractions[i - 1]
             j = n + len(new_points)
             new_points.append(candidates[i - 1])
             rows += [j - n, j - n]

@@ -483,14 +483,15 @@ def test_a_particle_left_in_no_cell_is_refused():
 
 
 def _tip_contact():
-    """A tool whose corner pokes 0.1 down through the top side of the unit square between
-    the particles at x = 0.25 and 0.5 (its wrap_paths, as NodalContact computes them)."""
+    """A tool whose corner pokes 0.15 (0.6 of the spacing) down through the top side of the
+    unit square between the particles at x = 0.25 and 0.5 (its wrap_paths, as NodalContact
+    computes them)."""
     from types import SimpleNamespace
 
     from gpfem_fenicsx.contact.nodal import NodalContact
     from gpfem_fenicsx.contact.rigid_body import ConvexPart, RigidBody
 
-    tip = ConvexPart(np.array([[0.375, 0.9], [0.45, 1.2], [0.3, 1.2]]))
+    tip = ConvexPart(np.array([[0.375, 0.85], [0.45, 1.2], [0.3, 1.2]]))
     stub = SimpleNamespace(bodies=[RigidBody("tool", (tip,))], previous_offsets=[np.zeros(2)])
     return tip, lambda starts, ends: NodalContact.wrap_paths(stub, starts, ends)
 
@@ -498,8 +499,8 @@ def _tip_contact():
 def test_a_tool_corner_between_two_boundary_particles_is_wrapped():
     """The corner is narrower than the particle spacing, so the nodal contact never sees it:
     the chord it protrudes through gets a particle at the corner, and the remeshed soil goes
-    round it.  Its area falls by exactly the triangle (0.25, 1), (0.375, 0.9), (0.5, 1),
-    0.0125, and no cell overlaps the tool."""
+    round it.  Its area falls by exactly the triangle (0.25, 1), (0.375, 0.85), (0.5, 1),
+    0.01875, and no cell overlaps the tool."""
     pts, cells = structured(4, 4)
     tip, wrap = _tip_contact()
     settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0,
@@ -507,9 +508,9 @@ def test_a_tool_corner_between_two_boundary_particles_is_wrapped():
     args = (cloud_of(pts, cells), CENTROID, {}, np.zeros(cells.shape[0]),
             np.zeros(pts.shape[0], bool))  # fmt: skip
     new, _ = ParticleManager(settings).remesh(*args, wrap=wrap)
-    assert np.any(np.all(np.isclose(new.points, [0.375, 0.9]), axis=1))
+    assert np.any(np.all(np.isclose(new.points, [0.375, 0.85]), axis=1))
     area = polygon_area(new.points, new.boundary)
-    assert abs(area - (1.0 - 0.0125)) < 1e-12
+    assert abs(area - (1.0 - 0.01875)) < 1e-12
     centroids = new.points[new.cells].mean(axis=1)
     assert np.all(tip.penetration(centroids, (0.0, 0.0))[0] == 0.0)
     # without the wrap the chord stays and the tool's corner lies inside a cell
@@ -529,11 +530,53 @@ def test_only_chords_a_tool_protrudes_through_are_wrapped():
     found = wrap(starts, ends)
     assert [i for i, _, _ in found] == [0]
     _, path, protrusion = found[0]
-    np.testing.assert_allclose(path, [[0.4, 1.0], [0.375, 0.9], [0.35, 1.0]], atol=1e-12)
-    assert protrusion == pytest.approx(0.1)
+    half_width = 0.075 * 0.15 / 0.35  # of the corner where it crosses y = 1
+    expected = [[0.375 + half_width, 1.0], [0.375, 0.85], [0.375 - half_width, 1.0]]
+    np.testing.assert_allclose(path, expected, atol=1e-12)
+    assert protrusion == pytest.approx(0.15)
     points = np.vstack([starts, ends])
     boundary = np.array([[0, 3]])
     none = np.zeros(points.shape[0], bool)
-    kept = _wrapped_chords(points, boundary, np.array([0.25]), none, none.copy(), wrap, 0.1)
-    np.testing.assert_allclose(kept[0][1], [[0.375, 0.9]], atol=1e-12)
-    assert not _wrapped_chords(points, boundary, np.array([2.0]), none, none.copy(), wrap, 0.1)
+    kept = _wrapped_chords(points, boundary, np.array([0.25]), none, none.copy(), wrap, 0.5)
+    np.testing.assert_allclose(kept[0][1], [[0.375, 0.85]], atol=1e-12)
+    assert not _wrapped_chords(points, boundary, np.array([0.35]), none, none.copy(), wrap, 0.5)
+
+
+def test_graded_split_pieces_grow_geometrically_between_the_two_targets():
+    """N = L ln(h_b / h_a) / (h_b - h_a) pieces whose sizes form a geometric progression
+    summing to L; the first is h_a's size, the last h_b's (exactly so when N is whole)."""
+    from gpfem_fenicsx.particles.adapt import graded_piece_count, graded_split
+
+    h_a, h_b, N = 0.001, 0.016, 4  # ratio 2 per piece
+    L = N * (h_b - h_a) / np.log(h_b / h_a)
+    assert graded_piece_count(L, h_a, h_b) == pytest.approx(N, rel=1e-12)
+    assert graded_piece_count(0.01, 0.002, 0.002) == pytest.approx(5.0)
+    w = graded_split(N, h_a, h_b)
+    sizes = np.diff(np.concatenate([[0.0], w, [1.0]])) * L
+    assert sizes.sum() == pytest.approx(L)
+    np.testing.assert_allclose(sizes[1:] / sizes[:-1], 2.0, rtol=1e-12)
+    # a piece spans h from h(s_k) to h(s_k+1): its size is their mean over ln(ratio)
+    np.testing.assert_allclose(sizes, h_a * 2.0 ** np.arange(N) / np.log(2.0), rtol=1e-12)
+    np.testing.assert_allclose(graded_split(4, 0.3, 0.3), [0.25, 0.5, 0.75])
+
+
+def test_a_long_surface_edge_between_fine_and_coarse_targets_is_split_graded():
+    """The sampler's 20 degree shoe run stopped on a fan of twelve 2.5-degree slivers: a
+    21 mm surface edge from a refined particle (target 0.94 mm) to a coarse one (13 mm) was
+    split uniformly at the smaller target above a coarse interior.  Graded, the edge of a
+    unit square's top from h = 0.02 to h = 0.3 gets round(ln 15 / 0.28) = 10 particles
+    closer together at the fine end."""
+    from gpfem_fenicsx.particles.adapt import adapt
+
+    pts, cells = structured(1, 1)  # corners 0 (0,0), 1 (1,0), 2 (0,1), 3 (1,1)
+    target = np.array([0.3, 0.3, 0.02, 0.3])
+    boundary = boundary_edges(cells)
+    settings = AdaptSettings(min_size=0.02, remove_fraction=0.0, boundary_clearance=0.0)
+    plan = adapt(pts, cells, boundary, np.ones(boundary.shape[0], np.int32), target,
+                 np.zeros(cells.shape[0]), np.zeros(4, bool), settings)  # fmt: skip
+    top = plan.new_points[np.isclose(plan.new_points[:, 1], 1.0)]
+    assert top.shape[0] == round(np.log(15.0) / 0.28) - 1
+    x = np.sort(top[:, 0])
+    gaps = np.diff(np.concatenate([[0.0], x, [1.0]]))
+    assert np.all(np.diff(gaps) > 0)  # growing from the fine corner (0, 1)
+    assert gaps[0] == pytest.approx(0.02, rel=0.5)

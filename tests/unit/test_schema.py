@@ -73,6 +73,7 @@ def test_overrides_are_typed(override, path, expected):
         ("remeshing.mapping=nearest", "remeshing.mapping", "must be one of"),
         ("remeshing.min_quality=1.5", "remeshing.min_quality", "[0, 1)"),
         ("remeshing.remove_fraction=1.5", "remeshing.remove_fraction", "[0, 1)"),
+        ("remeshing.wrap_tolerance=-0.1", "remeshing.wrap_tolerance", "[0, 1)"),
         ("solver.linear_solver=cg", "solver.linear_solver", "must be one of"),
         ("material.E", "material.E", "key=value"),
     ],
