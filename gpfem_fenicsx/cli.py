@@ -3,7 +3,8 @@
 Parses, logs, reports.
 
 Exit codes: 0 done, 2 invalid input (one line ``error: <key>: <reason>`` on stderr),
-3 the solver gave up after its step cut-backs (results so far are kept).
+3 the solver gave up after its step cut-backs (results so far are kept), 130 stopped by
+SIGTERM / SIGINT between steps (the outputs of the steps done are complete).
 """
 
 from __future__ import annotations

@@ -33,6 +33,8 @@ from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import GaveUp, StepController
 
 EXIT_OK, EXIT_INVALID, EXIT_GAVE_UP = 0, 2, 3
+#: a run stopped by SIGTERM / SIGINT between steps (128 + SIGINT, as a shell reports it)
+EXIT_INTERRUPTED = 130
 
 
 @dataclass
@@ -202,8 +204,16 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     written_at = 0
     finished = False  # the loop ended normally (or gave up): the final state is gathered
     snapshot = None
+    stop = _StopRequest()
     try:
         while not stepping.done:
+            if stop.agreed(comm):  # a batch system's SIGTERM, or Ctrl-C: end cleanly
+                status, exit_code = "interrupted", EXIT_INTERRUPTED
+                message = f"stopped by signal {stop.signal} at t = {stepping.t:.6g}"
+                log.info(f"{message}; results up to it are kept in {out_dir}")
+                if written_at != step or step == 0:
+                    epoch.recorder.write_fields(stepping.t, total)
+                break
             scene, bridge, solver = epoch.scene, epoch.bridge, epoch.solver
             contact, predictor, recorder = epoch.contact, epoch.predictor, epoch.recorder
             dt = stepping.next_increment()
@@ -330,6 +340,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         if written_at != step or step == 0:
             epoch.recorder.write_fields(stepping.t, total)
     finally:
+        stop.restore()
         fields.close()
         history.close()
         if finished and step > 0:
@@ -401,6 +412,40 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
 
 def _max_over_ranks(comm, parts: dict[str, float]) -> dict[str, float]:
     return {name: comm.allreduce(value, op=MPI.MAX) for name, value in parts.items()}
+
+
+class _StopRequest:
+    """SIGTERM / SIGINT during the step loop set a flag instead of killing the run.
+
+    The loop looks at it before each step, so the run ends at the last converged step with
+    its summary, final state and plots written (status ``interrupted``, exit code 130): what
+    a batch system's time limit or a Ctrl-C leaves.  All ranks stop at the same step.
+    """
+
+    def __init__(self):
+        import signal
+
+        self.signal = 0
+        self._previous = {}
+        try:
+            for number in (signal.SIGTERM, signal.SIGINT):
+                self._previous[number] = signal.signal(number, self._handle)
+        except ValueError:  # not the main thread: keep the default behaviour
+            self._previous = {}
+
+    def _handle(self, number, _frame) -> None:
+        self.signal = int(number)
+
+    def agreed(self, comm) -> bool:
+        """Whether any rank has been signalled (collective)."""
+        return comm.allreduce(self.signal, op=MPI.MAX) > 0
+
+    def restore(self) -> None:
+        import signal
+
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+        self._previous = {}
 
 
 def replot(folder: Path) -> dict:

@@ -169,3 +169,39 @@ def test_two_ranks_match_serial(name, rtol, tmp_path):
     s2 = json.loads((tmp_path / "np2" / "summary.json").read_text())
     assert s2["ranks"] == 2
     assert s2["reference"]["relative_error"] <= 1e-3
+
+
+def test_sigterm_ends_the_run_cleanly_at_a_converged_step(tmp_path):
+    """A batch system's SIGTERM (or Ctrl-C) between steps: exit 130, status ``interrupted``,
+    and the outputs of a finished run (summary, final state, plots) for the steps done."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from tests.conftest import ROOT
+
+    out = tmp_path / "run"
+    env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    gpfem_bin = Path(sys.executable).parent / "gpfem"
+    proc = subprocess.Popen([str(gpfem_bin), "run", "strip_footing", "--out", str(out)],
+                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    deadline = time.monotonic() + 300
+    history = out / "history.csv"
+    while time.monotonic() < deadline and proc.poll() is None:
+        if history.exists() and len(history.read_text().splitlines()) >= 4:  # 3 steps
+            break
+        time.sleep(0.2)
+    assert proc.poll() is None, "the run ended before it could be signalled"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert summary["message"].startswith("stopped by signal 15")
+    rows = list(csv.DictReader(history.open()))
+    assert summary["steps"] == len(rows) >= 3
+    assert (out / "final_state.npz").exists() and (out / "plots" / "reactions.png").exists()
