@@ -60,13 +60,14 @@ def test_cpt_short_run_writes_the_cone_outputs(tmp_path):
 
 @pytest.mark.slow
 def test_cpt_full_resolution_reaches_a_plateau_between_the_cone_factor_formulas(tmp_path):
-    """The default run (R/6, 200 steps over 10 R; about 3 min): past 8 R, q_c flat to 2 % per
+    """The default run (R/6, 200 steps over 10 R; 3-5 min): the full 10 R, q_c flat to 2 % per
     R over the last 30 % of the depth, and N_c = (q_c - sigma_v0)/Su within 10 % of the
     range of Teh & Houlsby (1991) and Lu et al (2004) for the same Ir and Delta (7.45-8.60;
-    the run gave 7.92)."""
+    the run gave 8.19 and a slope of -0.2 % per R)."""
     result = run_case("cpt", tmp_path)
     cpt = result.summary["cpt"]
-    assert result.history[-1]["depth"] > 8 * 0.01784
+    assert result.exit_code == 0, result.summary["message"]
+    assert result.history[-1]["depth"] == pytest.approx(10 * 0.01784, rel=1e-3)
     assert abs(cpt["steady_qc_slope_per_R"]) < 0.02
     low, high = sorted((cpt["teh_houlsby_1991"], cpt["lu_2004"]))
     assert 0.9 * low < cpt["N_c"] < 1.1 * high
