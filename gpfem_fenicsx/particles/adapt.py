@@ -332,31 +332,42 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
                       np.maximum(np.rint(graded_piece_count(edge_length, h_start, h_end)), 2),
                       1).astype(int)  # fmt: skip
     split_edges, split_tags, split_sides = [], [], []
+
+    def split_edge(e, chain_points, fractions):
+        """Replace boundary edge e = (a, b) by the chain a, chain_points..., b.
+
+        The new particles' nodal values are interpolated from a and b at ``fractions``
+        along the chord; insertion stops at the particle budget.
+        """
+        nonlocal inserted_boundary
+        a, b = new_boundary[e]
+        split_sides.append((a, b))
+        chain = [a]
+        for point, w in zip(chain_points, fractions):
+            if len(new_points) >= budget:
+                break
+            j = n + len(new_points)
+            new_points.append(point)
+            rows.extend([j - n, j - n])
+            cols.extend([a, b])
+            weights.extend([1.0 - w, w])
+            chain.append(j)
+            inserted_boundary += 1
+        chain.append(b)
+        new_boundary[e] = chain[:2]
+        for k in range(1, len(chain) - 1):
+            split_edges.append(chain[k : k + 2])
+            split_tags.append(new_tags[e])
+
     if wrap is not None:  # chords a tool's corner protrudes through: go round the corner
         for e, chain_points in _wrapped_chords(
             points, new_boundary, h_edge, on_boundary, removed, wrap, settings.wrap_tolerance
         ):
             a, b = new_boundary[e]
             pieces[e] = 1  # not split again below
-            split_sides.append((a, b))
             chord = points[b] - points[a]
-            w_all = np.clip((chain_points - points[a]) @ chord / (chord @ chord), 0.0, 1.0)
-            chain = [a]
-            for point, w in zip(chain_points, w_all):
-                if len(new_points) >= budget:
-                    break
-                j = n + len(new_points)
-                new_points.append(point)
-                rows += [j - n, j - n]
-                cols += [a, b]
-                weights += [1.0 - w, w]
-                chain.append(j)
-                inserted_boundary += 1
-            chain.append(b)
-            new_boundary[e] = chain[:2]
-            for k in range(1, len(chain) - 1):
-                split_edges.append(chain[k : k + 2])
-                split_tags.append(new_tags[e])
+            w = np.clip((chain_points - points[a]) @ chord / (chord @ chord), 0.0, 1.0)
+            split_edge(e, chain_points, w)
     tree = cKDTree(points) if project is not None else None
     for e in np.flatnonzero(pieces > 1):
         a, b = new_boundary[e]
@@ -368,24 +379,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
                 continue
         elif forbidden is not None and np.any(forbidden(candidates)):
             continue
-        split_sides.append((a, b))
-        chain = [a]
-        for i in range(1, pieces[e]):
-            if len(new_points) >= budget:
-                break
-            w = fractions[i - 1]
-            j = n + len(new_points)
-            new_points.append(candidates[i - 1])
-            rows += [j - n, j - n]
-            cols += [a, b]
-            weights += [1.0 - w, w]
-            chain.append(j)
-            inserted_boundary += 1
-        chain.append(b)
-        new_boundary[e] = chain[:2]
-        for k in range(1, len(chain) - 1):
-            split_edges.append(chain[k : k + 2])
-            split_tags.append(new_tags[e])
+        split_edge(e, candidates, fractions)
     if split_edges:
         new_boundary = np.vstack([new_boundary, np.array(split_edges, dtype=np.int64)])
         new_tags = np.concatenate([new_tags, np.array(split_tags, dtype=new_tags.dtype)])
