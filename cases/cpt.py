@@ -156,7 +156,8 @@ def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) 
         # wrap_tolerance 0.5: the rounded shoulder is wider than the particles, so a chord
         # across it overlaps the cone by less than half a spacing, which the penalty
         # handles; wrapping such chords (0.1, 0.3) put particles just off the chord and the
-        # run stopped on a 3-degree cell at the shoulder at 6.5 R instead of reaching 10 R
+        # run stopped on a 3-degree cell at 6.5-6.6 R (at the shoulder with 0.1) instead of
+        # reaching 10 R
         remeshing=RemeshingSpec(
             enabled=True,
             every=1,
