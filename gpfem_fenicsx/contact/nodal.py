@@ -105,7 +105,10 @@ class NodalContact:
     def begin_step(self, t_new: float) -> None:
         """Positions, lengths and areas on the current mesh; body offsets at t_new."""
         V = self.scene.spaces["displacement"]
-        self.positions = V.tabulate_dof_coordinates()[self.nodes, :2].copy()
+        coords = V.tabulate_dof_coordinates()
+        self.positions = coords[self.nodes, :2].copy()
+        #: step-start positions of every owned node (``deepest_particles``)
+        self._all_positions = coords[: self._all_rows.shape[0], :2].copy()
         self.length = self._nodal(self._length_form)[:, 0]
         self.area_vector = self._nodal(self._area_form)
         self.eps = self.penalty * self.modulus / np.maximum(self.length, 1e-300)
@@ -169,8 +172,7 @@ class NodalContact:
         depth of the order of the particle spacing means the tool has passed between two
         boundary particles and cut into the soil, which the nodal contact cannot see.
         """
-        coords = self.scene.spaces["displacement"].tabulate_dof_coordinates()
-        current = coords[: self._all_rows.shape[0], :2] + x_local[self._all_rows]
+        current = self._all_positions + x_local[self._all_rows]
         return {body.name: float(body.penetration(current, offset)[0].max(initial=0.0))
                 for body, offset in zip(self.bodies, self.offsets)}  # fmt: skip
 

@@ -68,25 +68,16 @@ class ConvexPart:
         """
         a = np.asarray(start, float) - np.asarray(offset_start, float)
         b = np.asarray(end, float) - np.asarray(offset_end, float)
-        normals = self.normals
-        num = np.einsum("pk,fk->pf", a, normals) - np.einsum("fk,fk->f", self.vertices, normals)
-        den = np.einsum("pk,fk->pf", b - a, normals)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            bound = -num / den
-        s_in = np.max(np.where(den < 0.0, bound, 0.0), axis=1)
-        s_out = np.min(np.where(den > 0.0, bound, 1.0), axis=1)
-        parallel_outside = np.any((den == 0.0) & (num >= 0.0), axis=1)
-        return (s_in > 0.0) & (s_in < s_out) & ~parallel_outside
+        s_in, s_out = self._clip(a, b - a)
+        s_in, s_out = np.maximum(s_in, 0.0), np.minimum(s_out, 1.0)  # the segment only
+        return (s_in > 0.0) & (s_in < s_out)
 
-    def line_interval(self, start: np.ndarray, end: np.ndarray, offset) -> tuple:
-        """Where the lines x = a + s (b - a) cross the part moved by offset: (s_in, s_out).
+    def _clip(self, a: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Liang-Barsky: the interval (s_in, s_out) of the lines a + s d (part frame) inside.
 
-        Liang-Barsky clipping of the infinite lines against every face: x is inside where
-        (a - v_i) . n_i + s (b - a) . n_i < 0 for all i.  A line misses the part when
-        s_in >= s_out (both (k,); -inf / +inf where no face bounds them).
+        Inside where (a + s d - v_i) . n_i < 0 for every face i; a line parallel to a face
+        and outside it misses (s_in = +inf, s_out = -inf); -inf / +inf where no face bounds.
         """
-        a = np.asarray(start, float) - np.asarray(offset, float)
-        d = np.asarray(end, float) - np.asarray(offset, float) - a
         normals = self.normals
         num = np.einsum("pk,fk->pf", a, normals) - np.einsum("fk,fk->f", self.vertices, normals)
         den = np.einsum("pk,fk->pf", d, normals)
@@ -96,6 +87,15 @@ class ConvexPart:
         s_out = np.min(np.where(den > 0.0, bound, np.inf), axis=1)
         miss = np.any((den == 0.0) & (num >= 0.0), axis=1)
         return np.where(miss, np.inf, s_in), np.where(miss, -np.inf, s_out)
+
+    def line_interval(self, start: np.ndarray, end: np.ndarray, offset) -> tuple:
+        """Where the lines x = a + s (b - a) cross the part moved by offset: (s_in, s_out).
+
+        The infinite lines clipped against every face (``_clip``); a line misses the part
+        when s_in >= s_out (both (k,)).
+        """
+        a = np.asarray(start, float) - np.asarray(offset, float)
+        return self._clip(a, np.asarray(end, float) - np.asarray(start, float))
 
     def arc_left_of(self, start, end, offset) -> tuple[np.ndarray, float]:
         """The part's outline on the left of the directed chord a -> b, from a's side to b's.
