@@ -13,11 +13,15 @@ and its initial mesh size elsewhere:
 - removal of the obtuse vertex of every cell flatter than ``sliver_angle``: an interior
   particle, or a boundary particle between two edges of one tag (its edges merge);
 - merging of crowded boundary particles between two edges of the same boundary tag that turn
-  by less than ``boundary_angle`` (degrees): straight walls, the symmetry axis;
+  by less than ``boundary_angle`` (degrees): straight walls, the symmetry axis; and of
+  particles squeezed to half that distance where the contour turns by less than 45 degrees
+  (round a tool's tip);
 - insertion at the centroid of yielding cells larger than 1.5 ``min_size``, largest
   indicator first, while the node count stays below ``max_nodes``;
-- splitting of boundary edges longer than 2 h_t into round(L / h_t) pieces: the stretched
-  contour beside a footing, and the soil surface under a body.
+- splitting of boundary edges longer than 2 h_t into pieces graded between the two ends'
+  targets (``graded_piece_count``), at most max(2, 2 L / d) with d the depth of the cell
+  under the edge (``interior_piece_limit``): the stretched contour beside a footing, and the
+  soil surface under a body.
 
 New particles interpolate the nodal fields linearly (the mean of the parent cell's or
 edge's nodes), so nodal data never need a search.
@@ -107,6 +111,35 @@ def graded_split(pieces: int, h_start: float, h_end: float) -> np.ndarray:
     if abs(h_end / h_start - 1.0) < 1e-9:
         return k
     return (h_start * (h_end / h_start) ** k - h_start) / (h_end - h_start)
+
+
+def interior_piece_limit(points, cells, boundary) -> np.ndarray:
+    """The most pieces each boundary edge may be split into over the cell under it.
+
+    N_max = max(2, floor(2 L / d)), with L the edge's length and d the distance of the
+    opposite vertex of the cell on the edge from the chord: the new particles are joined to
+    the interior through that cell, so N pieces make a fan whose angles at the apex are
+    about atan(L / (N d)); N_max keeps them above about 25 degrees.  A boundary refined
+    faster than the interior under it (a heaving surface entering the plastic zone: 15
+    pieces of min_size over an interior particle 10 mm deep) left a fan of 4-degree
+    slivers that the remesh rebuilt every step and that stopped the 20 degree shoe.  The
+    interior refines by centroid insertion, so the edge is split further at the next
+    remeshes.  No limit (a large number) for an edge no cell has (two merged edges).
+    """
+    side_cell, side_k = directed_side_lookup(cells, boundary, points.shape[0])
+    limit = np.full(boundary.shape[0], np.iinfo(np.int64).max // 2, dtype=np.int64)
+    has = np.flatnonzero(side_cell >= 0)
+    if has.size == 0:
+        return limit
+    start, end = points[boundary[has, 0]], points[boundary[has, 1]]
+    apex = points[cells[side_cell[has], (side_k[has] + 2) % 3]]
+    chord, r = end - start, apex - start
+    length = np.linalg.norm(chord, axis=1)
+    depth = np.abs(chord[:, 0] * r[:, 1] - chord[:, 1] * r[:, 0]) / np.maximum(length, 1e-300)
+    with np.errstate(divide="ignore", over="ignore"):
+        ratio = np.floor(2.0 * length / np.maximum(depth, 1e-300))
+    limit[has] = np.maximum(2, np.minimum(ratio, limit[has])).astype(np.int64)
+    return limit
 
 
 def _boundary_neighbours(boundary: np.ndarray, n: int):
@@ -289,9 +322,14 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     # a particle touching a rigid body is merged only on a straight stretch (the footing base)
     flat_sliver = sliver_boundary[candidates] & (turn < 45.0) & ~in_contact[candidates]
     flat_sliver |= deep[candidates]
-    eligible = (turn < settings.boundary_angle) | flat_sliver
-    candidates, flat_sliver = candidates[eligible], flat_sliver[eligible]
     shortest = np.minimum(chord_length[incoming[candidates]], chord_length[outgoing[candidates]])
+    # two particles squeezed together on a curved stretch (soil flowing round a tool's tip
+    # pushed two contact particles to 0.05 mm apart: a 0.7 degree needle under the piston
+    # sampler's tip that no remesh repaired); a turn below 45 degrees keeps corners
+    squeezed = (shortest < 0.5 * settings.remove_fraction * target[candidates]) & (turn < 45.0)
+    eligible = (turn < settings.boundary_angle) | flat_sliver | squeezed
+    candidates, flat_sliver = candidates[eligible], flat_sliver[eligible]
+    shortest = shortest[eligible]
     crowd = np.where(flat_sliver, 0.0, shortest / target[candidates])
     crowd = np.where(deep[candidates], -1.0, crowd)  # first, whatever the remove fraction
     keep_edge = np.ones(boundary.shape[0], dtype=bool)
@@ -331,6 +369,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     pieces = np.where(edge_length > 2.0 * h_edge,
                       np.maximum(np.rint(graded_piece_count(edge_length, h_start, h_end)), 2),
                       1).astype(int)  # fmt: skip
+    pieces = np.minimum(pieces, interior_piece_limit(points, cells, new_boundary))
     split_edges, split_tags, split_sides = [], [], []
 
     def split_edge(e, chain_points, fractions):

@@ -334,7 +334,7 @@ def _flip_ears(points: np.ndarray, cavity: np.ndarray, ears: np.ndarray,
 
 
 def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_angle,
-                    tags=None, passes: int = 4):  # fmt: skip
+                    tags=None, passes: int = 8):  # fmt: skip
     """Clean the new cells flatter than ``sliver_angle`` (degrees).
 
     A constrained re-triangulation can leave a sliver where a particle sits almost on the

@@ -372,11 +372,12 @@ def test_coincident_boundary_particles_are_merged():
 
 def test_long_boundary_edge_across_a_body_is_split_onto_its_surface():
     """With ``project`` the stretched top edge is split and its new particles are the
-    projections of the chord points (here onto y <= 0.95): the soil wraps the tool."""
+    projections of the chord points (here onto y <= 0.95): the soil wraps the tool.  The
+    top row is 1/8 deep, so the interior allows the 5 pieces (``interior_piece_limit``)."""
     from gpfem_fenicsx.particles.adapt import AdaptSettings as Settings
     from gpfem_fenicsx.particles.adapt import adapt
 
-    pts, cells = structured(2, 2)
+    pts, cells = structured(2, 8)
     target = np.full(pts.shape[0], 0.1)
     boundary = boundary_edges(cells)
 
@@ -565,10 +566,12 @@ def test_a_long_surface_edge_between_fine_and_coarse_targets_is_split_graded():
     21 mm surface edge from a refined particle (target 0.94 mm) to a coarse one (13 mm) was
     split uniformly at the smaller target above a coarse interior.  Graded, the edge of a
     unit square's top from h = 0.02 to h = 0.3 gets round(ln 15 / 0.28) = 10 particles
-    closer together at the fine end."""
+    closer together at the fine end (the square flattened to 1/10 in height, so that the
+    cell under the edge allows them: ``interior_piece_limit``)."""
     from gpfem_fenicsx.particles.adapt import adapt
 
     pts, cells = structured(1, 1)  # corners 0 (0,0), 1 (1,0), 2 (0,1), 3 (1,1)
+    pts[[0, 1], 1] = 0.9
     target = np.array([0.3, 0.3, 0.02, 0.3])
     boundary = boundary_edges(cells)
     settings = AdaptSettings(min_size=0.02, remove_fraction=0.0, boundary_clearance=0.0)
@@ -580,3 +583,51 @@ def test_a_long_surface_edge_between_fine_and_coarse_targets_is_split_graded():
     gaps = np.diff(np.concatenate([[0.0], x, [1.0]]))
     assert np.all(np.diff(gaps) > 0)  # growing from the fine corner (0, 1)
     assert gaps[0] == pytest.approx(0.02, rel=0.5)
+
+
+def test_a_boundary_edge_is_split_no_finer_than_the_cell_under_it():
+    """The 20 degree shoe stopped on a fan of 4-degree slivers: a heaving surface edge of
+    15 mm, its ends yielding (target 0.94 mm), over an interior particle 10 mm deep, was
+    split into 15 pieces.  The split is capped at max(2, floor(2 L / d)): a unit square's top
+    edge over its corner (d = L) gets 2 pieces, not the 50 of its targets, and a flat cell
+    (d = L / 8) allows 16; the re-triangulated square has no angle below 25 degrees."""
+    from gpfem_fenicsx.particles.adapt import adapt, interior_piece_limit
+
+    pts, cells = structured(1, 1)
+    boundary = boundary_edges(cells)
+    top = np.flatnonzero(np.all(np.isclose(pts[boundary, 1], 1.0), axis=1))
+    np.testing.assert_array_equal(interior_piece_limit(pts, cells, boundary)[top], [2])
+    flat = pts.copy()
+    flat[[0, 1], 1] = 1.0 - 1.0 / 8.0
+    np.testing.assert_array_equal(interior_piece_limit(flat, cells, boundary)[top], [16])
+    settings = AdaptSettings(min_size=0.02, remove_fraction=0.0, boundary_clearance=0.0)
+    plan = adapt(pts, cells, boundary, np.ones(boundary.shape[0], np.int32), np.full(4, 0.02),
+                 np.zeros(cells.shape[0]), np.zeros(4, bool), settings)  # fmt: skip
+    on_top = np.isclose(plan.new_points[:, 1], 1.0)
+    assert on_top.sum() == 1 and plan.new_points[on_top, 0] == pytest.approx([0.5])
+    new_pts = np.vstack([pts, plan.new_points])
+    new_cells = constrained_triangulation(new_pts, plan.boundary)
+    assert signed_areas(new_pts, new_cells).sum() == pytest.approx(1.0)
+    assert cell_angles(new_pts, new_cells).min() > 25.0
+
+
+def test_two_particles_squeezed_together_round_a_tip_are_merged():
+    """Soil flowing round the piston sampler's tip pushed two contact particles to 0.05 mm
+    apart (spacing 0.94 mm): a 0.7 degree needle no remesh repaired, because the contour
+    turns there by more than ``boundary_angle``.  On a half disc whose arc has particles
+    every 15 degrees (turn 15 degrees) and one extra particle 1 degree from another, all in
+    contact, one of the pair is merged and no other particle."""
+    from gpfem_fenicsx.particles.adapt import adapt
+
+    theta = np.radians(np.concatenate([np.arange(0.0, 181.0, 15.0), [46.0]]))
+    theta.sort()
+    pts = np.column_stack([np.cos(theta), np.sin(theta)])
+    n = pts.shape[0]
+    boundary = np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)
+    cells = constrained_triangulation(pts, boundary)
+    pair = np.flatnonzero(np.isclose(np.degrees(theta), 45.0) | np.isclose(np.degrees(theta), 46.0))
+    settings = AdaptSettings(min_size=0.0, boundary_clearance=0.0)
+    plan = adapt(pts, cells, boundary, np.ones(n, np.int32), np.full(n, 0.26),
+                 np.zeros(cells.shape[0]), np.ones(n, bool), settings)  # fmt: skip
+    assert plan.removed_boundary == 1
+    assert np.flatnonzero(~plan.keep)[0] in pair
