@@ -15,8 +15,8 @@ line its face and shaft and must not carry it: with it q_c stayed below sigma_v0
 side and the base are drained at pw0, the surface is not (its particles end up on the cone's
 face and shaft, which are impermeable).  The mesh is R/6 in the column the cone crosses
 (``mesh.refine_boxes``), refined to ``min_size`` = R/6 where the soil yields, and remeshed
-after every step (or below 15 degrees).  The default run (serial, about 11 min) reaches
-7.9 R with a q_c plateau from 4 R; see the README for the numbers.
+after every step (or below 15 degrees).  The default run (serial, about 3-5 min) reaches
+10 R with a q_c plateau from 4 R; so do the rough cone and ``u-pw`` (README for the numbers).
 The cone is one rigid body (shoulder and apex rounded with radius R / 4: soil particles
 turning a sharp shoulder inverted cells, and a sharp apex pushes one particle on the axis
 ahead of the others) with three zones: the tip below the shoulder (the u2 level of

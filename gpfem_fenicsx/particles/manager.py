@@ -38,6 +38,15 @@ class RemeshError(RuntimeError):
     """A remesh could not produce a valid mesh; the old mesh is kept."""
 
 
+class WorseMeshError(RemeshError):
+    """A remesh made a cell flatter than half the sliver angle and than the old mesh's worst.
+
+    The old mesh is kept (the simulation goes on with it and remeshes after the next step):
+    a sliver the remesh itself made stopped the piston sampler at 0.37 D, with the old
+    mesh at 10.7 degrees.
+    """
+
+
 @dataclass(frozen=True)
 class RemeshSettings:
     """When and how to remesh (``case.remeshing``)."""
@@ -143,6 +152,8 @@ class ParticleManager:
         try:
             return self._remesh(cloud, reference_points, kinds, indicator, in_contact, reason,
                                 step, forbidden, project, deep, wrap)  # fmt: skip
+        except WorseMeshError:
+            raise
         except RemeshError:
             if project is None and wrap is None:
                 raise
@@ -203,7 +214,8 @@ class ParticleManager:
             nodal[name] = (np.vstack([flat[kept_nodes], added]), values.shape[1:])
         new_points, kept_cells, kept, cavity, boundary, nodal, cleaned, boundary_tags = (
             _remove_slivers(new_points, kept_cells, kept, cavity, boundary, nodal,
-                            s.adapt.sliver_angle, plan.boundary_tags)
+                            s.adapt.sliver_angle, plan.boundary_tags,
+                            clearance=s.adapt.boundary_clearance)
         )  # fmt: skip
         nodal = {name: rows.reshape((-1, *shape)) for name, (rows, shape) in nodal.items()}
         new_cells = np.vstack([kept, cavity]).astype(np.int64)
@@ -221,6 +233,13 @@ class ParticleManager:
                               f"{new_points[np.flatnonzero(~used)[0]]}")  # fmt: skip
         if np.any(np.sort(new_cells, axis=1)[:, 1:] == np.sort(new_cells, axis=1)[:, :-1]):
             raise RemeshError("a cell repeats a particle")
+        angles_after = minimum_angles(new_points, new_cells)
+        worst = int(np.argmin(angles_after))
+        if angles_after[worst] < min(0.5 * s.adapt.sliver_angle, float(quality.min())):
+            where = new_points[new_cells[worst]].mean(axis=0)
+            raise WorseMeshError(f"it made a {angles_after[worst]:.2g} degree cell at "
+                                 f"({where[0]:.4g}, {where[1]:.4g}), the old mesh's smallest "
+                                 f"angle is {quality.min():.3g}")  # fmt: skip
         mapped, outside = transfer_cell_data(points, cells, new_points, cavity, reference_points,
                                              cloud.cell_data, kinds, s.mapping)  # fmt: skip
         cell_data = {name: np.concatenate([np.asarray(v)[kept_cells], mapped[name]])
@@ -235,7 +254,7 @@ class ParticleManager:
             cells_after=new_cells.shape[0],
             remeshed_cells=int(touched.sum()),
             min_angle_before=float(quality.min()),
-            min_angle_after=float(minimum_angles(new_points, new_cells).min()),
+            min_angle_after=float(angles_after.min()),
             min_quality_after=float(shape_quality(new_points, new_cells).min()),
             removed=plan.removed_interior + plan.removed_boundary + cleaned,
             inserted=plan.inserted_interior + plan.inserted_boundary,
@@ -334,7 +353,7 @@ def _flip_ears(points: np.ndarray, cavity: np.ndarray, ears: np.ndarray,
 
 
 def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_angle,
-                    tags=None, passes: int = 8):  # fmt: skip
+                    tags=None, passes: int = 8, clearance: float = 0.3):  # fmt: skip
     """Clean the new cells flatter than ``sliver_angle`` (degrees).
 
     A constrained re-triangulation can leave a sliver where a particle sits almost on the
@@ -347,6 +366,10 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
        closed the three collinear particles into a flat cell), or an ear at another vertex
        (a spike of the contour): that tip is dropped and its two boundary edges merged; the
        contour loses the ear's area (a sliver).
+    2b. v on the boundary and the sliver's third vertex an interior particle closer than
+       ``clearance`` times the sliver's boundary edge to it (a centroid inserted next to a
+       long surface edge: a 3 degree cell at the piston sampler's heaving surface): that
+       particle is dropped, as ``adapt`` drops old particles that close to the contour.
     3. otherwise (v on the boundary, the sliver against a kept cell or a poor cavity cell):
        the kept cells across the sliver's long edge join the cavity, or else that edge is
        flipped (``_flip_ears``), so that v connects inward.
@@ -372,6 +395,8 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
         obtuse = np.argmax(angles[flat], axis=1)
         vertices = cells[flat, obtuse]
         drop = np.unique(vertices[~on_boundary[vertices]])
+        if drop.size == 0 and clearance > 0:
+            drop = _near_contour(points, cells[flat], boundary, on_boundary, clearance)
         if drop.size == 0:
             # straight-contour merges only in the first pass (each halves a fan's surface;
             # a wider turn than 5 deg, or the first boundary pass instead of the first
@@ -399,6 +424,29 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
         )
         removed_total += int(drop.size)
     return points, kept_cells, kept, cavity, boundary, nodal, removed_total, tags
+
+
+def _near_contour(points, flat_cells, boundary, on_boundary, clearance) -> np.ndarray:
+    """Interior vertices of ``flat_cells`` closer than ``clearance`` L to a boundary side.
+
+    For each cell with one interior vertex p and a side (a, b) that is a boundary edge of
+    length L: p when its distance to the line a-b is below clearance L.
+    """
+    edges = {(int(a), int(b)) for a, b in boundary} | {(int(b), int(a)) for a, b in boundary}
+    out = []
+    for cell in flat_cells:
+        inner = [k for k in range(3) if not on_boundary[cell[k]]]
+        if len(inner) != 1:
+            continue
+        p = int(cell[inner[0]])
+        a, b = int(cell[(inner[0] + 1) % 3]), int(cell[(inner[0] + 2) % 3])
+        if (a, b) not in edges:
+            continue
+        chord, r = points[b] - points[a], points[p] - points[a]
+        length = float(np.hypot(*chord))
+        if abs(chord[0] * r[1] - chord[1] * r[0]) < clearance * length * length:
+            out.append(p)
+    return np.unique(np.asarray(out, dtype=np.int64))
 
 
 def _drop_particles(points, kept_cells, kept, boundary, nodal, drop):

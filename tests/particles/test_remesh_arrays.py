@@ -631,3 +631,58 @@ def test_two_particles_squeezed_together_round_a_tip_are_merged():
                  np.zeros(cells.shape[0]), np.ones(n, bool), settings)  # fmt: skip
     assert plan.removed_boundary == 1
     assert np.flatnonzero(~plan.keep)[0] in pair
+
+
+def test_interior_particle_next_to_a_long_surface_edge_is_dropped():
+    """The piston sampler stopped on a 3 degree cell: an interior particle 0.5 mm below a
+    9 mm surface edge, the sliver's obtuse angle (122 degrees) at a boundary particle where
+    the contour turns (no merge), so no rule applied.  Here the edge (1, 0.6) - (0.3, 0.6)
+    has a particle 0.03 below its end (distance 0.04 L < clearance 0.3 L): it is dropped and
+    the smallest angle rises above 10 degrees; 0.4 below (no sliver) it stays.  The contour
+    turns up by 80 degrees at (0.3, 0.6), so that particle is no merge candidate."""
+    from gpfem_fenicsx.particles.manager import _remove_slivers
+
+    ring = np.array([[0, 0], [1, 0], [1, 0.6], [0.3, 0.6], [0.25, 0.9], [0, 0.9]], dtype=float)
+    boundary = np.stack([np.arange(6), (np.arange(6) + 1) % 6], 1)
+    for depth, dropped in ((0.03, True), (0.4, False)):
+        pts = np.vstack([ring, [[0.28, 0.6 - depth]]])
+        cavity = constrained_triangulation(pts, boundary)
+        out = _remove_slivers(pts, np.zeros(0, dtype=np.int64), np.zeros((0, 3), np.int64),
+                              cavity, boundary, {"v": (pts[:, :1], ())}, sliver_angle=10.0,
+                              clearance=0.3)  # fmt: skip
+        new_pts, cavity = out[0], out[3]
+        assert (new_pts.shape[0] == 6) == dropped
+        assert abs(signed_areas(new_pts, cavity).sum() - polygon_area(pts, boundary)) < 1e-14
+        if dropped:
+            assert cell_angles(new_pts, cavity).min() > 10.0
+
+
+def test_a_remesh_that_makes_a_flatter_cell_than_the_old_mesh_is_refused(monkeypatch):
+    """The safety net: with the sliver cleanup switched off, a particle the plan puts 1e-3
+    above a boundary edge makes a 0.1 degree cell; the remesh raises WorseMeshError (the
+    simulation keeps the old mesh) instead of returning it."""
+    from scipy.sparse import csr_matrix
+
+    import gpfem_fenicsx.particles.manager as manager_module
+    from gpfem_fenicsx.particles.adapt import adapt as real_adapt
+    from gpfem_fenicsx.particles.manager import WorseMeshError
+
+    pts, cells = structured(4, 4)
+    cloud = cloud_of(pts, cells)
+
+    def adapt_with_a_particle_on_the_base(*args, **kwargs):
+        plan = real_adapt(*args, **kwargs)
+        plan.new_points = np.array([[0.375, 1e-3]])
+        plan.interpolation = csr_matrix(([1.0], ([0], [0])), shape=(1, pts.shape[0]))
+        plan.touched[:] = True
+        return plan
+
+    def no_cleanup(points, kept_cells, kept, cavity, boundary, nodal, *args, **kwargs):
+        return points, kept_cells, kept, cavity, boundary, nodal, 0, args[1]
+
+    monkeypatch.setattr(manager_module, "adapt", adapt_with_a_particle_on_the_base)
+    monkeypatch.setattr(manager_module, "_remove_slivers", no_cleanup)
+    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0))
+    with pytest.raises(WorseMeshError, match="degree cell at"):
+        ParticleManager(settings).remesh(cloud, CENTROID, {}, np.zeros(cells.shape[0]),
+                                         np.zeros(pts.shape[0], bool))  # fmt: skip
