@@ -547,12 +547,8 @@ def initial_node_sizes(epoch: Epoch) -> None:
 
 @timed("remesh_epoch")
 def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, reason: str,
-                 step: int, indicator_scale: float = 1.0):  # fmt: skip
+                 step: int):  # fmt: skip
     """Gather, remesh on rank 0, distribute: (the new epoch, its total displacement, report).
-
-    ``indicator_scale`` multiplies the plastic indicator (the increment since the last
-    remesh): the caller passes nominal step / elapsed load when less than a nominal step has
-    passed, so that cut-back steps do not read as elastic soil and coarsen it.
 
     Raises ``particles.RemeshError`` (on every rank) when the remesh fails; the old epoch is
     then untouched.
@@ -561,7 +557,7 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
     comm = scene.comm
     nodal = epoch.nodal_state(total)
     cells, kinds = epoch.cell_state()
-    cells["indicator"] = indicator_scale * epoch.plastic_indicator()[:, None, None]
+    cells["indicator"] = epoch.plastic_indicator()[:, None, None]
     cloud = gather_cloud(scene.mesh, scene.facet_tags, nodal, cells)
     outcome = None
     if comm.rank == 0:

@@ -196,7 +196,6 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     total = np.zeros_like(scene.field_values("displacement"))
     columns = _DerivedColumns(case)
     stepping = StepController(case.loading.total_steps, case.loading.max_cuts, case.loading.growth)
-    t_remeshed = 0.0  # load factor at the last remesh (the plastic indicator's origin)
     every = case.output.fields_every
     epoch.recorder.write_fields(0.0, total)
     step, iterations, solve_time, status, exit_code = 0, 0, 0.0, "completed", EXIT_OK
@@ -262,15 +261,9 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                 reason = manager.due(step, angle, quality)
             if reason is not None:
                 tic_r = time.perf_counter()
-                # the indicator is the plastic increment since the last remesh: after cut-back
-                # steps it is scaled up to a nominal step's worth (unscaled, a 1/64 step read
-                # as elastic soil and the remesh removed 250 particles from the plastic zone
-                # under the 20 degree shoe, which then failed)
-                indicator_scale = max(1.0, stepping.nominal / max(stepping.t - t_remeshed, 1e-300))
                 try:
                     new_epoch, new_total, info = remesh_epoch(epoch, manager, total, fields,
-                                                              reason, step,
-                                                              indicator_scale)  # fmt: skip
+                                                              reason, step)  # fmt: skip
                 except RemeshError as err:
                     log.info(f"  remesh after step {step} failed ({err}); keeping the mesh")
                     manager.last_step = step
@@ -282,7 +275,6 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
                     epoch.destroy()
                     epoch, total = new_epoch, new_total
                     remeshed, remeshes = 1, remeshes + 1
-                    t_remeshed = stepping.t
                     corrected = info.corrections[0]
                     where = new_epoch.imbalance_location()
                     log.info(

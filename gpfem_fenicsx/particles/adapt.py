@@ -19,7 +19,7 @@ and its initial mesh size elsewhere:
 - insertion at the centroid of yielding cells larger than 1.5 ``min_size``, largest
   indicator first, while the node count stays below ``max_nodes``;
 - splitting of boundary edges longer than 2 h_t into pieces graded between the two ends'
-  targets (``graded_piece_count``), at most max(2, 2 L / d) with d the depth of the cell
+  targets (``graded_piece_count``), at most max(1, 2 L / d) with d the depth of the cell
   under the edge (``interior_piece_limit``): the stretched contour beside a footing, and the
   soil surface under a body.
 
@@ -116,15 +116,17 @@ def graded_split(pieces: int, h_start: float, h_end: float) -> np.ndarray:
 def interior_piece_limit(points, cells, boundary) -> np.ndarray:
     """The most pieces each boundary edge may be split into over the cell under it.
 
-    N_max = max(2, floor(2 L / d)), with L the edge's length and d the distance of the
+    N_max = max(1, floor(2 L / d)), with L the edge's length and d the distance of the
     opposite vertex of the cell on the edge from the chord: the new particles are joined to
     the interior through that cell, so N pieces make a fan whose angles at the apex are
-    about atan(L / (N d)); N_max keeps them above about 25 degrees.  A boundary refined
-    faster than the interior under it (a heaving surface entering the plastic zone: 15
-    pieces of min_size over an interior particle 10 mm deep) left a fan of 4-degree
-    slivers that the remesh rebuilt every step and that stopped the 20 degree shoe.  The
-    interior refines by centroid insertion, so the edge is split further at the next
-    remeshes.  No limit (a large number) for an edge no cell has (two merged edges).
+    about atan(L / (N d)); N_max keeps them above about 25 degrees, and an edge shorter
+    than the cell under it is deep is not split.  A boundary refined faster than the
+    interior under it (a heaving surface entering the plastic zone: 15 pieces of min_size
+    over an interior particle 10 mm deep) left a fan of 4-degree slivers that the remesh
+    rebuilt every step and that stopped the 20 degree shoe; a floor of 2 pieces rebuilt the
+    fan by halving the edges at every remesh.  The interior refines by centroid insertion,
+    so the edge is split further at the next remeshes.  No limit (a large number) for an
+    edge no cell has (two merged edges).
     """
     side_cell, side_k = directed_side_lookup(cells, boundary, points.shape[0])
     limit = np.full(boundary.shape[0], np.iinfo(np.int64).max // 2, dtype=np.int64)
@@ -138,7 +140,7 @@ def interior_piece_limit(points, cells, boundary) -> np.ndarray:
     depth = np.abs(chord[:, 0] * r[:, 1] - chord[:, 1] * r[:, 0]) / np.maximum(length, 1e-300)
     with np.errstate(divide="ignore", over="ignore"):
         ratio = np.floor(2.0 * length / np.maximum(depth, 1e-300))
-    limit[has] = np.maximum(2, np.minimum(ratio, limit[has])).astype(np.int64)
+    limit[has] = np.maximum(1, np.minimum(ratio, limit[has])).astype(np.int64)
     return limit
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 import xml.etree.ElementTree as ET
 
@@ -94,34 +93,3 @@ def test_remeshing_on_two_ranks_matches_serial(tmp_path):
     n1, n2 = (np.loadtxt(tmp_path / str(k) / "history.csv", delimiter=",", skiprows=1,
                          usecols=[0]) for k in (1, 2))  # fmt: skip
     assert n1.size == n2.size
-
-
-def test_remesh_after_a_cut_step_reads_the_plastic_rate_of_a_nominal_step(tmp_path, monkeypatch):
-    """The refinement indicator is the plastic increment since the last remesh; after a
-    step cut to 1/2^k it is scaled by 2^k (nominal step / elapsed load), so that a cut-back
-    does not read as elastic soil: unscaled, a remesh under the 20 degree shoe removed 250
-    particles from the plastic zone and the run failed.  Footing with remeshes every step,
-    6 steps and Newton held to 2 iterations (cuts happen); the plastic cells counted with
-    the scaled indicator after a cut step are within a factor 3 of those the step before."""
-    import gpfem_fenicsx.epoch as epoch_module
-
-    calls = []
-    real = epoch_module.remesh_epoch
-
-    def spy(epoch, manager, total, fields, reason, step, indicator_scale=1.0):
-        increment = epoch.plastic_indicator()
-        threshold = manager.settings.adapt.refine_threshold
-        calls.append((indicator_scale, int(np.sum(indicator_scale * increment > threshold))))
-        return real(epoch, manager, total, fields, reason, step, indicator_scale)
-
-    monkeypatch.setattr(epoch_module, "remesh_epoch", spy)
-    result = run_case("strip_footing", tmp_path, [*FOOTING_SHORT, "remeshing.every=1",
-                                                  "solver.max_iterations=2",
-                                                  "loading.steps=6"])  # fmt: skip
-    assert result.exit_code == 0 and result.summary["cutbacks"] >= 1
-    scales = np.array([c[0] for c in calls])
-    assert np.all(scales >= 1.0) and np.any(scales > 1.5)
-    np.testing.assert_allclose(np.log2(scales), np.round(np.log2(scales)), atol=1e-9)
-    for (_, before), (scale, after) in itertools.pairwise(calls):
-        if scale > 1.5 and before > 0:
-            assert after > before / 3

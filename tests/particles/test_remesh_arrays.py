@@ -588,9 +588,10 @@ def test_a_long_surface_edge_between_fine_and_coarse_targets_is_split_graded():
 def test_a_boundary_edge_is_split_no_finer_than_the_cell_under_it():
     """The 20 degree shoe stopped on a fan of 4-degree slivers: a heaving surface edge of
     15 mm, its ends yielding (target 0.94 mm), over an interior particle 10 mm deep, was
-    split into 15 pieces.  The split is capped at max(2, floor(2 L / d)): a unit square's top
-    edge over its corner (d = L) gets 2 pieces, not the 50 of its targets, and a flat cell
-    (d = L / 8) allows 16; the re-triangulated square has no angle below 25 degrees."""
+    split into 15 pieces.  The split is capped at max(1, floor(2 L / d)): a unit square's top
+    edge over its corner (d = L) gets 2 pieces, not the 50 of its targets, a flat cell
+    (d = L / 8) allows 16 and a tall one (d = 3 L) none; the re-triangulated square has no
+    angle below 25 degrees."""
     from gpfem_fenicsx.particles.adapt import adapt, interior_piece_limit
 
     pts, cells = structured(1, 1)
@@ -600,6 +601,9 @@ def test_a_boundary_edge_is_split_no_finer_than_the_cell_under_it():
     flat = pts.copy()
     flat[[0, 1], 1] = 1.0 - 1.0 / 8.0
     np.testing.assert_array_equal(interior_piece_limit(flat, cells, boundary)[top], [16])
+    tall = pts * [1.0, 3.0]
+    top_tall = np.flatnonzero(np.all(np.isclose(tall[boundary, 1], 3.0), axis=1))
+    np.testing.assert_array_equal(interior_piece_limit(tall, cells, boundary)[top_tall], [1])
     settings = AdaptSettings(min_size=0.02, remove_fraction=0.0, boundary_clearance=0.0)
     plan = adapt(pts, cells, boundary, np.ones(boundary.shape[0], np.int32), np.full(4, 0.02),
                  np.zeros(cells.shape[0]), np.zeros(4, bool), settings)  # fmt: skip
