@@ -21,7 +21,8 @@ particles finer than the tip's radius: with t/3 the tip slipped between two part
 cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 20 steps
 per t of advance; the contact set only grows within a solve (``contact.active_set = growing``).
 The default run (D/t = 10, smooth, round tip) reaches 2 D in about 20 min serial with a steady
-specific recovery ratio (see the README for the numbers).
+specific recovery ratio, and so do D/t = 20 and the rough wall; the 20 degree shoe stops at
+about 1.25 D (Newton fails on inverted cells against its tapered face; see the README).
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
 the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio
 dL/dH over the last third of the advance, the centreline peaks (compression ahead of the tip,
@@ -32,7 +33,7 @@ centreline against (z - z_tip) / D), ``sampler_recovery.png`` (L/H and dL/dH aga
 ``sampler_contours.png`` (vertical Almansi strain and accumulated plastic shear strain);
 ``sampler_centreline.csv``.  fields/ has ``almansi_strain`` for ParaView.
 Short CI run (``tests/cases/test_sampler.py``): ``--set parameters.penetration=0.015 --set
-parameters.mesh_factor=2 --set loading.steps=10``.
+parameters.mesh_factor=2 --set loading.steps=15``.
 """
 
 import numpy as np
