@@ -14,8 +14,8 @@ and its initial mesh size elsewhere:
   particle, or a boundary particle between two edges of one tag (its edges merge);
 - merging of crowded boundary particles between two edges of the same boundary tag that turn
   by less than ``boundary_angle`` (degrees): straight walls, the symmetry axis; and of
-  particles squeezed to half that distance where the contour turns by less than 45 degrees
-  (round a tool's tip);
+  particles squeezed closer than ``remove_fraction`` h_t / 2 where the contour turns by less
+  than 45 degrees (round a tool's tip);
 - insertion at the centroid of yielding cells larger than 1.5 ``min_size``, largest
   indicator first, while the node count stays below ``max_nodes``;
 - splitting of boundary edges longer than 2 h_t into pieces graded between the two ends'

@@ -42,8 +42,8 @@ class WorseMeshError(RemeshError):
     """A remesh made a cell flatter than half the sliver angle and than the old mesh's worst.
 
     The old mesh is kept (the simulation goes on with it and remeshes after the next step):
-    a sliver the remesh itself made stopped the piston sampler at 0.37 D, with the old
-    mesh at 10.7 degrees.
+    a 3-degree cell the remesh itself made stopped the piston sampler at 0.27 D, with the
+    old mesh at 10.7 degrees.
     """
 
 
