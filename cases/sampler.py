@@ -20,9 +20,10 @@ column the tube and the sample cross, t/8 in the column the wall cuts (the nodal
 particles finer than the tip's radius: with t/3 the tip slipped between two particles and a
 cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 20 steps
 per t of advance; the contact set only grows within a solve (``contact.active_set = growing``).
-The default run (D/t = 10, smooth, round tip) reaches 2 D in about 20 min serial with a steady
-specific recovery ratio, and so do D/t = 20 and the rough wall; the 20 degree shoe stops at
-about 1.25 D (Newton fails on inverted cells against its tapered face; see the README).
+The default run (D/t = 10, smooth, round tip) reaches a steady specific recovery ratio from
+0.5 D on (2 D in about 20 min serial with the previous remesher, 1.97 D with the current
+one), and so do D/t = 20 and the rough wall; the piston reaches 1.96 D; the 20 degree shoe
+stops at about 1.25 D (Newton fails on inverted cells against its tapered face). README.
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
 the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio
 dL/dH over the last third of the advance, the centreline peaks (compression ahead of the tip,
