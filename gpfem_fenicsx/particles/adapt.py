@@ -113,34 +113,43 @@ def graded_split(pieces: int, h_start: float, h_end: float) -> np.ndarray:
     return (h_start * (h_end / h_start) ** k - h_start) / (h_end - h_start)
 
 
+def side_apex_depth(points, cells, boundary):
+    """For each directed boundary edge (a, b): the apex of the cell on it, its depth, the length.
+
+    The apex is the cell's vertex opposite the edge (-1 where no cell has the edge: two
+    merged edges) and its depth the distance from the chord's line, |(b - a) x (p - a)| / L
+    (0 where there is no apex).
+    """
+    side_cell, side_k = directed_side_lookup(cells, boundary, points.shape[0])
+    start, end = points[boundary[:, 0]], points[boundary[:, 1]]
+    chord = end - start
+    length = np.linalg.norm(chord, axis=1)
+    apex = np.where(side_cell >= 0, cells[np.maximum(side_cell, 0), (side_k + 2) % 3], -1)
+    r = points[np.maximum(apex, 0)] - start
+    depth = np.abs(chord[:, 0] * r[:, 1] - chord[:, 1] * r[:, 0]) / np.maximum(length, 1e-300)
+    return apex, np.where(apex >= 0, depth, 0.0), length
+
+
 def interior_piece_limit(points, cells, boundary) -> np.ndarray:
     """The most pieces each boundary edge may be split into over the cell under it.
 
     N_max = max(1, floor(2 L / d)), with L the edge's length and d the distance of the
-    opposite vertex of the cell on the edge from the chord: the new particles are joined to
-    the interior through that cell, so N pieces make a fan whose angles at the apex are
-    about atan(L / (N d)); N_max keeps them above about 25 degrees, and an edge shorter
-    than the cell under it is deep is not split.  A boundary refined faster than the
-    interior under it (a heaving surface entering the plastic zone: 15 pieces of min_size
-    over an interior particle 10 mm deep) left a fan of 4-degree slivers that the remesh
-    rebuilt every step and that stopped the 20 degree shoe; a floor of 2 pieces rebuilt the
-    fan by halving the edges at every remesh.  The interior refines by centroid insertion,
-    so the edge is split further at the next remeshes.  No limit (a large number) for an
-    edge no cell has (two merged edges).
+    opposite vertex of the cell on the edge from the chord (``side_apex_depth``): the new
+    particles are joined to the interior through that cell, so N pieces make a fan whose
+    angles at the apex are about atan(L / (N d)); N_max keeps them above about 25 degrees,
+    and an edge shorter than the cell under it is deep is not split.  A boundary refined
+    faster than the interior under it (a heaving surface entering the plastic zone: 15
+    pieces of min_size over an interior particle 10 mm deep) left a fan of 4-degree
+    slivers that the remesh rebuilt every step and that stopped the 20 degree shoe; a floor
+    of 2 pieces rebuilt the fan by halving the edges at every remesh.  The interior refines
+    by centroid insertion, so the edge is split further at the next remeshes.  No limit (a
+    large number) for an edge no cell has (two merged edges).
     """
-    side_cell, side_k = directed_side_lookup(cells, boundary, points.shape[0])
+    apex, depth, length = side_apex_depth(points, cells, boundary)
     limit = np.full(boundary.shape[0], np.iinfo(np.int64).max // 2, dtype=np.int64)
-    has = np.flatnonzero(side_cell >= 0)
-    if has.size == 0:
-        return limit
-    start, end = points[boundary[has, 0]], points[boundary[has, 1]]
-    apex = points[cells[side_cell[has], (side_k[has] + 2) % 3]]
-    chord, r = end - start, apex - start
-    length = np.linalg.norm(chord, axis=1)
-    depth = np.abs(chord[:, 0] * r[:, 1] - chord[:, 1] * r[:, 0]) / np.maximum(length, 1e-300)
-    with np.errstate(divide="ignore", over="ignore"):
-        ratio = np.floor(2.0 * length / np.maximum(depth, 1e-300))
-    limit[has] = np.maximum(1, np.minimum(ratio, limit[has])).astype(np.int64)
+    has = np.flatnonzero(apex >= 0)
+    ratio = np.floor(np.minimum(2.0 * length[has] / np.maximum(depth[has], 1e-300), limit[has]))
+    limit[has] = np.maximum(1, ratio).astype(np.int64)
     return limit
 
 
@@ -283,17 +292,12 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     removed_interior = int(removed.sum())
 
     # interior particles too close to a boundary edge: the vertex opposite the edge
-    start, end = points[boundary[:, 0]], points[boundary[:, 1]]
-    chord = end - start
-    chord_length = np.linalg.norm(chord, axis=1)
-    side_cell, side_k = directed_side_lookup(cells, boundary, n)
-    for i in np.flatnonzero(side_cell >= 0):
-        opposite = int(cells[side_cell[i], (side_k[i] + 2) % 3])
+    apex, depth, chord_length = side_apex_depth(points, cells, boundary)
+    for i in np.flatnonzero(apex >= 0):
+        opposite = int(apex[i])
         if on_boundary[opposite] or removed[opposite]:
             continue
-        r = points[opposite] - start[i]
-        distance = abs(chord[i, 0] * r[1] - chord[i, 1] * r[0]) / chord_length[i]
-        if distance < settings.boundary_clearance * chord_length[i]:
+        if depth[i] < settings.boundary_clearance * chord_length[i]:
             removed[opposite] = True
             removed_interior += 1
 
