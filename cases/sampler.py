@@ -19,7 +19,9 @@ stress balanced by a surcharge that fades out over t below the surface.  Mesh: t
 column the tube and the sample cross, t/8 in the column the wall cuts (the nodal contact needs
 particles finer than the tip's radius: with t/3 the tip slipped between two particles and a
 cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 20 steps
-per t of advance; the contact set only grows within a solve (``contact.active_set = growing``).
+per t of advance; the contact set only grows within a solve (``contact.active_set = growing``);
+a Newton update is shortened so that no cell falls below 10 % of its area in one update
+(``solver.inversion_guard``).
 The default run (D/t = 10, smooth, round tip) reaches a steady specific recovery ratio from
 0.5 D on (2 D in about 20 min serial with the previous remesher, 1.97 D with the current
 one), and so do D/t = 20 and the rough wall; the piston reaches 1.96 D; the 20 degree shoe
@@ -154,7 +156,10 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
             ),
         ),
         contact=ContactSpec(bodies=tuple(bodies), penalty=100.0, active_set="growing"),
-        solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-6),
+        # Newton updates that fold a surface particle over its neighbour at the tube's faces
+        # are shortened (no cell below 10 % of its area in one update): without it 74 of
+        # the default run's 129 failed solves were inverted cells (NaN)
+        solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-6, inversion_guard=0.1),
         remeshing=RemeshingSpec(
             enabled=True,
             every=1,

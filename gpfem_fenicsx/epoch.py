@@ -312,6 +312,13 @@ class Epoch:
         self.solver = NonlinearSolver(residual, jacobian, scene.solution, scene.bcs,
                                       bridge.residual_update, options, scene.stiffness_scale,
                                       self.contact, before_jacobian=bridge.update)  # fmt: skip
+        if case.solver.inversion_guard > 0.0:
+            cells = scene.mesh.geometry.dofmaps[0]
+            #: geometry nodes (c, 3) and solution rows (c, 3, 2) of each local cell's vertices
+            self._vertex_nodes = np.asarray(cells)
+            blocks = scene.node_blocks("displacement")[self._vertex_nodes]
+            self._vertex_rows = scene.dof_maps["displacement"][2 * blocks[..., None] + [0, 1]]
+            self.solver.set_direction_limit(self.inversion_limit)
         self.predictor = Predictor(scene)
         self.recorder = Recorder(scene, bridge, fields, formulation, self.contact)
         #: accumulated plastic measure per Gauss point at the last remesh (refinement)
@@ -417,6 +424,51 @@ class Epoch:
             return
         weight = 1.0 - (t_new - self._relax_from) / self._relax_duration
         self.solver.residual_offset = weight * self._imbalance if weight > 0 else None
+
+    def inversion_limit(self, x_local: np.ndarray, y_local: np.ndarray) -> float:
+        """Largest fraction (<= 1) of the Newton update -y keeping every cell's area.
+
+        Every cell stays above ``solver.inversion_guard`` (eta) times its area at the
+        iterate x.  With vertex positions p_i = X_i + u_i (X the step-start geometry, u
+        the increment) and update d_i = -y_i, twice the area of a triangle along the update is
+        c0 + c1 lambda + c2 lambda^2, c0 = a1 x a2, c1 = a1 x b2 + b1 x a2, c2 = b1 x b2
+        (a_k = p_k - p_0, b_k = d_k - d_0); the factor is the smallest positive root of
+        (c2 / c0) lambda^2 + (c1 / c0) lambda + 1 - eta = 0 over the cells.  A Newton
+        update that folds one boundary particle over its neighbour (the sampler's soil
+        surface at the tube's inner face) makes the kernel fail on an inverted cell; this
+        shortens it instead, the line search then working on a valid iterate.
+        """
+        eta = self.case.solver.inversion_guard
+        rows = self._vertex_rows
+        points = self.scene.mesh.geometry.x[self._vertex_nodes, :2] + x_local[rows]
+        update = -y_local[rows]
+
+        def cross(u, v):
+            return u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+
+        a1, a2 = points[:, 1] - points[:, 0], points[:, 2] - points[:, 0]
+        b1, b2 = update[:, 1] - update[:, 0], update[:, 2] - update[:, 0]
+        c0 = cross(a1, a2)
+        valid = c0 > 0.0
+        if not np.any(valid):
+            return 1.0
+        lin = (cross(a1, b2) + cross(b1, a2))[valid] / c0[valid]
+        quad = cross(b1, b2)[valid] / c0[valid]
+        constant = 1.0 - eta
+        roots = np.full(lin.shape, np.inf)
+        linear = np.abs(quad) <= 1e-12 * (1.0 + np.abs(lin))
+        shrinking = linear & (lin < 0.0)
+        roots[shrinking] = -constant / lin[shrinking]
+        q = ~linear
+        disc = lin[q] ** 2 - 4.0 * quad[q] * constant
+        real = disc >= 0.0
+        sq = np.sqrt(np.where(real, disc, 0.0))
+        r1 = (-lin[q] - sq) / (2.0 * quad[q])
+        r2 = (-lin[q] + sq) / (2.0 * quad[q])
+        r1 = np.where(r1 > 0.0, r1, np.inf)
+        r2 = np.where(r2 > 0.0, r2, np.inf)
+        roots[q] = np.where(real, np.minimum(r1, r2), np.inf)
+        return float(min(1.0, roots.min()))
 
     # ------------------------------------------------------------------ state in arrays
     def plastic_indicator(self) -> np.ndarray:

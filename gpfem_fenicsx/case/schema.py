@@ -663,6 +663,10 @@ class SolverSpec:
         linear_rtol: relative tolerance of the ``gamg`` Krylov solve.
         monitor: print every Newton iterate's residual norm (PETSc ``snes_monitor``), to
             see why a step stalls.
+        inversion_guard: 0 (off) or the fraction of its area below which no cell may be
+            taken by one Newton update: each search direction is shortened to the largest
+            fraction of it that keeps every cell above ``inversion_guard`` times its current
+            area (``Epoch.inversion_limit``), before the line search.
     """
 
     rtol: float = 1.0e-9
@@ -672,6 +676,7 @@ class SolverSpec:
     linear_solver: str = "mumps"
     linear_rtol: float = 1.0e-8
     monitor: bool = False
+    inversion_guard: float = 0.0
 
     def validate(self, prefix: str = "solver") -> None:
         """Check tolerances and names."""
@@ -683,6 +688,9 @@ class SolverSpec:
         _one_of(f"{prefix}.linear_solver", self.linear_solver, ("mumps", "superlu_dist", "gamg"))
         if not 0.0 < self.linear_rtol < 1.0:
             raise CaseError(f"{prefix}.linear_rtol", f"must be in (0, 1), got {self.linear_rtol}")
+        if not 0.0 <= self.inversion_guard < 1.0:
+            raise CaseError(f"{prefix}.inversion_guard",
+                            f"must be in [0, 1), got {self.inversion_guard}")  # fmt: skip
 
 
 # --------------------------------------------------------------------------- output

@@ -15,7 +15,7 @@ import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from gpfem_fenicsx.compat import PETSc
+from gpfem_fenicsx.compat import MPI, PETSc
 
 import dolfinx.fem.petsc as fem_petsc
 import numpy as np
@@ -158,6 +158,26 @@ class NonlinearSolver:
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self._evaluations = 0
+
+    def set_direction_limit(self, limit: Callable[[np.ndarray, np.ndarray], float]) -> None:
+        """Shorten every Newton search direction by ``limit`` before the line search.
+
+        ``limit(x_local, y_local)`` gets the iterate and the direction (local + ghost
+        values; PETSc's update is x - lambda y) and returns the factor in (0, 1] to scale y
+        by; the smallest factor over the ranks is used (SNESLineSearchSetPreCheck).
+        """
+        comm = self.snes.getComm().tompi4py()
+
+        def precheck(x, y, *_args):
+            for v in (x, y):
+                v.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            with x.localForm() as xl, y.localForm() as yl:
+                factor = float(limit(xl.array_r, yl.array_r))
+            factor = comm.allreduce(factor, op=MPI.MIN)
+            if factor < 1.0:
+                y.scale(factor)
+
+        self.snes.setLineSearchPreCheck(precheck)
 
     def _monitor(self, _snes, iteration: int, norm: float) -> None:
         if iteration == 0:

@@ -41,3 +41,50 @@ def test_a_stagnated_newton_far_from_the_tolerance_is_not_converged():
     assert report.residual_norm > 1.0
     assert not report.converged
     assert report.reason_name.startswith("STAGNATED")
+
+
+def test_inversion_limit_keeps_every_cell_above_the_guard_fraction_of_its_area():
+    """One triangle (0,0), (1,0), (0,1) (twice its area: 1), guard eta = 0.1: an update
+    taking the apex straight down by 2 scales the area by 1 - 2 lambda, so the factor is
+    (1 - 0.1) / 2 = 0.45; a rigid translation, or an update that grows the cell, is left
+    whole (1); moving the apex along the base's parallel keeps the area (1); a shear of
+    the apex and a stretch of the base together give the quadratic's root
+    1 + (c1 / c0) l + (c2 / c0) l^2 = 0.1 (checked by evaluating the area there)."""
+    import types
+
+    import numpy as np
+
+    from gpfem_fenicsx.epoch import Epoch
+
+    geometry = types.SimpleNamespace(x=np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0],
+                                                 [0.0, 1.0, 0.0]]))  # fmt: skip
+    fake = types.SimpleNamespace(
+        case=types.SimpleNamespace(solver=types.SimpleNamespace(inversion_guard=0.1)),
+        scene=types.SimpleNamespace(mesh=types.SimpleNamespace(geometry=geometry)),
+        _vertex_nodes=np.array([[0, 1, 2]]),
+        _vertex_rows=np.array([[[0, 1], [2, 3], [4, 5]]]),
+    )
+    x = np.zeros(6)
+
+    def limit(update):  # PETSc's direction y: the update is -y
+        return Epoch.inversion_limit(fake, x, -np.asarray(update, dtype=float))
+
+    assert limit([0, 0, 0, 0, 0, -2.0]) == pytest.approx(0.45, rel=1e-12)
+    assert limit([0.3, -0.2, 0.3, -0.2, 0.3, -0.2]) == 1.0
+    assert limit([0, 0, 0, 0, 0, 5.0]) == 1.0
+    assert limit([0, 0, 0, 0, 7.0, 0.0]) == 1.0
+    update = np.array([0, 0, -0.5, 0, 3.0, -1.0])
+    factor = limit(update)
+    assert 0.0 < factor < 1.0
+    p = geometry.x[:, :2] + factor * update.reshape(3, 2)
+    a, b = p[1] - p[0], p[2] - p[0]
+    assert a[0] * b[1] - a[1] * b[0] == pytest.approx(0.1, rel=1e-9)
+
+
+def test_inversion_guard_outside_0_1_is_named():
+    from gpfem_fenicsx.case import CaseError
+    from gpfem_fenicsx.case.schema import SolverSpec
+
+    SolverSpec(inversion_guard=0.1).validate()
+    with pytest.raises(CaseError, match=r"solver\.inversion_guard"):
+        SolverSpec(inversion_guard=1.5).validate()
