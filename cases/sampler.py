@@ -23,8 +23,9 @@ per t of advance; the contact set only grows within a solve (``contact.active_se
 a Newton update is shortened so that no cell falls below 10 % of its area in one update
 (``solver.inversion_guard``).
 The default run (D/t = 10, smooth, round tip) reaches a steady specific recovery ratio from
-0.5 D on (2 D in about 20 min serial with the previous remesher, 1.97 D with the current
-one), and so do D/t = 20 and the rough wall; the piston reaches 1.96 D; the 20 degree shoe
+0.5 D on (2 D in about 20 min serial with the previous remesher; with the current one
+1.97 D, and 2 D again with the inversion guard: 540 steps, 92 cut-backs), and so do
+D/t = 20 and the rough wall; the piston reaches 1.96 D; the 20 degree shoe
 stops at about 1.25 D (Newton fails on inverted cells against its tapered face). README.
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
 the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio
