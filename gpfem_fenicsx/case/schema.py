@@ -802,6 +802,12 @@ class RigidBodySpec:
             body's reaction into zones, e.g. a CPT cone's tip, friction sleeve and shaft.
         zone_names: one identifier per zone (len(zones) + 1): history.csv gets
             ``reaction_<name>_<zone>_x|y`` besides the total.
+        smoothing: length delta (m) over which the contact outline is smoothed.  0: each
+            particle's depth within a step is taken from its entry face (the normal jumps
+            from face to face); > 0: from the tangent plane, at its step-start position, of
+            the log-sum-exp of the face distances, whose normal turns continuously round
+            every corner.  The corners are cut by up to delta log(faces), so a particle a few
+            delta from a corner leaves the contact: keep delta well below the spacing.
     """
 
     name: str
@@ -814,6 +820,7 @@ class RigidBodySpec:
     tangential_penalty: float = 0.05
     zones: tuple[float, ...] = ()
     zone_names: tuple[str, ...] = ()
+    smoothing: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -865,6 +872,8 @@ class ContactSpec:
                 raise CaseError(f"{key}.adhesion_factor", "must be in [0, 1]")
             if not 0.0 < body.tangential_penalty <= 1.0:
                 raise CaseError(f"{key}.tangential_penalty", "must be in (0, 1]")
+            if not 0.0 <= body.smoothing < np.inf:
+                raise CaseError(f"{key}.smoothing", "must be a length >= 0 (m)")
             if list(body.zones) != sorted(body.zones):
                 raise CaseError(f"{key}.zones", "must be increasing heights")
             if body.zones and len(body.zone_names) != len(body.zones) + 1:

@@ -50,7 +50,7 @@ class NodalContact:
         Su = getattr(scene.case.material, "Su", 0.0)
         for i, b in enumerate(spec.bodies):
             parts = tuple(ConvexPart(np.reshape(np.asarray(p, float), (-1, 2))) for p in b.parts)
-            self.bodies.append(RigidBody(b.name, parts))
+            self.bodies.append(RigidBody(b.name, parts, float(b.smoothing)))
             self._motion.append(tuple(
                 CompiledExpression(f"contact.bodies.{i}.displacement_{c}",
                                    getattr(b, f"displacement_{c}"), names, ("t",))
@@ -93,7 +93,7 @@ class NodalContact:
         self._trial_slip = [np.zeros(self.nodes.size) for _ in self.bodies]
         self.begin_step(0.0)
         self.previous_offsets = [o.copy() for o in self.offsets]
-        self._freeze_faces()
+        self._freeze_planes()
 
     def _nodal(self, form) -> np.ndarray:
         vec = fem_petsc.assemble_vector(form)
@@ -115,12 +115,12 @@ class NodalContact:
         self.offsets = [np.array([float(mx(t=t_new)), float(my(t=t_new))])
                         for mx, my in self._motion]  # fmt: skip
         if hasattr(self, "previous_offsets"):
-            self._freeze_faces()
+            self._freeze_planes()
 
-    def _freeze_faces(self) -> None:
-        """Entry faces of the step: from the step-start positions and body offsets."""
-        self.faces = [body.entry_faces(self.positions, offset)
-                      for body, offset in zip(self.bodies, self.previous_offsets)]  # fmt: skip
+    def _freeze_planes(self) -> None:
+        """Entry planes of the step: from the step-start positions and body offsets."""
+        self.planes = [body.entry_planes(self.positions, offset)
+                       for body, offset in zip(self.bodies, self.previous_offsets)]  # fmt: skip
 
     def inside_bodies(self, points: np.ndarray, allowance: float = 0.0) -> np.ndarray:
         """True for points deeper than ``allowance`` inside any body (last converged position).
@@ -150,7 +150,8 @@ class NodalContact:
         which the nodal contact cannot see.  For each chord whose line crosses a convex part
         between s = -reach and 1 + reach (its ends on or near the tool) the outline on the
         soil side (the left of a -> b) is returned as (chord index, path (k + 2, 2) from
-        near a to near b, protrusion: the largest distance of the path from the chord).
+        near a to near b, protrusion: the largest distance of the path from the chord); on a
+        smoothed body the path is moved on to the smoothed outline.
         """
         starts = np.asarray(starts, float)
         ends = np.asarray(ends, float)
@@ -161,6 +162,12 @@ class NodalContact:
                 crossing = (s_in < s_out) & (s_in > -reach) & (s_out < 1.0 + reach)
                 for i in np.flatnonzero(crossing):
                     path, height = part.arc_left_of(starts[i], ends[i], offset)
+                    if body.smoothing > 0.0:  # the outline the contact sees
+                        path = body.onto_outline(path, offset)
+                        chord = ends[i] - starts[i]
+                        rel = path - starts[i]
+                        height = float(np.max(chord[0] * rel[:, 1] - chord[1] * rel[:, 0])
+                                       / max(float(np.hypot(*chord)), 1e-300))  # fmt: skip
                     if height > found.get(i, (None, 0.0))[1]:
                         found[i] = (path, height)
         return [(i, path, height) for i, (path, height) in sorted(found.items())]
@@ -199,18 +206,17 @@ class NodalContact:
         if slips is not None:
             self.slip_elastic = [np.asarray(s, dtype=float).copy() for s in slips]
             self._trial_slip = [s.copy() for s in self.slip_elastic]
-        self._freeze_faces()
+        self._freeze_planes()
 
     # ------------------------------------------------------------ fixed active set
     #: per body, the nodes held active during a Newton solve (``contact.active_set = fixed``)
     fixed_set = None
 
     def _signed_depth(self, k: int, current: np.ndarray):
-        """Signed depth -s (negative outside) and normal of the entry face of the first part."""
-        part = self.bodies[k].parts[0]
-        s = part.signed_distances(current, self.offsets[k])
-        face = self.faces[k][0]
-        return -s[np.arange(current.shape[0]), face], part.normals[face]
+        """Signed depth (v - y) . n (negative outside) and normal n of the first part's plane."""
+        n, v = self.planes[k][0]
+        signed = np.einsum("pk,pk->p", v + self.offsets[k], n) - np.einsum("pk,pk->p", current, n)
+        return signed, n
 
     #: with ``growing``, nodes that penetrate at an iterate join the held set at once
     growing = False
@@ -235,7 +241,7 @@ class NodalContact:
         changes = 0
         for k in range(len(self.bodies)):
             signed, _ = self._signed_depth(k, current)
-            depth, _ = self.bodies[k].penetration(current, self.offsets[k], self.faces[k])
+            depth, _ = self.bodies[k].penetration(current, self.offsets[k], self.planes[k])
             crossed = self.bodies[k].swept(self.positions, current, self.previous_offsets[k],
                                            self.offsets[k])  # fmt: skip
             new = np.where(self.fixed_set[k], signed > 0.0, (depth > 0.0) | crossed)
@@ -272,7 +278,7 @@ class NodalContact:
         #: per body (normal stress eps_N d, tangential stress t) of each node (interface output)
         self.tractions = []
         for k, (body, offset) in enumerate(zip(self.bodies, self.offsets)):
-            depth, n = body.penetration(current, offset, self.faces[k])
+            depth, n = body.penetration(current, offset, self.planes[k])
             if self.fixed_set is not None:  # the step's frozen active set (signed depth)
                 if self.growing:  # nodes penetrating at this iterate join it
                     self.fixed_set[k] |= depth > 0.0
