@@ -105,6 +105,9 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
             displacement_y="-penetration * t",
             friction="frictionless",
             adhesion_factor=0.5,
+            # the shoe's outline smoothed over t/50: its normal turns with a
+            # particle round the edge and the shoulder instead of jumping between faces
+            smoothing=t / 50 if taper > 0 else 0.0,
         )
     ]
     if piston:

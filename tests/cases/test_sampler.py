@@ -83,8 +83,10 @@ def _deepest_particle_in_the_tube(out, overrides) -> float:
     case = load_case("sampler", overrides).case
     state = np.load(out / "final_state.npz")
     advance = float(np.genfromtxt(out / "history.csv", delimiter=",", names=True)["advance"][-1])
-    wall = ConvexPart(np.reshape(case.contact.bodies[0].parts[0], (-1, 2)))
-    return float(wall.penetration(state["points"], (0.0, -advance))[0].max())
+    tube = case.contact.bodies[0]
+    wall = ConvexPart(np.reshape(tube.parts[0], (-1, 2)))
+    depth, _ = wall.penetration(state["points"], (0.0, -advance), smoothing=tube.smoothing)
+    return float(depth.max())
 
 
 def test_the_wall_stays_outside_the_soil(short_run):
