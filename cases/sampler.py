@@ -21,12 +21,14 @@ particles finer than the tip's radius: with t/3 the tip slipped between two part
 cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 20 steps
 per t of advance; the contact set only grows within a solve (``contact.active_set = growing``);
 a Newton update is shortened so that no cell falls below 10 % of its area in one update
-(``solver.inversion_guard``).
+(``solver.inversion_guard``); the shoe's contact outline is smoothed over t/50
+(``contact.bodies.0.smoothing``: its normal turns with a particle round the edge).
 The default run (D/t = 10, smooth, round tip) reaches a steady specific recovery ratio from
 0.5 D on (2 D in about 20 min serial with the previous remesher; with the current one
 1.97 D, and 2 D again with the inversion guard: 540 steps, 92 cut-backs), and so do
-D/t = 20 and the rough wall; the piston reaches 1.96 D; the 20 degree shoe
-stops at about 1.25 D (Newton fails on inverted cells against its tapered face). README.
+D/t = 20 and the rough wall; the piston reached 1.96 D before the guard (0.51 D with it);
+the 20 degree shoe reaches 2 D with the smoothed outline (478 steps, 56 cut-backs), its
+dL/dH still rising (1.02 to 1.27). README.
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
 the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio
 dL/dH over the last third of the advance, the centreline peaks (compression ahead of the tip,
