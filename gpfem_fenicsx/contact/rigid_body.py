@@ -192,9 +192,8 @@ class ConvexPart:
             inside = np.max(s, axis=1) < 0.0
             if planes is None:
                 face = np.argmax(s, axis=1)
-                return np.where(inside, -s[np.arange(points.shape[0]), face], 0.0), self.normals[
-                    face
-                ]
+                depth = np.where(inside, -s[np.arange(points.shape[0]), face], 0.0)
+                return depth, self.normals[face]
         n, v = planes
         depth = np.einsum("pk,pk->p", v + np.asarray(offset, float), n) - np.einsum(
             "pk,pk->p", points, n)  # fmt: skip
