@@ -141,3 +141,30 @@ def test_replot_redoes_the_summary_and_plots_from_the_written_run(short_run, tmp
     bad = gpfem("replot", str(tmp_path / "nowhere"))
     assert bad.returncode == 2 and bad.stderr.startswith("error: DIR:")
     assert "Traceback" not in bad.stderr
+
+
+@pytest.mark.mpi
+def test_two_ranks_follow_the_serial_sampler(tmp_path):
+    """0.1 D of the coarse round-tip sampler on 1 and 2 ranks: the same steps, Newton
+    iterations and cut-backs and the same particle counts after every remesh; the tube force
+    within 1e-4 at every step and L/H within 1e-5 at the end (measured: the force to 2.4e-6,
+    L/H to 1.4e-7 and 1.3e-6 in two 2-rank runs, which differ from each other: the remesher's
+    decisions are rank-independent, the solves agree to solver tolerance)."""
+    import json
+
+    sets = ["parameters.penetration=0.0075", "parameters.mesh_factor=2", "loading.steps=10"]
+    flags = [a for s in sets for a in ("--set", s)]
+    for ranks in (1, 2):
+        res = gpfem("run", "sampler", "--out", str(tmp_path / str(ranks)), *flags, np=ranks)
+        assert res.returncode == 0, res.stderr
+    serial, parallel = (np.genfromtxt(tmp_path / str(k) / "history.csv", delimiter=",",
+                                      names=True) for k in (1, 2))  # fmt: skip
+    assert serial.size == parallel.size
+    for name in ("newton_iterations", "cutbacks", "nodes", "cells"):
+        assert np.array_equal(serial[name], parallel[name]), name
+    force = np.abs(serial["reaction_tube_z"])
+    assert np.all(np.abs(serial["reaction_tube_z"] - parallel["reaction_tube_z"])
+                  <= 1e-4 * force + 1e-12)  # fmt: skip
+    s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
+    a, b = (s["sampler"]["total_recovery_ratio"] for s in (s1, s2))
+    assert b == pytest.approx(a, rel=1e-5)
