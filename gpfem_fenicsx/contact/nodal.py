@@ -30,7 +30,7 @@ from .penalty import (
     contact_stiffness,
     tangential_update,
 )  # fmt: skip
-from .rigid_body import ConvexPart, RigidBody
+from .rigid_body import ConvexPart, RigidBody, plane_depth
 
 _LAWS = {"frictionless": FRICTIONLESS, "coulomb": COULOMB, "adhesion": ADHESION}
 
@@ -214,9 +214,8 @@ class NodalContact:
 
     def _signed_depth(self, k: int, current: np.ndarray):
         """Signed depth (v - y) . n (negative outside) and normal n of the first part's plane."""
-        n, v = self.planes[k][0]
-        signed = np.einsum("pk,pk->p", v + self.offsets[k], n) - np.einsum("pk,pk->p", current, n)
-        return signed, n
+        plane = self.planes[k][0]
+        return plane_depth(current, self.offsets[k], plane), plane[0]
 
     #: with ``growing``, nodes that penetrate at an iterate join the held set at once
     growing = False

@@ -39,6 +39,16 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def plane_depth(points: np.ndarray, offset, plane) -> np.ndarray:
+    """Signed depth (v + offset - x) . n (n,) of points x below their planes (n, v).
+
+    Negative outside: the depth from a point's frozen entry plane (``ConvexPart.entry_planes``).
+    """
+    n, v = plane
+    return np.einsum("pk,pk->p", v + np.asarray(offset, float), n) - np.einsum(
+        "pk,pk->p", points, n)  # fmt: skip
+
+
 @dataclass(frozen=True)
 class ConvexPart:
     """A convex polygon, vertices counter-clockwise (m)."""
@@ -194,10 +204,8 @@ class ConvexPart:
                 face = np.argmax(s, axis=1)
                 depth = np.where(inside, -s[np.arange(points.shape[0]), face], 0.0)
                 return depth, self.normals[face]
-        n, v = planes
-        depth = np.einsum("pk,pk->p", v + np.asarray(offset, float), n) - np.einsum(
-            "pk,pk->p", points, n)  # fmt: skip
-        return np.where(inside, np.maximum(depth, 0.0), 0.0), n
+        depth = plane_depth(points, offset, planes)
+        return np.where(inside, np.maximum(depth, 0.0), 0.0), planes[0]
 
 
 @dataclass(frozen=True)
