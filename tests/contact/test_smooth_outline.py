@@ -45,7 +45,7 @@ def test_gradient_is_the_derivative_of_phi():
 
 
 def test_entry_plane_is_the_tangent_plane_at_the_step_start():
-    """The plane's depth at the step-start point is -phi / |grad phi| and falls at rate 1
+    """The plane's depth at the step-start point is -phi / |grad phi| and grows at rate 1
     along -n, with n = grad phi / |grad phi| (the linearised smoothed outline); the body's
     offset moves the plane with it.  With smoothing 0 the plane is the entry face."""
     body = RigidBody("b", (SQUARE,), DELTA)
