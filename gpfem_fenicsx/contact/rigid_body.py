@@ -235,9 +235,7 @@ class RigidBody:
             b = np.asarray(end, float)[crossed] - np.asarray(offset_end, float)
             reached = np.zeros(a.shape[0], dtype=bool)
             for s in np.linspace(0.0, 1.0, self.samples):
-                y = a + s * (b - a)
-                for part in self.parts:
-                    reached |= part.smooth_state(y, np.zeros(2), self.smoothing)[0] > 0.0
+                reached |= self.smooth_state(a + s * (b - a), np.zeros(2))[0] > 0.0
             crossed[crossed] = reached
         return crossed
 
