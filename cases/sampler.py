@@ -67,6 +67,8 @@ from gpfem_fenicsx.contact.shapes import round_tube, tube
 OUTER = 0.0375
 D = 2 * OUTER
 WIDTH, HEIGHT = 0.2, 0.35
+#: the deepest tip: 0.1 m (1.33 D) above the fixed base (rounded so that 0.25 is accepted)
+MAX_PENETRATION = round(HEIGHT - 0.1, 12)
 SU, IR, NU = 10.0e3, 100.0, 0.49
 #: strain path method, ring source: peak centreline strain about 0.385 t / B (references.md)
 SPM_PEAK = 0.385
@@ -87,8 +89,8 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
         raise CaseError(
             "parameters.taper", f"must be 0 (round tip) or in [5, 60] deg, got {taper:g}"
         )
-    if penetration <= 0 or penetration > HEIGHT - 0.1:
-        raise CaseError("parameters.penetration", f"must be in (0, {HEIGHT - 0.1:g}] m")
+    if penetration <= 0 or penetration > MAX_PENETRATION:
+        raise CaseError("parameters.penetration", f"must be in (0, {MAX_PENETRATION:g}] m")
     if mesh_factor <= 0:
         raise CaseError("parameters.mesh_factor", "must be > 0")
     if in_situ_stress < 0:

@@ -71,6 +71,11 @@ def test_geometry_switches_rebuild_the_tube():
     assert wall[:, 0].min() == pytest.approx(0.0375 - 0.00375)
     with pytest.raises(CaseError, match=r"parameters\.d_over_t"):
         load_case("sampler", ["parameters.d_over_t=2"])
+    # the deepest advance the domain allows is accepted as written (0.35 - 0.1 rounds below it)
+    deepest = load_case("sampler", ["parameters.penetration=0.25"]).case
+    assert deepest.parameters["penetration"] == 0.25
+    with pytest.raises(CaseError, match=r"parameters\.penetration"):
+        load_case("sampler", ["parameters.penetration=0.2500001"])
     proc = gpfem("validate", "sampler", "--set", "parameters.taper=95")
     assert proc.returncode == 2 and "parameters.taper" in proc.stderr
     assert "Traceback" not in proc.stderr
