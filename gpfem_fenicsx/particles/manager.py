@@ -361,6 +361,10 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
     1. v interior: v is dropped (its nodal values go with it; the others are unchanged) and
        the cells around it are re-triangulated; kept cells that touch it join the cavity
        (their history is then mapped).
+    1b. v on the boundary and the cell a needle (its shortest edge, v to w, under half the
+       next one: two particles close together and a far third, e.g. 103-73-4 degrees where
+       a refined surface patch meets a coarse particle at the piston sampler's heave): w is
+       dropped if it is interior.
     2. v on the boundary and the sliver an ear (both its edges at v are boundary edges with
        one tag: v was inserted on a straight stretch of the contour, and the triangulator
        closed the three collinear particles into a flat cell), or an ear at another vertex
@@ -394,7 +398,9 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
             break
         obtuse = np.argmax(angles[flat], axis=1)
         vertices = cells[flat, obtuse]
-        drop = np.unique(vertices[~on_boundary[vertices]])
+        drop = np.unique(np.concatenate([vertices[~on_boundary[vertices]],
+                                         _needle_ends(points, cells[flat], angles[flat],
+                                                      on_boundary)]))  # fmt: skip
         if drop.size == 0 and clearance > 0:
             drop = _near_contour(points, cells[flat], boundary, on_boundary, clearance)
         if drop.size == 0:
@@ -424,6 +430,25 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
         )
         removed_total += int(drop.size)
     return points, kept_cells, kept, cavity, boundary, nodal, removed_total, tags
+
+
+def _needle_ends(points, flat_cells, angles, on_boundary) -> np.ndarray:
+    """Interior particles w of needles whose other short-edge end v (obtuse) is on the boundary.
+
+    The shortest edge of a cell is opposite its smallest angle; the cell is a needle when
+    that edge is under half the next shortest (sine rule: sin(a_min) < sin(a_mid) / 2), as
+    opposed to a sliver (a particle near the segment of two others, two small angles).
+    """
+    if flat_cells.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    order = np.argsort(angles, axis=1)  # smallest, middle, largest
+    rows = np.arange(flat_cells.shape[0])
+    a_min = np.radians(angles[rows, order[:, 0]])
+    a_mid = np.radians(angles[rows, order[:, 1]])
+    v, w = flat_cells[rows, order[:, 2]], flat_cells[rows, order[:, 1]]
+    needle = np.sin(a_min) < 0.5 * np.sin(a_mid)
+    pick = needle & on_boundary[v] & ~on_boundary[w]
+    return np.asarray(w[pick], dtype=np.int64)
 
 
 def _near_contour(points, flat_cells, boundary, on_boundary, clearance) -> np.ndarray:

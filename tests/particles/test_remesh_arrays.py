@@ -690,3 +690,39 @@ def test_a_remesh_that_makes_a_flatter_cell_than_the_old_mesh_is_refused(monkeyp
     with pytest.raises(WorseMeshError, match="degree cell at"):
         ParticleManager(settings).remesh(cloud, CENTROID, {}, np.zeros(cells.shape[0]),
                                          np.zeros(pts.shape[0], bool))  # fmt: skip
+
+
+def test_needle_at_the_surface_loses_its_interior_end():
+    """A needle (95-76-9 degrees): a surface particle v, an interior particle w 0.04 from it
+    and a far third particle, as where a refined heave patch meets a coarse particle (the
+    piston sampler's surface).  Its obtuse vertex v is on the boundary, so the sliver rule
+    cannot drop it: the cleanup drops w, and only w, and keeps the area and the boundary."""
+    from gpfem_fenicsx.particles.manager import _needle_ends, _remove_slivers
+
+    pts = np.array([[0, 0], [1, 0], [1, 1], [0.5, 1], [0.45, 1], [0, 1],  # 3 = v
+                    [0.46, 0.985], [0.62, 0.75], [0.4, 0.93], [0.2, 1]])  # 6 = w  # fmt: skip
+    boundary = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 9], [9, 5], [5, 0]])
+    cavity = np.array([[3, 7, 2], [3, 6, 7], [4, 6, 3], [6, 8, 7], [6, 4, 8], [1, 2, 7],
+                       [0, 1, 7], [0, 7, 8], [9, 8, 4], [0, 8, 9], [0, 9, 5]])  # fmt: skip
+    angles = cell_angles(pts, cavity)
+    np.testing.assert_allclose(np.sort(angles[1]), [8.6, 76.3, 95.1], atol=0.1)
+    on_boundary = np.zeros(10, dtype=bool)
+    on_boundary[boundary.ravel()] = True
+    # a sliver (one particle near the segment of two others) is not a needle
+    sliver = np.array([[0, 1, 2]])
+    flat = np.array([[170.0, 5.0, 5.0]])
+    assert _needle_ends(pts, sliver, flat, np.zeros(10, dtype=bool)).size == 0
+    np.testing.assert_array_equal(_needle_ends(pts, cavity[1:2], angles[1:2], on_boundary), [6])
+    empty = np.zeros((0, 3), dtype=np.int64)
+    values = pts[:, 0] + 2 * pts[:, 1]
+    new_pts, _, kept, cavity, new_boundary, nodal, removed, _ = _remove_slivers(
+        pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary,
+        {"v": (values[:, None], ())}, sliver_angle=10.0,
+    )  # fmt: skip
+    cells = np.vstack([kept, cavity])
+    assert removed == 1
+    np.testing.assert_array_equal(new_pts, np.delete(pts, 6, axis=0))
+    np.testing.assert_array_equal(nodal["v"][0][:, 0], np.delete(values, 6))
+    assert cell_angles(new_pts, cells).min() > 11.0
+    assert abs(signed_areas(new_pts, cells).sum() - 1.0) < 1e-14
+    np.testing.assert_array_equal(new_pts[new_boundary], pts[boundary])
