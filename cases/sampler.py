@@ -199,18 +199,62 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
     )
 
 
+#: dL/dH is fitted over windows of this advance (in D) for the steady-state check
+RECOVERY_WINDOW = 0.25
+#: a window's dL/dH within this fraction of the last third's counts as the steady state
+STEADY_TOLERANCE = 0.03
+
+
+def recovery_windows(H: np.ndarray, L: np.ndarray, width: float) -> np.ndarray:
+    """Rows (H_from, H_to, dL/dH): least-squares slopes of L(H) over windows of ``width``.
+
+    The windows tile [0, H_end]; a last window shorter than half the width is dropped, as is
+    one with fewer than three samples.
+    """
+    rows = []
+    slack = 1e-9 * width  # a sample on a window's end belongs to both windows
+    for k in range(int(np.floor(H[-1] / width + 0.5 + 1e-9))):
+        start, end = k * width, min((k + 1) * width, H[-1])
+        inside = (H >= start - slack) & (H <= end + slack)
+        if inside.sum() >= 3:
+            rows.append((start, end, np.polyfit(H[inside], L[inside], 1)[0]))
+    return np.asarray(rows, dtype=float).reshape(-1, 3)
+
+
+def steady_from(windows: np.ndarray, value: float, tolerance: float) -> float:
+    """The start of the first window after which every dL/dH is within ``tolerance`` of value.
+
+    NaN when not even the last window is (no steady state).
+    """
+    close = np.abs(windows[:, 2] - value) <= tolerance * abs(value)
+    if windows.shape[0] == 0 or not close[-1]:
+        return float("nan")
+    first = windows.shape[0] - 1
+    while first > 0 and close[first - 1]:
+        first -= 1
+    return float(windows[first, 0])
+
+
 def results(case: Case, history: list[dict]) -> dict:
-    """Recovery ratios: L/H at the end and dL/dH over the last third of the advance."""
+    """Recovery ratios: L/H at the end, dL/dH over the last third of the advance and over
+    windows of a quarter D, and the advance from which those stay within 3 % of the last
+    third's (``steady_from_D``: the steady state; NaN when it is not reached)."""
     H = np.array([r["advance"] for r in history])
     L = np.array([r["sample_length"] for r in history])
     late = H >= (2.0 / 3.0) * H[-1]
     specific = float(np.polyfit(H[late], L[late], 1)[0]) if late.sum() >= 2 else float("nan")
+    windows = recovery_windows(H, L, RECOVERY_WINDOW * D)
+    steady = steady_from(windows, specific, STEADY_TOLERANCE) if np.isfinite(specific) else np.nan
     return {
         "sampler": {
             "advance": float(H[-1]),
             "advance_over_D": float(H[-1] / D),
             "total_recovery_ratio": float(L[-1] / H[-1]) if H[-1] > 0 else float("nan"),
             "specific_recovery_ratio": specific,
+            "specific_recovery_by_advance": [
+                {"from_D": a / D, "to_D": b / D, "dL_dH": slope} for a, b, slope in windows
+            ],
+            "steady_from_D": steady / D,
         }
     }
 
@@ -280,7 +324,12 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     ok = H > 0
     ax.plot(H[ok] / D, L[ok] / H[ok], label="L/H (total)")
     if ok.sum() > 2:
-        ax.plot(H[ok][1:] / D, np.diff(L[ok]) / np.diff(H[ok]), lw=0.8, label="dL/dH (specific)")
+        ax.plot(H[ok][1:] / D, np.diff(L[ok]) / np.diff(H[ok]), lw=0.5, alpha=0.5,
+                label="dL/dH (specific, per step)")  # fmt: skip
+        windows = recovery_windows(H, L, RECOVERY_WINDOW * D)
+        if windows.shape[0]:
+            ax.hlines(windows[:, 2], windows[:, 0] / D, windows[:, 1] / D, colors="k", lw=2,
+                      label=f"dL/dH over {RECOVERY_WINDOW:g} D")  # fmt: skip
     ax.set_xlabel("advance H / D")
     ax.set_ylabel("recovery ratio")
     ax.set_ylim(0, 2.0)

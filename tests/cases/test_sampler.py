@@ -173,3 +173,41 @@ def test_two_ranks_follow_the_serial_sampler(tmp_path):
     s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
     a, b = (s["sampler"]["total_recovery_ratio"] for s in (s1, s2))
     assert b == pytest.approx(a, rel=1e-5)
+
+
+def _sampler_module():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "cases" / "sampler.py"
+    spec = importlib.util.spec_from_file_location("sampler_case", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_steady_recovery_is_found_from_where_dL_dH_levels_off():
+    """dL/dH over quarter-D windows and the advance it is steady from (within 3 %).
+
+    A sample that enters at dL/dH = 1 up to 1 D and at 1.3 after: steady from 1.0 D, each
+    window's slope exact.  One whose dL/dH keeps rising (1 + 0.2 H / D): no steady state
+    (NaN), as the last window (1.575) is 5 % above the last third's fit (1.5).
+    """
+    sampler = _sampler_module()
+    D = sampler.D
+    H = np.linspace(0.0, 3 * D, 301)
+    kinked = np.where(H < D, H, D + 1.3 * (H - D))
+    summary = sampler.results(None, [{"advance": h, "sample_length": x} for h, x in
+                                     zip(H, kinked)])["sampler"]  # fmt: skip
+    assert summary["specific_recovery_ratio"] == pytest.approx(1.3, rel=1e-12)
+    windows = summary["specific_recovery_by_advance"]
+    assert len(windows) == 12 and windows[-1]["to_D"] == pytest.approx(3.0)
+    assert [w["dL_dH"] for w in windows[:4]] == pytest.approx([1.0] * 4, rel=1e-12)
+    assert [w["dL_dH"] for w in windows[4:]] == pytest.approx([1.3] * 8, rel=1e-12)
+    assert summary["steady_from_D"] == pytest.approx(1.0)
+    rising = H + 0.1 * H**2 / D
+    summary = sampler.results(None, [{"advance": h, "sample_length": x} for h, x in
+                                     zip(H, rising)])["sampler"]  # fmt: skip
+    assert summary["specific_recovery_ratio"] == pytest.approx(1.5, rel=1e-9)
+    assert summary["specific_recovery_by_advance"][-1]["dL_dH"] == pytest.approx(1.575)
+    assert np.isnan(summary["steady_from_D"])
