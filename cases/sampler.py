@@ -235,10 +235,11 @@ def steady_from(windows: np.ndarray, value: float, tolerance: float) -> float:
     return float(windows[first, 0])
 
 
-def results(case: Case, history: list[dict]) -> dict:
+def results(case: Case | None, history: list[dict]) -> dict:
     """Recovery ratios: L/H at the end, dL/dH over the last third of the advance and over
     windows of a quarter D, and the advance from which those stay within 3 % of the last
-    third's (``steady_from_D``: the steady state; NaN when it is not reached)."""
+    third's (``steady_from_D``: the steady state; NaN when it is not reached).
+    """
     H = np.array([r["advance"] for r in history])
     L = np.array([r["sample_length"] for r in history])
     late = H >= (2.0 / 3.0) * H[-1]
