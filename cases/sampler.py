@@ -236,9 +236,11 @@ def steady_from(windows: np.ndarray, value: float, tolerance: float) -> float:
 
 
 def results(case: Case | None, history: list[dict]) -> dict:
-    """Recovery ratios: L/H at the end, dL/dH over the last third of the advance and over
-    windows of a quarter D, and the advance from which those stay within 3 % of the last
-    third's (``steady_from_D``: the steady state; NaN when it is not reached).
+    """Recovery ratios L/H and dL/dH, and the advance from which dL/dH is steady.
+
+    L/H at the end; dL/dH over the last third of the advance and over windows of a quarter
+    D; ``steady_from_D``: the advance from which the windows' dL/dH stay within 3 % of the
+    last third's (the steady state; NaN when it is not reached).
     """
     H = np.array([r["advance"] for r in history])
     L = np.array([r["sample_length"] for r in history])
