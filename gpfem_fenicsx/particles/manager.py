@@ -353,7 +353,7 @@ def _flip_ears(points: np.ndarray, cavity: np.ndarray, ears: np.ndarray,
 
 
 def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_angle,
-                    tags=None, passes: int = 8, clearance: float = 0.3):  # fmt: skip
+                    tags=None, passes: int = 32, clearance: float = 0.3):  # fmt: skip
     """Clean the new cells flatter than ``sliver_angle`` (degrees).
 
     A constrained re-triangulation can leave a sliver where a particle sits almost on the
@@ -377,6 +377,9 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
     3. otherwise (v on the boundary, the sliver against a kept cell or a poor cavity cell):
        the kept cells across the sliver's long edge join the cavity, or else that edge is
        flipped (``_flip_ears``), so that v connects inward.
+    The sweeps repeat (up to ``passes``) until no cell is flatter than ``sliver_angle``:
+    where a refined patch meets coarse particles each drop can leave a new needle (the piston
+    sampler's refinement front needed 12 sweeps, and its remesh was refused after 8).
     Returns the updated (points, kept_cells, kept, cavity, boundary, nodal, removed count,
     tags).
     """

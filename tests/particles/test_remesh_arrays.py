@@ -726,3 +726,31 @@ def test_needle_at_the_surface_loses_its_interior_end():
     assert cell_angles(new_pts, cells).min() > 11.0
     assert abs(signed_areas(new_pts, cells).sum() - 1.0) < 1e-14
     np.testing.assert_array_equal(new_pts[new_boundary], pts[boundary])
+
+
+def test_needles_at_a_refinement_front_are_cleaned_to_the_end():
+    """The piston sampler's remesh at 0.23 s of advance (a 12 mm patch cut from it, kept
+    and cavity cells as the remesher had them): t/8 particles inserted next to 16 mm ones
+    leave needles, and each drop can leave another.  The sweeps go on until none is flatter
+    than 10 degrees (eight sweeps left a 3.4 degree cell and the remesh was refused); the
+    patch's area and contour are kept."""
+    from pathlib import Path
+
+    from gpfem_fenicsx.particles.manager import _remove_slivers
+
+    patch = np.load(Path(__file__).parent / "data" / "refinement_front_needles.npz")
+    pts, kept, cavity, boundary = (patch[k] for k in ("points", "kept", "cavity", "boundary"))
+    area = signed_areas(pts, np.vstack([kept, cavity])).sum()
+    assert cell_angles(pts, cavity).min() < 10.0
+    short = _remove_slivers(pts, np.arange(kept.shape[0]), kept, cavity, boundary,
+                            {"v": (pts[:, :1], ())}, sliver_angle=10.0, passes=8)  # fmt: skip
+    assert cell_angles(short[0], np.vstack([short[2], short[3]])).min() < 5.0
+    new_pts, _, kept, cavity, new_boundary, _, removed, _ = _remove_slivers(
+        pts, np.arange(kept.shape[0]), kept, cavity, boundary, {"v": (pts[:, :1], ())},
+        sliver_angle=10.0,
+    )  # fmt: skip
+    cells = np.vstack([kept, cavity])
+    assert cell_angles(new_pts, cells).min() >= 10.0
+    assert 0 < removed < 0.25 * pts.shape[0]
+    assert abs(signed_areas(new_pts, cells).sum() - area) < 1e-12 * area
+    np.testing.assert_array_equal(new_pts[new_boundary], pts[boundary])
