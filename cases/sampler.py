@@ -35,9 +35,10 @@ dL/dH over the last third of the advance and over quarter-D windows, ``steady_fr
 (from where the windows stay within 3 % of the last third's; NaN: no steady state), the
 centreline peaks (compression ahead of the tip, extension inside) of the axial strain
 eps_t = 1 / sqrt(1 - 2 e_zz) - 1 from the Almansi strain e = (1 - F^-T F^-1) / 2, and the
-strain path method estimate 0.385 t / D (Baligh et al 1987, ring source).  plots/: ``sampler_strain_path.png`` (e_zz, e_rr, e_hoop, e_rz and eps_t on the
-centreline against (z - z_tip) / D), ``sampler_recovery.png`` (L/H and dL/dH against H / D),
-``sampler_contours.png`` (vertical Almansi strain and accumulated plastic shear strain);
+strain path method estimate 0.385 t / D (Baligh et al 1987, ring source).  plots/:
+``sampler_strain_path.png`` (e_zz, e_rr, e_hoop, e_rz and eps_t on the centreline against
+(z - z_tip) / D), ``sampler_recovery.png`` (L/H and dL/dH against H / D, with the window
+slopes), ``sampler_contours.png`` (vertical Almansi strain and accumulated plastic shear strain);
 ``sampler_centreline.csv``.  fields/ has ``almansi_strain`` for ParaView.
 Short CI run (``tests/cases/test_sampler.py``): ``--set parameters.penetration=0.015 --set
 parameters.mesh_factor=2 --set loading.steps=15``.
