@@ -374,6 +374,10 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
        ``clearance`` times the sliver's boundary edge to it (a centroid inserted next to a
        long surface edge: a 3 degree cell at the piston sampler's heaving surface): that
        particle is dropped, as ``adapt`` drops old particles that close to the contour.
+    2c. after the first sweep, when 1-2b find nothing: a needle flatter than half
+       ``sliver_angle`` (which the remesher would refuse) whose shortest edge is a boundary
+       edge (a far interior particle fanned to a finely split straight surface, the piston
+       sampler's heave): v is merged if the contour turns there by under 5 degrees.
     3. otherwise (v on the boundary, the sliver against a kept cell or a poor cavity cell):
        the kept cells across the sliver's long edge join the cavity, or else that edge is
        flipped (``_flip_ears``), so that v connects inward.
@@ -409,9 +413,13 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
         if drop.size == 0:
             # straight-contour merges only in the first pass (each halves a fan's surface;
             # a wider turn than 5 deg, or the first boundary pass instead of the first
-            # pass, took the tapered sampler less far)
-            boundary, tags, merged = _merge_ears(points, boundary, tags, cells[flat], obtuse,
-                                                 5.0 if sweep == 0 else 0.0)  # fmt: skip
+            # pass, took the tapered sampler less far), except at needles on a boundary edge
+            needle = _needles_on_the_contour(cells[flat], angles[flat], on_boundary)
+            needle &= angles[flat].min(axis=1) < 0.5 * sliver_angle  # those the check refuses
+            straight = 5.0 if sweep == 0 or needle.any() else 0.0
+            chosen = needle if needle.any() and sweep > 0 else np.ones(flat.size, dtype=bool)
+            boundary, tags, merged = _merge_ears(points, boundary, tags, cells[flat][chosen],
+                                                 obtuse[chosen], straight)  # fmt: skip
             drop = merged
         if drop.size == 0:
             ears, corners = flat, obtuse
@@ -452,6 +460,18 @@ def _needle_ends(points, flat_cells, angles, on_boundary) -> np.ndarray:
     needle = np.sin(a_min) < 0.5 * np.sin(a_mid)
     pick = needle & on_boundary[v] & ~on_boundary[w]
     return np.asarray(w[pick], dtype=np.int64)
+
+
+def _needles_on_the_contour(flat_cells, angles, on_boundary) -> np.ndarray:
+    """Mask of the needles (``_needle_ends``) whose short edge has both ends on the boundary."""
+    if flat_cells.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    order = np.argsort(angles, axis=1)
+    rows = np.arange(flat_cells.shape[0])
+    a_min = np.radians(angles[rows, order[:, 0]])
+    a_mid = np.radians(angles[rows, order[:, 1]])
+    v, w = flat_cells[rows, order[:, 2]], flat_cells[rows, order[:, 1]]
+    return (np.sin(a_min) < 0.5 * np.sin(a_mid)) & on_boundary[v] & on_boundary[w]
 
 
 def _near_contour(points, flat_cells, boundary, on_boundary, clearance) -> np.ndarray:

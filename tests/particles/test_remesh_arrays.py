@@ -754,3 +754,31 @@ def test_needles_at_a_refinement_front_are_cleaned_to_the_end():
     assert 0 < removed < 0.25 * pts.shape[0]
     assert abs(signed_areas(new_pts, cells).sum() - area) < 1e-12 * area
     np.testing.assert_array_equal(new_pts[new_boundary], pts[boundary])
+
+
+def test_needle_fan_under_a_finely_split_surface_merges_a_surface_particle():
+    """The piston sampler's remesh at 0.30 s of advance (a 50 mm patch of the heave outside
+    the tube; each contour edge cut from the mesh has its own negative tag): a particle 10 mm
+    under the free surface is fanned to surface edges of 0.6-2.3 mm, and a 2.9 degree needle
+    was left that no drop removes (the remesh was refused: under half the 10 degree sliver
+    angle).  A surface particle where the contour is straight (turn 0.01 degree) is merged
+    instead: no cell is refused (9.6 degrees here), the area is kept to 1e-6."""
+    from pathlib import Path
+
+    from gpfem_fenicsx.particles.manager import _remove_slivers
+
+    patch = np.load(Path(__file__).parent / "data" / "heave_needle_fan.npz")
+    pts, kept, cavity, boundary, tags = (patch[k] for k in ("points", "kept", "cavity",
+                                                            "boundary", "tags"))  # fmt: skip
+    area = signed_areas(pts, np.vstack([kept, cavity])).sum()
+    surface = tags[tags >= 0][0]
+    new_pts, _, kept, cavity, _, _, removed, new_tags = _remove_slivers(
+        pts, np.arange(kept.shape[0]), kept, cavity, boundary, {"v": (pts[:, :1], ())},
+        sliver_angle=10.0, tags=tags,
+    )  # fmt: skip
+    cells = np.vstack([kept, cavity])
+    assert cell_angles(new_pts, cells).min() > 9.0
+    assert abs(signed_areas(new_pts, cells).sum() - area) < 1e-6 * area
+    assert np.count_nonzero(new_tags == surface) < np.count_nonzero(tags == surface)
+    np.testing.assert_array_equal(np.sort(new_tags[new_tags < 0]), np.sort(tags[tags < 0]))
+    assert 0 < removed <= 4
