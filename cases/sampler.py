@@ -32,7 +32,7 @@ dL/dH still rising (1.02 to 1.27). README.
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
 the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio
 dL/dH over the last third of the advance and over quarter-D windows, ``steady_from_D``
-(from where the windows stay within 3 % of the last third's; NaN: no steady state), the
+(from where the windows stay within 0.02 without drifting; NaN: no steady state), the
 centreline peaks (compression ahead of the tip, extension inside) of the axial strain
 eps_t = 1 / sqrt(1 - 2 e_zz) - 1 from the Almansi strain e = (1 - F^-T F^-1) / 2, and the
 strain path method estimate 0.385 t / D (Baligh et al 1987, ring source).  plots/:
@@ -203,8 +203,10 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
 
 #: dL/dH is fitted over windows of this advance (in D) for the steady-state check
 RECOVERY_WINDOW = 0.25
-#: a window's dL/dH within this fraction of the last third's counts as the steady state
-STEADY_TOLERANCE = 0.03
+#: the steady part's window dL/dH stay within this of their mean, and drift less than it
+STEADY_TOLERANCE = 0.02
+#: and span at least this many windows (0.75 D)
+STEADY_WINDOWS = 3
 
 
 def recovery_windows(H: np.ndarray, L: np.ndarray, width: float) -> np.ndarray:
@@ -223,33 +225,40 @@ def recovery_windows(H: np.ndarray, L: np.ndarray, width: float) -> np.ndarray:
     return np.asarray(rows, dtype=float).reshape(-1, 3)
 
 
-def steady_from(windows: np.ndarray, value: float, tolerance: float) -> float:
-    """The start of the first window after which every dL/dH is within ``tolerance`` of value.
+def steady_from(windows: np.ndarray, tolerance: float, count: int) -> float:
+    """The advance from which dL/dH is steady: the start of the longest tail of windows.
 
-    NaN when not even the last window is (no steady state).
+    The tail (at least ``count`` windows) qualifies when every window's dL/dH is within
+    ``tolerance`` of the tail's mean and the least-squares line through them changes by
+    less than ``tolerance`` over the tail's advance (a drift inside the band is not steady:
+    with 0.02 over 0.75 D, a steady tail drifts by less than 0.027 per D).
+    NaN when no tail does.
     """
-    close = np.abs(windows[:, 2] - value) <= tolerance * abs(value)
-    if windows.shape[0] == 0 or not close[-1]:
-        return float("nan")
-    first = windows.shape[0] - 1
-    while first > 0 and close[first - 1]:
-        first -= 1
-    return float(windows[first, 0])
+    for first in range(windows.shape[0] - count + 1):
+        tail = windows[first:]
+        ratio = tail[:, 2]
+        if np.max(np.abs(ratio - ratio.mean())) > tolerance:
+            continue
+        middle = 0.5 * (tail[:, 0] + tail[:, 1])
+        drift = np.polyfit(middle, ratio, 1)[0] * (tail[-1, 1] - tail[0, 0])
+        if abs(drift) <= tolerance:
+            return float(tail[0, 0])
+    return float("nan")
 
 
 def results(case: Case | None, history: list[dict]) -> dict:
     """Recovery ratios L/H and dL/dH, and the advance from which dL/dH is steady.
 
     L/H at the end; dL/dH over the last third of the advance and over windows of a quarter
-    D; ``steady_from_D``: the advance from which the windows' dL/dH stay within 3 % of the
-    last third's (the steady state; NaN when it is not reached).
+    D; ``steady_from_D``: the advance from which the windows' dL/dH stay within 0.02 of
+    their mean without drifting, over at least 0.75 D (``steady_from``; NaN: not steady).
     """
     H = np.array([r["advance"] for r in history])
     L = np.array([r["sample_length"] for r in history])
     late = H >= (2.0 / 3.0) * H[-1]
     specific = float(np.polyfit(H[late], L[late], 1)[0]) if late.sum() >= 2 else float("nan")
     windows = recovery_windows(H, L, RECOVERY_WINDOW * D)
-    steady = steady_from(windows, specific, STEADY_TOLERANCE) if np.isfinite(specific) else np.nan
+    steady = steady_from(windows, STEADY_TOLERANCE, STEADY_WINDOWS)
     return {
         "sampler": {
             "advance": float(H[-1]),

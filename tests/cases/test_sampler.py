@@ -187,11 +187,12 @@ def _sampler_module():
 
 
 def test_steady_recovery_is_found_from_where_dL_dH_levels_off():
-    """dL/dH over quarter-D windows and the advance it is steady from (within 3 %).
+    """dL/dH over quarter-D windows and the advance it is steady from.
 
     A sample that enters at dL/dH = 1 up to 1 D and at 1.3 after: steady from 1.0 D, each
-    window's slope exact.  One whose dL/dH keeps rising (1 + 0.2 H / D): no steady state
-    (NaN), as the last window (1.575) is 5 % above the last third's fit (1.5).
+    window's slope exact.  One whose dL/dH keeps rising (1 + 0.2 H / D, 0.05 per window):
+    no steady state (NaN), and none either for a drift of 0.04 per D: any three windows are
+    within 0.01 of their mean, but their line changes by 0.03 over their 0.75 D.
     """
     sampler = _sampler_module()
     D = sampler.D
@@ -210,4 +211,10 @@ def test_steady_recovery_is_found_from_where_dL_dH_levels_off():
                                      zip(H, rising)])["sampler"]  # fmt: skip
     assert summary["specific_recovery_ratio"] == pytest.approx(1.5, rel=1e-9)
     assert summary["specific_recovery_by_advance"][-1]["dL_dH"] == pytest.approx(1.575)
+    assert np.isnan(summary["steady_from_D"])
+    drifting = H + 0.02 * H**2 / D
+    summary = sampler.results(None, [{"advance": h, "sample_length": x} for h, x in
+                                     zip(H, drifting)])["sampler"]  # fmt: skip
+    last = np.array([w["dL_dH"] for w in summary["specific_recovery_by_advance"][-3:]])
+    assert np.abs(last - last.mean()).max() == pytest.approx(0.01)
     assert np.isnan(summary["steady_from_D"])
