@@ -443,35 +443,35 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
     return points, kept_cells, kept, cavity, boundary, nodal, removed_total, tags
 
 
-def _needle_ends(points, flat_cells, angles, on_boundary) -> np.ndarray:
-    """Interior particles w of needles whose other short-edge end v (obtuse) is on the boundary.
+def _needles(flat_cells, angles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Needle mask and the two ends (v obtuse, w) of each cell's shortest edge.
 
     The shortest edge of a cell is opposite its smallest angle; the cell is a needle when
     that edge is under half the next shortest (sine rule: sin(a_min) < sin(a_mid) / 2), as
     opposed to a sliver (a particle near the segment of two others, two small angles).
     """
-    if flat_cells.shape[0] == 0:
-        return np.zeros(0, dtype=np.int64)
     order = np.argsort(angles, axis=1)  # smallest, middle, largest
     rows = np.arange(flat_cells.shape[0])
     a_min = np.radians(angles[rows, order[:, 0]])
     a_mid = np.radians(angles[rows, order[:, 1]])
     v, w = flat_cells[rows, order[:, 2]], flat_cells[rows, order[:, 1]]
-    needle = np.sin(a_min) < 0.5 * np.sin(a_mid)
-    pick = needle & on_boundary[v] & ~on_boundary[w]
-    return np.asarray(w[pick], dtype=np.int64)
+    return np.sin(a_min) < 0.5 * np.sin(a_mid), v, w
+
+
+def _needle_ends(points, flat_cells, angles, on_boundary) -> np.ndarray:
+    """Interior particles w of needles (``_needles``) whose obtuse end v is on the boundary."""
+    if flat_cells.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    needle, v, w = _needles(flat_cells, angles)
+    return np.asarray(w[needle & on_boundary[v] & ~on_boundary[w]], dtype=np.int64)
 
 
 def _needles_on_the_contour(flat_cells, angles, on_boundary) -> np.ndarray:
-    """Mask of the needles (``_needle_ends``) whose short edge has both ends on the boundary."""
+    """Mask of the needles (``_needles``) whose short edge has both ends on the boundary."""
     if flat_cells.shape[0] == 0:
         return np.zeros(0, dtype=bool)
-    order = np.argsort(angles, axis=1)
-    rows = np.arange(flat_cells.shape[0])
-    a_min = np.radians(angles[rows, order[:, 0]])
-    a_mid = np.radians(angles[rows, order[:, 1]])
-    v, w = flat_cells[rows, order[:, 2]], flat_cells[rows, order[:, 1]]
-    return (np.sin(a_min) < 0.5 * np.sin(a_mid)) & on_boundary[v] & on_boundary[w]
+    needle, v, w = _needles(flat_cells, angles)
+    return needle & on_boundary[v] & on_boundary[w]
 
 
 def _near_contour(points, flat_cells, boundary, on_boundary, clearance) -> np.ndarray:
