@@ -405,9 +405,8 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
             break
         obtuse = np.argmax(angles[flat], axis=1)
         vertices = cells[flat, obtuse]
-        drop = np.unique(np.concatenate([vertices[~on_boundary[vertices]],
-                                         _needle_ends(points, cells[flat], angles[flat],
-                                                      on_boundary)]))  # fmt: skip
+        needle_ends = _needle_ends(cells[flat], angles[flat], on_boundary)
+        drop = np.unique(np.concatenate([vertices[~on_boundary[vertices]], needle_ends]))
         if drop.size == 0 and clearance > 0:
             drop = _near_contour(points, cells[flat], boundary, on_boundary, clearance)
         if drop.size == 0:
@@ -416,8 +415,9 @@ def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_an
             # pass, took the tapered sampler less far), except at needles on a boundary edge
             needle = _needles_on_the_contour(cells[flat], angles[flat], on_boundary)
             needle &= angles[flat].min(axis=1) < 0.5 * sliver_angle  # those the check refuses
-            straight = 5.0 if sweep == 0 or needle.any() else 0.0
-            chosen = needle if needle.any() and sweep > 0 else np.ones(flat.size, dtype=bool)
+            chosen, straight = np.ones(flat.size, dtype=bool), 5.0 if sweep == 0 else 0.0
+            if sweep > 0 and needle.any():
+                chosen, straight = needle, 5.0
             boundary, tags, merged = _merge_ears(points, boundary, tags, cells[flat][chosen],
                                                  obtuse[chosen], straight)  # fmt: skip
             drop = merged
@@ -458,7 +458,7 @@ def _needles(flat_cells, angles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.sin(a_min) < 0.5 * np.sin(a_mid), v, w
 
 
-def _needle_ends(points, flat_cells, angles, on_boundary) -> np.ndarray:
+def _needle_ends(flat_cells, angles, on_boundary) -> np.ndarray:
     """Interior particles w of needles (``_needles``) whose obtuse end v is on the boundary."""
     if flat_cells.shape[0] == 0:
         return np.zeros(0, dtype=np.int64)

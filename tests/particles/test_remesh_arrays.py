@@ -711,8 +711,8 @@ def test_needle_at_the_surface_loses_its_interior_end():
     # a sliver (one particle near the segment of two others) is not a needle
     sliver = np.array([[0, 1, 2]])
     flat = np.array([[170.0, 5.0, 5.0]])
-    assert _needle_ends(pts, sliver, flat, np.zeros(10, dtype=bool)).size == 0
-    np.testing.assert_array_equal(_needle_ends(pts, cavity[1:2], angles[1:2], on_boundary), [6])
+    assert _needle_ends(sliver, flat, np.zeros(10, dtype=bool)).size == 0
+    np.testing.assert_array_equal(_needle_ends(cavity[1:2], angles[1:2], on_boundary), [6])
     empty = np.zeros((0, 3), dtype=np.int64)
     values = pts[:, 0] + 2 * pts[:, 1]
     new_pts, _, kept, cavity, new_boundary, nodal, removed, _ = _remove_slivers(
