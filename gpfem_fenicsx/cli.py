@@ -37,6 +37,17 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("case")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     sub.add_parser("list", help="list the case scripts")
+    rs = sub.add_parser("resume", help="go on with a run from its checkpoint")
+    rs.add_argument("folder", type=Path, help="the run's output folder (holds checkpoint/)")
+    rs.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="change a solver., loading., output. or remeshing. setting from here",
+    )
+    rs.add_argument("-v", "--verbose", action="store_true")
     rp = sub.add_parser("replot", help="redo a finished run's summary and plots (no solve)")
     rp.add_argument("folder", type=Path, help="the run's output folder (holds case.toml)")
     mt = sub.add_parser("material-test", help="drive one material point along a lab path")
@@ -102,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
             summary = replot(args.folder)
             print(f"{summary.get('case', args.folder)}: summary and plots redone in {args.folder}")
             return 0
+        if args.command == "resume":
+            return _resume(args)
         if args.command == "bench":
             from gpfem_fenicsx.bench.cli import run_bench
 
@@ -120,6 +133,32 @@ def main(argv: list[str] | None = None) -> int:
         return _error(str(err))
     except KeyboardInterrupt:
         return _error("interrupted", 130)
+
+
+#: the settings a resumed run may change (the mesh, material and bodies come with the state)
+RESUMABLE = ("solver.", "loading.", "output.", "remeshing.")
+
+
+def _resume(args) -> int:
+    """``gpfem resume DIR``: the run in DIR goes on from DIR/checkpoint."""
+    from gpfem_fenicsx.output.checkpoint import CheckpointError
+    from gpfem_fenicsx.output.log import setup_logging
+    from gpfem_fenicsx.simulation import run_case
+
+    for text in args.overrides:
+        key = text.split("=", 1)[0].strip()
+        if not key.startswith(RESUMABLE):
+            raise CaseError(key, "cannot change on resume (only "
+                            + ", ".join(f"{p}*" for p in RESUMABLE) + ")")  # fmt: skip
+    case_file = args.folder / "case.toml"
+    if not case_file.is_file():
+        raise CaseError("DIR", f"{case_file} does not exist (not a run's output folder?)")
+    loaded = load_case(str(case_file), args.overrides)
+    setup_logging(args.verbose)
+    try:
+        return run_case(loaded, args.folder, resume=True).exit_code
+    except CheckpointError as err:
+        raise CaseError("DIR", str(err)) from None
 
 
 def _material_test(args) -> int:

@@ -572,6 +572,57 @@ class Epoch:
         self.initial_size = nodal.get(INITIAL_SIZE)
         return corrections
 
+    def checkpoint_state(self, total: np.ndarray) -> tuple[dict, dict]:
+        """Particle and Gauss-point values a resumed run starts from (``output.checkpoint``).
+
+        ``nodal_state`` and the Gauss-point history of ``cell_state``, plus what a remesh
+        resets but a resumed run must keep: the plastic measure at the last remesh (the
+        refinement indicator's baseline) and, within a relaxation window, the transfer
+        imbalance still being released (``relax:<field>``).
+        """
+        nodal = self.nodal_state(total)
+        cells, _ = self.cell_state()
+        cells.pop("plastic_measure", None)  # recomputed from the history
+        if self.plastic_baseline is not None:
+            cells["plastic_baseline"] = self.plastic_baseline[..., None]
+        if self.relaxation is not None:
+            scene = self.scene
+            work = fem.Function(scene.unknown_space)
+            work.x.array[: self._imbalance.size] = self._imbalance
+            work.x.scatter_forward()
+            for name in scene.incremental:
+                bs = scene.spaces[name].dofmap.bs
+                values = work.x.array[scene.dof_maps[name]].reshape(-1, bs)
+                nodal[f"relax:{name}"] = values[scene.node_blocks(name)]
+        return nodal, cells
+
+    @property
+    def relaxation(self) -> tuple[float, float] | None:
+        """(load factor of the last remesh, duration) of the imbalance release, or None."""
+        if getattr(self, "_relax_duration", 0.0) <= 0.0:
+            return None
+        return self._relax_from, self._relax_duration
+
+    def resume(self, nodal: dict, cells: dict, run: dict) -> None:
+        """Fill this epoch from a checkpoint (``checkpoint_state`` and the driver's ``run``)."""
+        self.restore(nodal, cells, run["predictor_dt"])
+        base = cells.get("plastic_baseline")
+        self.plastic_baseline = None if base is None else base[..., 0]
+        if run["relaxation"] is not None:
+            scene = self.scene
+            full = np.zeros_like(scene.solution.x.array)
+            for name in scene.incremental:
+                bs = scene.spaces[name].dofmap.bs
+                dofs = scene.dof_maps[name].reshape(-1, bs)
+                full[dofs[scene.node_blocks(name)]] = nodal[f"relax:{name}"].reshape(-1, bs)
+            self._imbalance = full[: self.solver.b.getLocalSize()]
+            self._relax_from, self._relax_duration = run["relaxation"]
+        if self.contact is not None:
+            node_of = self._node_of_blocks()
+            slips = [nodal[f"slip:{k}"][node_of[self.contact.nodes]]
+                     for k in range(len(self.contact.bodies))]  # fmt: skip
+            self.contact.restore_positions(run["body_offsets"], slips)
+
     def continue_contact(self, previous: Epoch, nodal: dict) -> None:
         """Contact history from the previous epoch: body positions, nodal elastic slips."""
         if self.contact is None:
@@ -587,6 +638,21 @@ class Epoch:
         out = np.zeros_like(scene.field_values("displacement"))
         out.reshape(-1, 2)[scene.node_blocks("displacement")] = values
         return out
+
+
+def checkpoint_cloud(epoch: Epoch, total: np.ndarray):
+    """The epoch's particles with their checkpoint values, gathered on rank 0 (collective)."""
+    nodal, cells = epoch.checkpoint_state(total)
+    return gather_cloud(epoch.scene.mesh, epoch.scene.facet_tags, nodal, cells)
+
+
+def resume_epoch(case, material, checkpoint, fields: FieldWriter, comm):
+    """(The epoch of a checkpoint's cloud, its total displacement) on ``comm``."""
+    msh, tags, nodal, cells = distribute_cloud(checkpoint.cloud, comm)
+    tagged = TaggedMesh(msh, tags, dict(checkpoint.run["boundary_ids"]))
+    epoch = Epoch(case, material, tagged, fields, nodal["reference"])
+    epoch.resume(nodal, cells, checkpoint.run)
+    return epoch, epoch.total_from_nodes(nodal["total_displacement"])
 
 
 def initial_node_sizes(epoch: Epoch) -> None:

@@ -153,9 +153,19 @@ def _failure_reason(epoch) -> str:
             f"({xc[0]:.4g}, {xc[1]:.4g}), det f = {det:.3g}")  # fmt: skip
 
 
-def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResult:
-    """Run a validated case, writing everything to ``out_dir``; never raises on solver failure."""
-    from gpfem_fenicsx.epoch import Epoch, initial_node_sizes, remesh_epoch
+def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
+             resume: bool = False) -> RunResult:  # fmt: skip
+    """Run a validated case, writing everything to ``out_dir``; never raises on solver failure.
+
+    ``resume``: go on from ``out_dir/checkpoint`` (``output.checkpoint_every``): the mesh,
+    particle and Gauss-point state, load factor and counters of the step it was written at;
+    history.csv and the field series keep what was written up to that step.
+
+    Raises:
+        CheckpointError: ``resume`` without a readable checkpoint (nothing is written).
+    """
+    from gpfem_fenicsx.epoch import Epoch, initial_node_sizes, remesh_epoch, resume_epoch
+    from gpfem_fenicsx.output.checkpoint import load_checkpoint
 
     log = get_logger()
     case = loaded.case
@@ -164,6 +174,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     timing.reset()
     timing.begin("setup")
     out_dir = Path(out_dir)
+    checkpoint = load_checkpoint(out_dir / "checkpoint", comm) if resume else None
+    run = checkpoint.run if checkpoint else {}
     if rank == 0:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "plots").mkdir(exist_ok=True)
@@ -171,39 +183,100 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
     write_case(out_dir / "case.toml", case, loaded.script or loaded.source, rank)
 
     material = bind(case.material)
-    fields = FieldWriter(out_dir / "fields", comm)
-    epoch = Epoch(case, material, build_mesh(case.geometry, case.mesh, comm), fields)
-    epoch.start_from_initial_state()
+    if checkpoint is None:
+        fields = FieldWriter(out_dir / "fields", comm)
+        tagged = build_mesh(case.geometry, case.mesh, comm)
+        epoch = Epoch(case, material, tagged, fields)
+        epoch.start_from_initial_state()
+        boundary_ids = dict(tagged.boundary_ids)
+    else:
+        fields = FieldWriter(out_dir / "fields", comm, resume_until=run["time"],
+                             name=f"solution_r{run['step']}")  # fmt: skip
+        epoch, total = resume_epoch(case, material, checkpoint, fields, comm)
+        boundary_ids = dict(run["boundary_ids"])
     manager = None
     if case.remeshing.enabled:  # no particle manager (and no gmsh after set-up) otherwise
         from gpfem_fenicsx.particles import ParticleManager, RemeshError
 
-        manager = ParticleManager(_remesh_settings(case, epoch.scene.num_nodes()))
-        initial_node_sizes(epoch)
+        initial_nodes = run.get("initial_counts", {}).get("initial_nodes")
+        manager = ParticleManager(_remesh_settings(case, initial_nodes or epoch.scene.num_nodes()))
+        if checkpoint is None:
+            initial_node_sizes(epoch)
+        else:
+            for name, value in run["particle_manager"].items():
+                setattr(manager, name, value)
     history = HistoryWriter(out_dir / "history.csv", rank)
+    if checkpoint is not None:
+        history.resume(_history_until(out_dir / "history.csv", run["step"]))
     timing.end()
     setup_time = time.perf_counter() - wall0
     scene = epoch.scene
-    initial_counts = {"initial_nodes": scene.num_nodes(), "initial_cells": scene.num_global_cells()}
+    initial_counts = run.get("initial_counts") or {
+        "initial_nodes": scene.num_nodes(), "initial_cells": scene.num_global_cells()}  # fmt: skip
     log.info(
         f"{case.name}: {case.analysis}, formulation {case.formulation}, "
         f"material {case.material.model}; "
         f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, {scene.num_dofs()} dofs, "
         f"{comm.size} rank(s); set-up {setup_time:.2f} s"
         + (f"; remeshing ({case.remeshing.mapping} mapping)" if manager else "")
+        + (f"; resumed at step {run['step']}, t = {run['time']:.6g}" if checkpoint else "")
     )
 
-    total = np.zeros_like(scene.field_values("displacement"))
     columns = _DerivedColumns(case)
     stepping = StepController(case.loading.total_steps, case.loading.max_cuts, case.loading.growth)
     every = case.output.fields_every
-    epoch.recorder.write_fields(0.0, total)
+    checkpoint_every = case.output.checkpoint_every
     step, iterations, solve_time, status, exit_code = 0, 0, 0.0, "completed", EXIT_OK
     cuts_before, remeshes, remesh_time, imbalances = 0, 0, 0.0, []
-    message = ""
     written_at = 0
+    if checkpoint is None:
+        total = np.zeros_like(scene.field_values("displacement"))
+        epoch.recorder.write_fields(0.0, total)
+    else:
+        stepping.restore(run["stepping"])
+        step, iterations, solve_time = run["step"], run["newton_iterations"], run["solve_time"]
+        remeshes, remesh_time, imbalances = run["remeshes"], run["remesh_time"], run["imbalances"]
+        written_at = step  # the fields of the checkpoint's step are in the series
+        wall0 -= run["wall_time"]
+        setup_time = run["setup_time"]
+    message = ""
     finished = False  # the loop ended normally (or gave up): the final state is gathered
     snapshot = None
+    checkpoint_at = step if checkpoint is not None else -1
+    run_state = None  # the driver's state at the last converged step (for a checkpoint)
+
+    def save_state() -> None:
+        """Checkpoint of the last converged step (collective)."""
+        from gpfem_fenicsx.epoch import checkpoint_cloud
+        from gpfem_fenicsx.output.checkpoint import save_checkpoint
+
+        with timing.timed("output"):
+            x = epoch.scene.solution.x.array
+            kept = x.copy()
+            x[:] = epoch.predictor.converged  # a failed solve leaves its last iterate in x
+            try:
+                cloud = checkpoint_cloud(epoch, total)
+            finally:
+                x[:] = kept
+            nodes = cloud.num_points if cloud is not None else None
+            state = dict(run_state, wall_time=time.perf_counter() - wall0, nodes_in_cloud=nodes)
+            save_checkpoint(out_dir / "checkpoint", cloud, state, rank)
+
+    def converged_state() -> dict:
+        contact = epoch.contact
+        return {
+            "step": step, "time": stepping.t, "stepping": stepping.state(),
+            "newton_iterations": iterations, "solve_time": solve_time, "remeshes": remeshes,
+            "remesh_time": remesh_time, "imbalances": list(imbalances),
+            "predictor_dt": epoch.predictor.dt, "relaxation": epoch.relaxation,
+            "body_offsets": ([o.tolist() for o in contact.previous_offsets]
+                             if contact is not None else []),
+            "particle_manager": ({name: getattr(manager, name) for name in _MANAGER_STATE}
+                                 if manager is not None else {}),
+            "boundary_ids": boundary_ids, "initial_counts": initial_counts,
+            "setup_time": setup_time,
+        }  # fmt: skip
+
     stop = _StopRequest()
     try:
         while not stepping.done:
@@ -317,6 +390,10 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             if (every and step % every == 0) or stepping.done:
                 epoch.recorder.write_fields(stepping.t, total)
                 written_at = step
+            run_state = converged_state()
+            if checkpoint_every and step % checkpoint_every == 0:
+                save_state()
+                checkpoint_at = step
             log.info(
                 f"  step {step:4d}  t = {stepping.t:.4f}  dt = {dt:.3g}"
                 f"  newton {report.iterations:2d}"
@@ -341,6 +418,9 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
             epoch.recorder.write_fields(stepping.t, total)
     finally:
         stop.restore()
+        stopped_early = finished and not stepping.done  # interrupted, gave up, distorted
+        if stopped_early and checkpoint_every and run_state is not None and checkpoint_at != step:
+            save_state()  # where the run stopped: it can go on from here
         fields.close()
         history.close()
         if finished and step > 0:
@@ -381,6 +461,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         "ranks": comm.size,
         "dolfinx": dolfinx.__version__,
     }
+    if checkpoint is not None:
+        summary["resumed_from_step"] = checkpoint.run["step"]
     if history.rows:
         summary["final"] = {k: v for k, v in history.rows[-1].items() if isinstance(v, float)}
         summary["pressure_oscillation"] = epoch.recorder.pressure_oscillation()
@@ -408,6 +490,18 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD) -> RunResul
         f"{remeshes} remeshes, {wall:.2f} s; results in {out_dir}"
     )
     return RunResult(exit_code, summary, history.rows)
+
+
+#: the particle manager's counters a resumed run takes over
+_MANAGER_STATE = ("count", "last_step", "angle_after_last", "quality_after_last", "seconds")
+
+
+def _history_until(path: Path, step: int) -> list[dict]:
+    """The rows of an earlier run's history.csv up to ``step`` (a resume)."""
+    from gpfem_fenicsx.output.writers import read_history
+
+    rows = read_history(path) if Path(path).is_file() else []
+    return [row for row in rows if row["step"] <= step]
 
 
 def _max_over_ranks(comm, parts: dict[str, float]) -> dict[str, float]:

@@ -741,6 +741,9 @@ class OutputSpec:
         stop_min_angle: end the run (status ``distorted``, exit 0) once the smallest angle of
             any cell falls below this many degrees; 0 never stops.  history.csv has
             ``min_angle`` every step.
+        checkpoint_every: write ``checkpoint/`` (the particles with their state and the
+            driver's counters) every N converged steps and where the run stops; 0: never.
+            ``gpfem resume DIR`` goes on from it.
     """
 
     fields_every: int = 1
@@ -751,11 +754,14 @@ class OutputSpec:
     columns: dict[str, str] = field(default_factory=dict)
     plots: bool = True
     stop_min_angle: float = 0.0
+    checkpoint_every: int = 0
 
     def validate(self, boundaries: tuple[str, ...], prefix: str = "output") -> None:
         """Check names and counts."""
         if not (isinstance(self.fields_every, int) and self.fields_every >= 0):
             raise CaseError(f"{prefix}.fields_every", "must be an integer >= 0")
+        if not (isinstance(self.checkpoint_every, int) and self.checkpoint_every >= 0):
+            raise CaseError(f"{prefix}.checkpoint_every", "must be an integer >= 0")
         for i, name in enumerate(self.reactions):
             _one_of(f"{prefix}.reactions.{i}", name, boundaries)
         for i, name in enumerate(self.probes):

@@ -208,6 +208,14 @@ class NodalContact:
             self._trial_slip = [s.copy() for s in self.slip_elastic]
         self._freeze_planes()
 
+    def restore_positions(self, offsets, slips: list[np.ndarray]) -> None:
+        """Body offsets of the last converged step and the nodes' elastic slips (a resume)."""
+        self.previous_offsets = [np.asarray(o, dtype=float).copy() for o in offsets]
+        self.offsets = [o.copy() for o in self.previous_offsets]
+        self.slip_elastic = [np.asarray(s, dtype=float).copy() for s in slips]
+        self._trial_slip = [s.copy() for s in self.slip_elastic]
+        self._freeze_planes()
+
     # ------------------------------------------------------------ fixed active set
     #: per body, the nodes held active during a Newton solve (``contact.active_set = fixed``)
     fixed_set = None

@@ -3,11 +3,19 @@
 Each write is its own ``.vtu``/``.pvtu`` piece referenced from the ``.pvd`` collection, so a
 remeshed epoch simply writes a new mesh: ParaView reads the series as one time sequence.
 Nodal fields are P1; Gauss-point data are written as cell (DG0) averages.
+
+dolfinx's ``VTKFile`` writes its ``.pvd`` only when it is closed, so a run killed outright
+(SIGKILL, a node failure) would leave pieces that no collection lists.  The collection is
+therefore rewritten by rank 0 after every write (``solution.pvd``, replaced atomically).  A run
+resumed from a checkpoint writes its pieces under a new name (``solution_r<step>``) and keeps
+the entries of the series up to the checkpoint in the same ``solution.pvd``.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from xml.etree import ElementTree
 
 from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
 
@@ -19,13 +27,28 @@ from dolfinx.io import VTKFile
 class FieldWriter:
     """Write nodal and cell fields of the current mesh at a given time."""
 
-    def __init__(self, directory: Path, comm):
-        self.directory = directory
+    #: the collection ParaView opens
+    INDEX = "solution.pvd"
+
+    def __init__(self, directory: Path, comm, resume_until: float | None = None,
+                 name: str = "solution"):  # fmt: skip
+        """Open the series in ``directory``.
+
+        ``resume_until``: continue an existing series (a resumed run), keeping its entries up to
+        this time; ``name`` then has to differ from the earlier pieces' (they are not touched).
+        """
+        self.directory = Path(directory)
         self.comm = comm
         if comm.rank == 0:
-            directory.mkdir(parents=True, exist_ok=True)
+            self.directory.mkdir(parents=True, exist_ok=True)
         comm.barrier()
-        self._file = VTKFile(comm, str(directory / "solution.pvd"), "w")
+        #: (time, piece file) of every entry of the collection
+        self.entries: list[tuple[float, str]] = []
+        if resume_until is not None and comm.rank == 0:
+            self.entries = [e for e in read_series(self.directory / self.INDEX)
+                            if e[0] <= resume_until]  # fmt: skip
+        self.name = name
+        self._file = VTKFile(comm, str(self.directory / f"{name}.pvd"), "w")
         self._cache_mesh = None
         self._functions: dict[str, fem.Function] = {}
         self.writes = 0
@@ -62,8 +85,33 @@ class FieldWriter:
             fn.x.array.reshape(-1, bs)[dofs] = values.reshape(values.shape[0], -1)
             functions.append(fn)
         self._file.write_function(functions, t)
+        self.entries.append((float(t), f"{self.name}{self.writes:06d}.pvtu"))
         self.writes += 1
+        self._write_index()
+
+    def _write_index(self) -> None:
+        """Rewrite ``solution.pvd`` with every entry so far (rank 0; atomic replace)."""
+        if self.comm.rank != 0:
+            return
+        lines = ['<?xml version="1.0"?>', '<VTKFile type="Collection" version="1.0">',
+                 "  <Collection>"]  # fmt: skip
+        lines += [f'    <DataSet timestep="{t!r}" part="0" file="{f}" />' for t, f in self.entries]
+        lines += ["  </Collection>", "</VTKFile>", ""]
+        path = self.directory / self.INDEX
+        tmp = path.with_suffix(".pvd.tmp")
+        tmp.write_text("\n".join(lines))
+        os.replace(tmp, path)
 
     def close(self) -> None:
-        """Close the series."""
+        """Close the series (dolfinx writes its own collection then: ours is written last)."""
         self._file.close()
+        self._write_index()
+
+
+def read_series(path: Path) -> list[tuple[float, str]]:
+    """(time, piece file) of the entries of a ``.pvd`` collection ([] if there is none)."""
+    path = Path(path)
+    if not path.is_file():
+        return []
+    root = ElementTree.parse(path).getroot()
+    return [(float(ds.get("timestep")), ds.get("file")) for ds in root.iter("DataSet")]

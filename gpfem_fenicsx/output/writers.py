@@ -34,6 +34,15 @@ class HistoryWriter:
         self._writer.writerow({k: _fmt(v) for k, v in row.items()})
         self._file.flush()
 
+    def resume(self, rows: list[dict]) -> None:
+        """Start from an earlier run's rows: history.csv is rewritten with them (a resume)."""
+        self.rows = []
+        if self.rank == 0 and self._file is not None:
+            self._file.close()
+        self._file = self._writer = None
+        for row in rows:
+            self.write(row)
+
     def close(self) -> None:
         """Close the file."""
         if self._file is not None:

@@ -49,6 +49,18 @@ class StepController:
             self.dt = min(self.nominal, self.dt * self.growth)
             self._streak = 0
 
+    #: what ``state`` records (a checkpoint)
+    _STATE = ("t", "dt", "consecutive_cuts", "total_cuts", "_streak")
+
+    def state(self) -> dict:
+        """Load factor, step size and counters (plain numbers, for a checkpoint)."""
+        return {name: getattr(self, name) for name in self._STATE}
+
+    def restore(self, state: dict) -> None:
+        """Go on from a ``state`` of a controller with the same nominal step size."""
+        for name in self._STATE:
+            setattr(self, name, state[name])
+
     def reject(self) -> None:
         """Record a failed step: halve, or raise :class:`GaveUp`."""
         self._streak = 0
