@@ -115,3 +115,29 @@ def test_resume_refuses_a_folder_without_a_checkpoint_and_a_changed_material(tmp
     done = gpfem("resume", str(out), "--set", "material.Su=5000")
     assert done.returncode == 2 and done.stderr.startswith("error: material.Su: cannot change")
     assert (out / "history.csv").read_text() == before
+
+
+def test_the_rough_sampler_resumes_on_the_same_path(tmp_path, monkeypatch):
+    """The state a remesh does not carry by itself: the elastic slips of the adhesion wall,
+    the grown active set, the inversion guard.  The CI sampler with a rough wall, stopped
+    after four step attempts and resumed, gives the straight run's rows (tube force, sample
+    length) to 1e-9."""
+    from gpfem_fenicsx.case import load_case
+    from gpfem_fenicsx.output.writers import read_history
+    from gpfem_fenicsx.simulation import run_case as run
+
+    short = ["parameters.penetration=0.0075", "parameters.mesh_factor=2", "loading.steps=10",
+             "contact.bodies.0.friction=adhesion", "output.plots=false"]  # fmt: skip
+    straight = run_case("sampler", tmp_path / "a", short)
+    with monkeypatch.context() as patch:
+        _stop_after(patch, 4)
+        stopped = run_case("sampler", tmp_path / "b", [*short, "output.checkpoint_every=100"])
+    assert stopped.summary["status"] == "interrupted"
+    assert 0 < stopped.summary["steps"] < len(straight.history)
+    resumed = run(load_case(str(tmp_path / "b" / "case.toml")), tmp_path / "b", resume=True)
+    assert resumed.exit_code == 0
+    rows = read_history(tmp_path / "b" / "history.csv")
+    assert len(rows) == len(straight.history)
+    for a, b in zip(rows, straight.history, strict=True):
+        for key in ("time", "tube_force", "sample_length", "nodes", "cutbacks"):
+            assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-12), (a["step"], key)
