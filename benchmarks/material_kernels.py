@@ -1,12 +1,13 @@
 """Material-kernel benchmark: Gauss-point updates per second, and error against step size.
 
 1. Throughput (one core, stress + tangent, batches of N points): every model, elastic and
-   plastic regimes, explicit and IMPLEX.  "Plastic" points start from a yielded state with
-   a rotated, anisotropic b^e and take a non-proportional plastic step.
+   plastic regimes, explicit, IMPLEX and implicit (backward Euler).  "Plastic" points start
+   from a yielded state with a rotated, anisotropic b^e and take a non-proportional plastic
+   step.
 2. Error against step size: an undrained triaxial test of the seed's CPT clay to eps_a = 5 %
-   and a Tresca simple shear to gamma = 2 %, each in N equal steps, explicit (Sloan) and
-   IMPLEX; error of q at the end (and its maximum along the path) against a 4000-step
-   explicit reference with STOL = 1e-8; wall time of the whole path.
+   and a Tresca simple shear to gamma = 2 %, each in N equal steps, with each integration;
+   error of q at the end (and its maximum along the path) against a 4000-step explicit
+   reference with STOL = 1e-8; wall time of the whole path.
 
 Writes ``benchmarks/results/material_kernels_{throughput,error}.csv`` and ``.png`` and
 prints markdown tables.  Usage: ``.venv/bin/python benchmarks/material_kernels.py [--quick]``.
@@ -26,6 +27,8 @@ from gpfem_fenicsx.material_test import run_material_test
 from gpfem_fenicsx.materials import bind
 
 OUT = Path(__file__).parent / "results"
+#: explicit Sloan substepping, IMPLEX, backward-Euler return in principal log strains
+INTEGRATIONS = ("explicit", "implex", "implicit")
 CPT_CLAY = dict(kappa_star=0.016, lambda_star=0.1, alpha=23.5, G0=400e3, p0=10e3, M=1.0,
                 sigma_v0=57.5e3, sigma_h0=28.9e3, pc0=70e3)  # fmt: skip
 SPECS = {
@@ -68,7 +71,7 @@ def throughput(n: int) -> list[dict]:
     rng = np.random.default_rng(0)
     rows = []
     for name, spec in SPECS.items():
-        for integration in ("explicit", "implex") if name != "hencky" else ("-",):
+        for integration in INTEGRATIONS if name != "hencky" else ("-",):
             m = bind(spec if integration == "-" else _with(spec, integration=integration))
             fe, he, fp, hp = _states(m, n, rng)
             _run(m, fe[:10], he[:10])  # compile
@@ -96,7 +99,7 @@ def error_vs_steps(steps_list) -> list[dict]:
         ref = run_material_test(_with(spec, tolerance=1e-8), path, [target], 4000)
         ref_q = ref["q"]
         grid = ref[next(iter(ref))]
-        for integration in ("explicit", "implex"):
+        for integration in INTEGRATIONS:
             s = _with(spec, integration=integration)
             run_material_test(s, path, [target], 2)  # compile
             for n in steps_list:
@@ -154,7 +157,7 @@ def _plots(thr: list[dict], err: list[dict]) -> None:
     plt.close(fig)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     for ax, test in zip(axes, PATH_TESTS, strict=True):
-        for integration, color in (("explicit", "C0"), ("implex", "C1")):
+        for integration, color in zip(INTEGRATIONS, ("C0", "C1", "C2"), strict=True):
             sel = [r for r in err if r["test"] == test and r["integration"] == integration]
             steps = [r["steps"] for r in sel]
             ax.loglog(steps, [max(r["max_error"], 1e-16) for r in sel], "o-", color=color,
