@@ -26,7 +26,7 @@ from gpfem_fenicsx.formulations import get_formulation
 from gpfem_fenicsx.geometry import build_mesh
 from gpfem_fenicsx.materials import bind
 from gpfem_fenicsx.output.fields import FieldWriter
-from gpfem_fenicsx.output.log import get_logger
+from gpfem_fenicsx.output.log import Progress, format_duration, get_logger
 from gpfem_fenicsx.output.plots import plot_history
 from gpfem_fenicsx.output.writers import HistoryWriter, write_case, write_summary
 from gpfem_fenicsx.scene import Scene
@@ -278,6 +278,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
         }  # fmt: skip
 
     stop = _StopRequest()
+    progress = Progress(stepping.t, time.perf_counter())
     try:
         while not stepping.done:
             if stop.agreed(comm):  # a batch system's SIGTERM, or Ctrl-C: end cleanly
@@ -394,10 +395,12 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
             if checkpoint_every and step % checkpoint_every == 0:
                 save_state()
                 checkpoint_at = step
+            left = progress.remaining(stepping.t, time.perf_counter())
             log.info(
                 f"  step {step:4d}  t = {stepping.t:.4f}  dt = {dt:.3g}"
                 f"  newton {report.iterations:2d}"
                 f"  |R| = {report.residual_norm:.2e}  {elapsed:.2f} s"
+                + (f"  (about {format_duration(left)} left)" if not stepping.done else "")
             )
             if angle < case.output.stop_min_angle:
                 status = "distorted"
