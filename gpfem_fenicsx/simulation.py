@@ -551,7 +551,8 @@ def replot(folder: Path) -> dict:
     Reads ``case.toml`` (with the hooks of the case script its header names),
     ``history.csv`` and ``final_state.npz``; calls the script's ``results``, ``reference``,
     ``final`` and ``plots`` hooks and the generic history plots again; updates
-    ``summary.json``.  For a changed post-processing on a long run.
+    ``summary.json``.  For a changed post-processing on a long run.  A run killed outright
+    (no summary of its last step) is rebuilt from its checkpoint, up to the checkpoint's step.
 
     Raises:
         CaseError: a file is missing or the history is empty.
@@ -563,7 +564,7 @@ def replot(folder: Path) -> dict:
     from gpfem_fenicsx.output.writers import read_history
 
     folder = Path(folder)
-    for name in ("case.toml", "history.csv", "summary.json"):
+    for name in ("case.toml", "history.csv"):
         if not (folder / name).is_file():
             raise CaseError("DIR", f"{folder / name} does not exist (not a run's output folder?)")
     loaded = load_case(str(folder / "case.toml"))
@@ -571,7 +572,20 @@ def replot(folder: Path) -> dict:
     rows = read_history(folder / "history.csv")
     if not rows:
         raise CaseError("DIR", f"{folder / 'history.csv'} has no converged step")
-    summary = json.loads((folder / "summary.json").read_text())
+    summary_file = folder / "summary.json"
+    summary = json.loads(summary_file.read_text()) if summary_file.is_file() else None
+    if summary is None or summary.get("steps", 0) < rows[-1]["step"]:
+        # killed outright (no summary, or one of an earlier stop): from its checkpoint
+        from gpfem_fenicsx.output.checkpoint import CheckpointError
+
+        try:
+            summary, rows = _summary_from_checkpoint(loaded, folder, rows)
+        except CheckpointError as err:
+            raise CaseError(
+                "DIR",
+                f"{summary_file} does not describe history.csv (the run "
+                f"was killed?) and the checkpoint cannot stand in: {err}",
+            ) from None
     if loaded.results is not None:
         summary.update(loaded.results(case, rows))
     if loaded.reference is not None and summary.get("exit_code") == EXIT_OK:
@@ -587,6 +601,48 @@ def replot(folder: Path) -> dict:
         if loaded.plots is not None:
             loaded.plots(case, rows, folder / "plots")
     return summary
+
+
+def _summary_from_checkpoint(loaded, folder: Path, rows: list[dict]) -> tuple[dict, list]:
+    """(summary, rows up to the checkpoint) of a killed run; writes final_state.npz.
+
+    The state of the checkpoint's step is rebuilt as a resumed run would start (serially),
+    its stresses evaluated at zero increment, and gathered as the final state; the rows
+    after the checkpoint are left out so that the summary, the profiles and the contours
+    describe one step.
+    """
+    from gpfem_fenicsx.epoch import resume_epoch
+    from gpfem_fenicsx.output.checkpoint import load_checkpoint
+
+    case = loaded.case
+    checkpoint = load_checkpoint(folder / "checkpoint", MPI.COMM_SELF)
+    step = checkpoint.run["step"]
+    epoch, _ = resume_epoch(case, bind(case.material), checkpoint, None, MPI.COMM_SELF)
+    epoch.bridge.update()
+    snapshot = epoch.recorder.snapshot()
+    epoch.destroy()
+    snapshot.save(folder / "final_state.npz")
+    rows = [row for row in rows if row["step"] <= step]
+    summary = {
+        "case": case.name,
+        "status": "killed",
+        "exit_code": None,
+        "message": f"no summary of the last step: rebuilt from the checkpoint of step {step}",
+        "analysis": case.analysis,
+        "formulation": case.formulation,
+        "material": case.material.model,
+        "final_time": checkpoint.run["time"],
+        "steps": step,
+        "cutbacks": checkpoint.run["stepping"]["total_cuts"],
+        "remeshes": checkpoint.run["remeshes"],
+        "wall_time": checkpoint.run["wall_time"],
+        "cells": int(checkpoint.cloud.num_cells),
+        "nodes": int(checkpoint.cloud.num_points),
+        **checkpoint.run["initial_counts"],
+        "final": {k: v for k, v in rows[-1].items() if isinstance(v, float)},
+        "replotted_from_checkpoint_step": step,
+    }
+    return summary, rows
 
 
 def _plot(case, rows, out_dir: Path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 
@@ -141,3 +142,39 @@ def test_the_rough_sampler_resumes_on_the_same_path(tmp_path, monkeypatch):
     for a, b in zip(rows, straight.history, strict=True):
         for key in ("time", "tube_force", "sample_length", "nodes", "cutbacks"):
             assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-12), (a["step"], key)
+
+
+def test_replot_rebuilds_a_killed_run_from_its_checkpoint(tmp_path, monkeypatch):
+    """A run killed outright leaves no summary and no final state: ``gpfem replot`` rebuilds
+    them from the checkpoint.  The CI sampler stopped after 8 step attempts (its checkpoint
+    and its own final state of the same step), then both files deleted: the rebuilt
+    centreline strains (from the particles' Almansi strain, the stresses re-evaluated at
+    zero increment) are the run's own to 1e-9, the status ``killed``; with no checkpoint
+    either, a one-line error."""
+    from gpfem_fenicsx.simulation import replot
+
+    short = ["parameters.penetration=0.015", "parameters.mesh_factor=2", "loading.steps=15",
+             "output.checkpoint_every=100"]  # fmt: skip
+    with monkeypatch.context() as patch:
+        _stop_after(patch, 8)
+        stopped = run_case("sampler", tmp_path, short)
+    assert stopped.summary["status"] == "interrupted"
+    for name in ("summary.json", "final_state.npz"):
+        (tmp_path / name).unlink()
+    summary = replot(tmp_path)
+    assert summary["status"] == "killed"
+    assert summary["replotted_from_checkpoint_step"] == stopped.summary["steps"]
+    own, rebuilt = stopped.summary["sampler_centreline"], summary["sampler_centreline"]
+    assert rebuilt["points"] == own["points"] > 0
+    for key in ("peak_compression_ahead", "peak_extension_inside"):
+        assert rebuilt[key] == pytest.approx(own[key], rel=1e-9)
+    assert summary["sampler"]["total_recovery_ratio"] == pytest.approx(
+        stopped.summary["sampler"]["total_recovery_ratio"], rel=1e-12
+    )
+    assert (tmp_path / "final_state.npz").is_file()
+    assert (tmp_path / "plots" / "sampler_strain_path.png").is_file()
+    shutil.rmtree(tmp_path / "checkpoint")
+    (tmp_path / "summary.json").unlink()
+    done = gpfem("replot", str(tmp_path))
+    assert done.returncode == 2 and "checkpoint" in done.stderr
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
