@@ -618,19 +618,19 @@ class Epoch:
             self._imbalance = full[: self.solver.b.getLocalSize()]
             self._relax_from, self._relax_duration = run["relaxation"]
         if self.contact is not None:
-            node_of = self._node_of_blocks()
-            slips = [nodal[f"slip:{k}"][node_of[self.contact.nodes]]
-                     for k in range(len(self.contact.bodies))]  # fmt: skip
-            self.contact.restore_positions(run["body_offsets"], slips)
+            self.contact.restore_positions(run["body_offsets"], self._contact_slips(nodal))
 
     def continue_contact(self, previous: Epoch, nodal: dict) -> None:
         """Contact history from the previous epoch: body positions, nodal elastic slips."""
         if self.contact is None:
             return
+        self.contact.continue_from(previous.contact, self._contact_slips(nodal))
+
+    def _contact_slips(self, nodal: dict) -> list[np.ndarray]:
+        """Per body, the transferred elastic slip of this epoch's contact nodes."""
         node_of = self._node_of_blocks()
-        slips = [nodal[f"slip:{k}"][node_of[self.contact.nodes]]
-                 for k in range(len(self.contact.bodies))]  # fmt: skip
-        self.contact.continue_from(previous.contact, slips)
+        return [nodal[f"slip:{k}"][node_of[self.contact.nodes]]
+                for k in range(len(self.contact.bodies))]  # fmt: skip
 
     def total_from_nodes(self, values: np.ndarray) -> np.ndarray:
         """Plain displacement-space array of per-node (n, 2) values."""
