@@ -493,12 +493,10 @@ class Epoch:
             out[INITIAL_SIZE] = self.initial_size
         step = self.predictor.step
         for name, incremental in scene.incremental.items():
-            bs = scene.spaces[name].dofmap.bs
-            nodes = scene.node_blocks(name)
             if not incremental:
-                out[f"field:{name}"] = scene.field_values(name).reshape(-1, bs)[nodes]
+                out[f"field:{name}"] = self._per_node(scene.solution.x.array, name)
             if step is not None:
-                out[f"step:{name}"] = step[scene.dof_maps[name]].reshape(-1, bs)[nodes]
+                out[f"step:{name}"] = self._per_node(step, name)
         if self.contact is not None:
             n = scene.reference_nodes.shape[0]
             node_of = self._node_of_blocks()
@@ -510,6 +508,19 @@ class Epoch:
                 values[node_of[self.contact.nodes]] = slip
                 out[f"slip:{k}"] = values
         return out
+
+    def _per_node(self, array: np.ndarray, name: str) -> np.ndarray:
+        """Values of field ``name`` per local geometry node, (n, bs), of a solution-layout array."""
+        scene = self.scene
+        bs = scene.spaces[name].dofmap.bs
+        return array[scene.dof_maps[name]].reshape(-1, bs)[scene.node_blocks(name)]
+
+    def _set_per_node(self, array: np.ndarray, name: str, values: np.ndarray) -> None:
+        """Write per-node values of field ``name`` into a solution-layout array."""
+        scene = self.scene
+        bs = scene.spaces[name].dofmap.bs
+        dofs = scene.dof_maps[name].reshape(-1, bs)
+        array[dofs[scene.node_blocks(name)]] = np.asarray(values).reshape(-1, bs)
 
     def _node_of_blocks(self) -> np.ndarray:
         """Local geometry node of each displacement dof block (contact nodes are blocks)."""
@@ -556,13 +567,10 @@ class Epoch:
         step = np.zeros_like(x)
         have_step = False
         for name in scene.incremental:
-            bs = scene.spaces[name].dofmap.bs
-            nodes = scene.node_blocks(name)
-            dofs = scene.dof_maps[name].reshape(-1, bs)
             if f"field:{name}" in nodal:
-                x[dofs[nodes]] = nodal[f"field:{name}"].reshape(-1, bs)
+                self._set_per_node(x, name, nodal[f"field:{name}"])
             if f"step:{name}" in nodal:
-                step[dofs[nodes]] = nodal[f"step:{name}"].reshape(-1, bs)
+                self._set_per_node(step, name, nodal[f"step:{name}"])
                 have_step = True
         self.bridge.sync_kinematic_history()  # theta_n from the nodal theta (u-J forms)
         scene.commit_fields()  # pw_n from the transferred pw
@@ -591,9 +599,7 @@ class Epoch:
             work.x.array[: self._imbalance.size] = self._imbalance
             work.x.scatter_forward()
             for name in scene.incremental:
-                bs = scene.spaces[name].dofmap.bs
-                values = work.x.array[scene.dof_maps[name]].reshape(-1, bs)
-                nodal[f"relax:{name}"] = values[scene.node_blocks(name)]
+                nodal[f"relax:{name}"] = self._per_node(work.x.array, name)
         return nodal, cells
 
     @property
@@ -612,9 +618,7 @@ class Epoch:
             scene = self.scene
             full = np.zeros_like(scene.solution.x.array)
             for name in scene.incremental:
-                bs = scene.spaces[name].dofmap.bs
-                dofs = scene.dof_maps[name].reshape(-1, bs)
-                full[dofs[scene.node_blocks(name)]] = nodal[f"relax:{name}"].reshape(-1, bs)
+                self._set_per_node(full, name, nodal[f"relax:{name}"])
             self._imbalance = full[: self.solver.b.getLocalSize()]
             self._relax_from, self._relax_duration = run["relaxation"]
         if self.contact is not None:

@@ -201,19 +201,19 @@ class NodalContact:
 
         ``slips``: per body, the transferred elastic slip of this object's nodes.
         """
-        self.previous_offsets = [o.copy() for o in previous.previous_offsets]
-        self.offsets = [o.copy() for o in previous.offsets]
-        if slips is not None:
-            self.slip_elastic = [np.asarray(s, dtype=float).copy() for s in slips]
-            self._trial_slip = [s.copy() for s in self.slip_elastic]
-        self._freeze_planes()
+        self._take_over(previous.previous_offsets, previous.offsets, slips)
 
     def restore_positions(self, offsets, slips: list[np.ndarray]) -> None:
         """Body offsets of the last converged step and the nodes' elastic slips (a resume)."""
-        self.previous_offsets = [np.asarray(o, dtype=float).copy() for o in offsets]
-        self.offsets = [o.copy() for o in self.previous_offsets]
-        self.slip_elastic = [np.asarray(s, dtype=float).copy() for s in slips]
-        self._trial_slip = [s.copy() for s in self.slip_elastic]
+        self._take_over(offsets, offsets, slips)
+
+    def _take_over(self, previous_offsets, offsets, slips: list[np.ndarray] | None) -> None:
+        """Set the body positions (start of step, current) and the nodes' elastic slips."""
+        self.previous_offsets = [np.asarray(o, dtype=float).copy() for o in previous_offsets]
+        self.offsets = [np.asarray(o, dtype=float).copy() for o in offsets]
+        if slips is not None:
+            self.slip_elastic = [np.asarray(s, dtype=float).copy() for s in slips]
+            self._trial_slip = [s.copy() for s in self.slip_elastic]
         self._freeze_planes()
 
     # ------------------------------------------------------------ fixed active set
