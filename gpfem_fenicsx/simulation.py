@@ -392,7 +392,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
                 epoch.recorder.write_fields(stepping.t, total)
                 written_at = step
             run_state = converged_state()
-            if checkpoint_every and step % checkpoint_every == 0:
+            distorted = angle < case.output.stop_min_angle
+            if checkpoint_every and step % checkpoint_every == 0 and not distorted:
                 save_state()
                 checkpoint_at = step
             left = progress.remaining(stepping.t, time.perf_counter())
@@ -402,12 +403,15 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
                 f"  |R| = {report.residual_norm:.2e}  {elapsed:.2f} s"
                 + (f"  (about {format_duration(left)} left)" if not stepping.done else "")
             )
-            if angle < case.output.stop_min_angle:
+            if distorted:
                 status = "distorted"
                 message = (f"smallest cell angle {angle:.2f} deg < "
                            f"{case.output.stop_min_angle} at t = {stepping.t:.5g}")  # fmt: skip
                 log.info(f"mesh distorted: {message}; stopping"
                          + ("" if manager else " (no remeshing)"))  # fmt: skip
+                if checkpoint_every and checkpoint_at > 0:
+                    log.info(f"  the checkpoint of step {checkpoint_at} is kept: a distorted "
+                             "mesh is no state to go on from")  # fmt: skip
                 if written_at != step:
                     epoch.recorder.write_fields(stepping.t, total)
                     written_at = step
@@ -421,9 +425,11 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
             epoch.recorder.write_fields(stepping.t, total)
     finally:
         stop.restore()
-        stopped_early = finished and not stepping.done  # interrupted, gave up, distorted
+        # where an interrupted or given-up run stopped, it can go on from; a distorted mesh
+        # cannot (it is never checkpointed: a resume starts from the last checkpoint before)
+        stopped_early = finished and not stepping.done and status != "distorted"
         if stopped_early and checkpoint_every and run_state is not None and checkpoint_at != step:
-            save_state()  # where the run stopped: it can go on from here
+            save_state()
         fields.close()
         history.close()
         if finished and step > 0:

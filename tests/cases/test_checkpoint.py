@@ -73,6 +73,37 @@ def test_a_run_stopped_and_resumed_ends_as_the_uninterrupted_run(tmp_path, monke
     )
 
 
+def test_a_distorted_mesh_is_never_checkpointed(tmp_path):
+    """The footing without remeshing, pushed 0.2 m in 8 steps, has its smallest angle fall
+    from 34 to 17 degrees, below 25 at step 7: the run stops there as 'distorted', and the
+    checkpoint stays the periodic one of step 6 (a distorted mesh is no state to go on
+    from). Resumed from it with a looser limit, it ends on the straight run's reactions
+    (to 1e-6: the resumed mesh numbers the nodes of this gmsh mesh differently)."""
+    from gpfem_fenicsx.case import load_case
+    from gpfem_fenicsx.output.writers import read_history
+    from gpfem_fenicsx.simulation import run_case as run
+
+    settings = ["parameters.penetration=0.2", "loading.steps=8", "mesh.size_near=0.125",
+                "mesh.size=1.0", "output.fields_every=0", "output.plots=false",
+                "remeshing.enabled=false"]  # fmt: skip
+    straight = run_case("strip_footing", tmp_path / "a", settings)
+    assert straight.summary["status"] == "completed"
+    angles = [r["min_angle"] for r in straight.history]
+    assert angles[5] > 25.0 > angles[6]  # the limit falls between steps 6 and 7
+    limits = ["output.checkpoint_every=2", "output.stop_min_angle=25"]
+    stopped = run_case("strip_footing", tmp_path / "b", [*settings, *limits])
+    assert stopped.summary["status"] == "distorted" and stopped.summary["steps"] == 7
+    state = json.loads((tmp_path / "b" / "checkpoint" / "run.json").read_text())
+    assert state["step"] == 6
+    case = load_case(str(tmp_path / "b" / "case.toml"), ["output.stop_min_angle=5"])
+    resumed = run(case, tmp_path / "b", resume=True)
+    assert resumed.summary["status"] == "completed" and resumed.summary["resumed_from_step"] == 6
+    rows = read_history(tmp_path / "b" / "history.csv")
+    assert [r["step"] for r in rows] == list(range(1, 9))
+    for a, b in zip(rows, straight.history, strict=True):
+        assert a["reaction_footing_y"] == pytest.approx(b["reaction_footing_y"], rel=1e-6)
+
+
 def test_resume_on_two_ranks_from_a_serial_checkpoint(tmp_path):
     """The checkpoint is rank-independent: the serial run's checkpoint of step 8 (just after
     a remesh; a completed run keeps its last periodic checkpoint) resumed with
