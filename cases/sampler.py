@@ -13,9 +13,10 @@ Variants, all by ``--set parameters.<name>=...`` (the geometry is rebuilt):
     to the wall).
 Roughness: smooth by default; rough ``--set contact.bodies.0.friction=adhesion`` with
 ``contact.bodies.0.adhesion_factor`` = 0.5 (|tau| <= alpha Su, the seed's f = tau - alpha Su).
-Domain: r in [0, 0.2] m, z in [0, 0.35] m, the surface at the top; axis and far side u_r = 0,
-base fixed; ``in_situ_stress`` (Pa, default 0) starts the soil under an isotropic total
-stress balanced by a surcharge that fades out over t below the surface.  Mesh: t/3 in the
+Domain: r in [0, 0.2] m, z in [0, ``depth``] m (default 0.35; the tube may advance to 0.1 m
+above the base), the surface at the top; axis and far side u_r = 0, base fixed;
+``in_situ_stress`` (Pa, default 0) starts the soil under an isotropic total stress balanced
+by a surcharge that fades out over t below the surface.  Mesh: t/3 in the
 column the tube and the sample cross, t/8 in the column the wall cuts (the nodal contact needs
 particles finer than the tip's radius: with t/3 the tip slipped between two particles and a
 cell bridged it), refined to t/8 where the soil yields; remeshed after every step; 20 steps
@@ -70,7 +71,6 @@ OUTER = 0.0375
 D = 2 * OUTER
 WIDTH, HEIGHT = 0.2, 0.35
 #: the deepest tip: 0.1 m (1.33 D) above the fixed base (rounded so that 0.25 is accepted)
-MAX_PENETRATION = round(HEIGHT - 0.1, 12)
 SU, IR, NU = 10.0e3, 100.0, 0.49
 #: strain path method, ring source: peak centreline strain about 0.385 t / B (references.md)
 SPM_PEAK = 0.385
@@ -83,16 +83,23 @@ def wall_thickness(d_over_t: float) -> float:
 
 def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
          penetration: float = 2 * D, mesh_factor: float = 1.0,
-         in_situ_stress: float = 0.0) -> Case:  # fmt: skip
-    """The sampler; ``mesh_factor`` scales every mesh size (2: the coarse CI mode)."""
+         in_situ_stress: float = 0.0, depth: float = HEIGHT) -> Case:  # fmt: skip
+    """The sampler; ``mesh_factor`` scales every mesh size (2: the coarse CI mode).
+
+    ``depth``: the soil domain's height (its base is fixed); the tube may advance to 0.1 m
+    above the base.
+    """
     if not 4 <= d_over_t <= 200:
         raise CaseError("parameters.d_over_t", f"must be in [4, 200], got {d_over_t:g}")
     if not (taper == 0 or 5 <= taper <= 60):
         raise CaseError(
             "parameters.taper", f"must be 0 (round tip) or in [5, 60] deg, got {taper:g}"
         )
-    if penetration <= 0 or penetration > MAX_PENETRATION:
-        raise CaseError("parameters.penetration", f"must be in (0, {MAX_PENETRATION:g}] m")
+    if not HEIGHT <= depth <= 2.0:
+        raise CaseError("parameters.depth", f"must be in [{HEIGHT:g}, 2] m, got {depth:g}")
+    limit = round(depth - 0.1, 12)
+    if penetration <= 0 or penetration > limit:
+        raise CaseError("parameters.penetration", f"must be in (0, {limit:g}] m")
     if mesh_factor <= 0:
         raise CaseError("parameters.mesh_factor", "must be > 0")
     if in_situ_stress < 0:
@@ -101,9 +108,9 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
     inner = OUTER - t
     length = penetration + 0.1
     if taper > 0:
-        parts = tube(inner, t, taper, t / 8, length, HEIGHT)
+        parts = tube(inner, t, taper, t / 8, length, depth)
     else:
-        parts = round_tube(inner, t, length, HEIGHT)
+        parts = round_tube(inner, t, length, depth)
     bodies = [
         RigidBodySpec(
             name="tube",
@@ -117,9 +124,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
         )
     ]
     if piston:
-        bodies.append(
-            RigidBodySpec(name="piston", parts=piston_shape(inner - t / 20, HEIGHT, 0.05))
-        )
+        bodies.append(RigidBodySpec(name="piston", parts=piston_shape(inner - t / 20, depth, 0.05)))
     h = t / 3 * mesh_factor
     tip_h = t / 8 * mesh_factor
     G = IR * SU
@@ -129,15 +134,15 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
         description=f"thin-walled tube sampler, D/t = {d_over_t:g}, Tresca Ir = 100 (PFEM, u-J)",
         analysis="axisymmetric",
         formulation="u-J",
-        geometry=Rectangle(width=WIDTH, height=HEIGHT),
+        geometry=Rectangle(width=WIDTH, height=depth),
         mesh=MeshSpec(
             generator="gmsh",
             size=0.025 * mesh_factor,
             refine_boxes=(
-                RefineBox(0.0, OUTER + 1.6 * t, HEIGHT - penetration - 0.5 * D, HEIGHT, h, 0.5 * D),
+                RefineBox(0.0, OUTER + 1.6 * t, depth - penetration - 0.5 * D, depth, h, 0.5 * D),
                 # the column the wall cuts: the nodal contact needs particles finer than the
                 # tip's radius, or the tip slips between two particles and a cell bridges it
-                RefineBox(inner - t, OUTER + t, HEIGHT - penetration - t, HEIGHT, tip_h, 2 * t),
+                RefineBox(inner - t, OUTER + t, depth - penetration - t, depth, tip_h, 2 * t),
             ),
         ),
         material=Tresca(
@@ -160,7 +165,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
             # the in-situ stress is balanced by a surcharge on the free surface that fades out
             # over t below it (the particles the tube drags down line its walls)
             pressure=(
-                (Pressure("top", "in_situ_stress", fade_level=HEIGHT, fade_below=t),)
+                (Pressure("top", "in_situ_stress", fade_level=depth, fade_below=t),)
                 if in_situ_stress > 0
                 else ()
             ),
@@ -180,7 +185,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
         ),
         output=OutputSpec(
             fields_every=20,
-            point_probes=(PointProbe("sample_top", 0.0, HEIGHT),),
+            point_probes=(PointProbe("sample_top", 0.0, depth),),
             columns={
                 "advance": "penetration * time",
                 "sample_length": "penetration * time + u_sample_top_z",
@@ -197,6 +202,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
             "mesh_factor": mesh_factor,
             "thickness": t,
             "in_situ_stress": in_situ_stress,
+            "depth": depth,
         },
     )
 
@@ -297,7 +303,8 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     from matplotlib.collections import PolyCollection
 
     t = case.parameters["thickness"]
-    tip_y = HEIGHT - history[-1]["advance"]
+    height = case.parameters.get("depth", HEIGHT)
+    tip_y = height - history[-1]["advance"]
     path = centreline(snapshot, tip_y)
     header = ",".join(path)
     np.savetxt(folder.parent / "sampler_centreline.csv", np.column_stack(list(path.values())),
@@ -366,7 +373,7 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
         coll = PolyCollection(polys, array=values, cmap=cmap, clim=clim, edgecolors="none")
         ax.add_collection(coll)
         ax.set_xlim(0, 3 * OUTER)
-        ax.set_ylim(tip_y - 1.5 * D, HEIGHT + 0.5 * D)
+        ax.set_ylim(tip_y - 1.5 * D, height + 0.5 * D)
         ax.set_aspect("equal")
         fig.colorbar(coll, ax=ax, label=label, shrink=0.8)
         ax.set_xlabel("r (m)")

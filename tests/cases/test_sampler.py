@@ -76,6 +76,16 @@ def test_geometry_switches_rebuild_the_tube():
     assert deepest.parameters["penetration"] == 0.25
     with pytest.raises(CaseError, match=r"parameters\.penetration"):
         load_case("sampler", ["parameters.penetration=0.2500001"])
+    # a deeper domain: the soil, the tube, the piston and the sample-top probe move up with
+    # the surface, and the advance it allows grows with it
+    deep = load_case("sampler", ["parameters.depth=0.65", "parameters.piston=1",
+                                 "parameters.penetration=0.5"]).case  # fmt: skip
+    assert deep.geometry.height == 0.65 and deep.parameters["depth"] == 0.65
+    tube_z = np.reshape(deep.contact.bodies[0].parts[0], (-1, 2))[:, 1]
+    assert tube_z.min() == pytest.approx(0.65, abs=1e-3)
+    assert deep.output.point_probes[0].y == 0.65
+    with pytest.raises(CaseError, match=r"parameters\.depth"):
+        load_case("sampler", ["parameters.depth=0.3"])
     proc = gpfem("validate", "sampler", "--set", "parameters.taper=95")
     assert proc.returncode == 2 and "parameters.taper" in proc.stderr
     assert "Traceback" not in proc.stderr
