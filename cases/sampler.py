@@ -71,7 +71,6 @@ from gpfem_fenicsx.contact.shapes import round_tube, tube
 OUTER = 0.0375
 D = 2 * OUTER
 WIDTH, HEIGHT = 0.2, 0.35
-#: the deepest tip: 0.1 m (1.33 D) above the fixed base (rounded so that 0.25 is accepted)
 SU, IR, NU = 10.0e3, 100.0, 0.49
 #: strain path method, ring source: peak centreline strain about 0.385 t / B (references.md)
 SPM_PEAK = 0.385
@@ -98,7 +97,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
         )
     if not HEIGHT <= depth <= 2.0:
         raise CaseError("parameters.depth", f"must be in [{HEIGHT:g}, 2] m, got {depth:g}")
-    limit = round(depth - 0.1, 12)
+    limit = round(depth - 0.1, 12)  # the deepest tip, 0.1 m above the base (0.25 accepted)
     if penetration <= 0 or penetration > limit:
         raise CaseError("parameters.penetration", f"must be in (0, {limit:g}] m")
     if mesh_factor <= 0:
