@@ -742,7 +742,8 @@ class OutputSpec:
             any cell falls below this many degrees; 0 never stops.  history.csv has
             ``min_angle`` every step.
         checkpoint_every: write ``checkpoint/`` (the particles with their state and the
-            driver's counters) every N converged steps and where the run stops; 0: never.
+            driver's counters) every N converged steps and where the run stops (never of a
+            distorted mesh); 0: never.
             ``gpfem resume DIR`` goes on from it.
     """
 
