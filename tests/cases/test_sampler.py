@@ -160,11 +160,22 @@ def test_replot_redoes_the_summary_and_plots_from_the_written_run(short_run, tmp
 
 @pytest.mark.mpi
 def test_two_ranks_follow_the_serial_sampler(tmp_path):
-    """0.1 D of the coarse round-tip sampler on 1 and 2 ranks: the same steps, Newton
-    iterations and cut-backs and the same particle counts after every remesh; the tube force
-    within 1e-4 at every step and L/H within 1e-5 at the end (measured: the force to 2.4e-6,
-    L/H to 1.4e-7 and 1.3e-6 in two 2-rank runs, which differ from each other: the remesher's
-    decisions are rank-independent, the solves agree to solver tolerance)."""
+    """0.1 D of the coarse round-tip sampler on 1 and 2 ranks.
+
+    Where the two runs took the same steps (same load factors, Newton iterations, cut-backs
+    and particle counts after every remesh: at least the first two steps), the tube force
+    agrees within 3e-3 (1/8 of the residual tolerance against the force; measured: 1e-5 on
+    a path shared to the end, 5.3e-4 at the step before two paths parted), and L/H at the
+    end within 1e-4 if they shared the whole path (measured: 8e-7).  Whatever the path, both
+    runs complete and L/H at the end agrees within 2 % (measured: 0.5 % on another path).
+
+    The step sequence itself is not rank-independent: at the tip Newton stalls near the
+    residual tolerance (|R| ~ 0.3-2 N/rad against atol = 0.37 N/rad, the elastic/plastic
+    switching of the Gauss points round the tip; the Jacobian is consistent: it matches a
+    central difference with h = 1e-9 to 1.5e-8), so a round-off difference decides whether
+    a step converges or is cut.  One of five local 2-rank runs (and one CI run) cut a step
+    the serial run did not, and went on through 27 steps instead of 15.
+    """
     import json
 
     sets = ["parameters.penetration=0.0075", "parameters.mesh_factor=2", "loading.steps=10"]
@@ -174,15 +185,23 @@ def test_two_ranks_follow_the_serial_sampler(tmp_path):
         assert res.returncode == 0, res.stderr
     serial, parallel = (np.genfromtxt(tmp_path / str(k) / "history.csv", delimiter=",",
                                       names=True) for k in (1, 2))  # fmt: skip
-    assert serial.size == parallel.size
-    for name in ("newton_iterations", "cutbacks", "nodes", "cells"):
-        assert np.array_equal(serial[name], parallel[name]), name
-    force = np.abs(serial["reaction_tube_z"])
-    assert np.all(np.abs(serial["reaction_tube_z"] - parallel["reaction_tube_z"])
-                  <= 1e-4 * force + 1e-12)  # fmt: skip
+    for run in (serial, parallel):
+        assert run["time"][-1] == pytest.approx(1.0, abs=1e-12)
+    keys = ("time", "newton_iterations", "cutbacks", "nodes", "cells")
+    n = min(serial.size, parallel.size)
+    same = np.ones(n, dtype=bool)
+    for name in keys:
+        same &= np.isclose(serial[name][:n], parallel[name][:n], rtol=0.0, atol=1e-12)
+    common = n if same.all() else int(np.argmin(same))
+    assert common >= 2, f"the runs part at step {common + 1}"
+    force = np.abs(serial["reaction_tube_z"][:common])
+    difference = np.abs(serial["reaction_tube_z"][:common] - parallel["reaction_tube_z"][:common])
+    assert np.all(difference <= 3e-3 * force), difference / force
     s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
     a, b = (s["sampler"]["total_recovery_ratio"] for s in (s1, s2))
-    assert b == pytest.approx(a, rel=1e-5)
+    assert b == pytest.approx(a, rel=2e-2)
+    if common == serial.size == parallel.size:  # the same path: the same answer
+        assert b == pytest.approx(a, rel=1e-4)
 
 
 def _sampler_module():
