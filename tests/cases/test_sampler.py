@@ -172,7 +172,7 @@ def test_two_ranks_follow_the_serial_sampler(tmp_path):
     The step sequence itself is not rank-independent: at the tip Newton stalls near the
     residual tolerance (|R| ~ 0.3-2 N/rad against atol = 0.37 N/rad, the elastic/plastic
     switching of the Gauss points round the tip; the Jacobian is consistent: it matches a
-    central difference with h = 1e-9 to 1.5e-8), so a round-off difference decides whether
+    central difference with h = 1e-9 to 2e-8), so a round-off difference decides whether
     a step converges or is cut.  One of five local 2-rank runs (and one CI run) cut a step
     the serial run did not, and went on through 27 steps instead of 15.
     """
