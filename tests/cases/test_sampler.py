@@ -164,10 +164,11 @@ def test_two_ranks_follow_the_serial_sampler(tmp_path):
 
     Where the two runs took the same steps (same load factors, Newton iterations, cut-backs
     and particle counts after every remesh: at least the first two steps), the tube force
-    agrees within 3e-3 (1/8 of the residual tolerance against the force; measured: 1e-5 on
-    a path shared to the end, 5.3e-4 at the step before two paths parted), and L/H at the
-    end within 1e-4 if they shared the whole path (measured: 8e-7).  Whatever the path, both
-    runs complete and L/H at the end agrees within 2 % (measured: 0.5 % on another path).
+    agrees within 3e-3 (well inside the residual tolerance, 0.37 N/rad against a 4-15 N/rad
+    force; measured: 1e-5 on a path shared to the end, 5.3e-4 at the step before two paths
+    parted), and L/H at the end within 1e-4 if they shared the whole path (measured: 8e-7).
+    Whatever the path, both runs complete and L/H at the end agrees within 2 % (measured:
+    0.5 % on another path).
 
     The step sequence itself is not rank-independent: at the tip Newton stalls near the
     residual tolerance (|R| ~ 0.3-2 N/rad against atol = 0.37 N/rad, the elastic/plastic
