@@ -28,8 +28,9 @@ The default run (D/t = 10, smooth, round tip) reaches a steady specific recovery
 0.5 D on (2 D in about 20 min serial with the previous remesher; with the current one
 1.97 D, and 2 D again with the inversion guard: 540 steps, 92 cut-backs), and so do
 D/t = 20 and the rough wall; the 20 degree shoe is steady from 1.75 D (dL/dH 1.27-1.28, run
-to 3.33 D); the piston from 3 D (run to 4 D with ``depth`` = 0.65: the entering soil keeps
-0.2 % axial strain, 14 % compression ahead of the tip). README, docs/applications.md.
+to 3.33 D); the piston from 3 D (run to 4 D with ``depth`` = 0.65 and to 6 D with 0.8: the
+entering soil keeps 0.2 % axial strain, 13-15 % compression ahead of the tip). README,
+docs/applications.md.
 Outputs: history.csv ``advance`` H (m), ``sample_length`` L (the sample top on the axis above
 the tube tip), ``recovery_ratio`` L/H; summary.json ``sampler``: the specific recovery ratio
 dL/dH over the last third of the advance and over quarter-D windows, ``steady_from_D``
