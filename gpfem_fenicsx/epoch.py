@@ -32,6 +32,7 @@ from gpfem_fenicsx.particles.cloud import scatter_to_nodes
 from gpfem_fenicsx.particles.manager import initial_sizes
 from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import NonlinearSolver, petsc_options
+from gpfem_fenicsx.solver.convergence import BlockConvergence, TermMagnitudes
 from gpfem_fenicsx.timing import timed
 
 
@@ -303,15 +304,32 @@ class Epoch:
         )  # fmt: skip
         residual = fem.form(formulation.residual)
         jacobian = fem.form(formulation.jacobian)
-        options = petsc_options(case.solver, atol=case.solver.atol * scene.force_scale)
+        options = petsc_options(case.solver, atol=case.solver.atol)
         self.contact = None
         if case.contact.bodies:  # no contact terms at all without a body
             from gpfem_fenicsx.contact.nodal import NodalContact
 
             self.contact = NodalContact(scene, case.contact, case.material.reference_modulus)
+        self._node_size = None
+        owned = scene.owned_solution_size()
+        prescribed = np.unique(np.concatenate(
+            [bc.dof_indices()[0] for bc in scene.bcs] or [np.zeros(0, np.int32)]))  # fmt: skip
+        prescribed = prescribed[prescribed < owned]
+        # Dirichlet rows k (x - g) are a block of their own: they hold after one update, and
+        # their round-off k eps |g| must not set the floor of the field's equations
+        blocks = {name: np.setdiff1d(rows[rows < owned], prescribed)
+                  for name, rows in scene.dof_maps.items()}  # fmt: skip
+        blocks["prescribed"] = prescribed
+        convergence = BlockConvergence(
+            blocks, case.solver.rtol, case.solver.atol, options["snes_stol"],
+            case.solver.max_iterations, scene.comm,
+            magnitudes=TermMagnitudes(formulation.residual, scene.unknown_space),
+            precision=self.state_precision,
+        )  # fmt: skip
         self.solver = NonlinearSolver(residual, jacobian, scene.solution, scene.bcs,
                                       bridge.residual_update, options, scene.stiffness_scale,
-                                      self.contact, before_jacobian=bridge.update)  # fmt: skip
+                                      self.contact, before_jacobian=bridge.update,
+                                      convergence=convergence)  # fmt: skip
         if case.solver.inversion_guard > 0.0:
             cells = scene.mesh.geometry.dofmaps[0]
             #: geometry nodes (c, 3) and solution rows (c, 3, 2) of each local cell's vertices
@@ -325,6 +343,33 @@ class Epoch:
         self.plastic_baseline = None
         #: initial mesh size carried by each local geometry node (remeshing only)
         self.initial_size = None
+
+    def state_precision(self) -> np.ndarray:
+        """Owned absolute precision / eps of each unknown (``convergence.BlockConvergence``).
+
+        A displacement is known to eps h (h: the longest edge at its node, so that the strain
+        is known to eps); a scalar field to eps |reference + value| (``FieldSpec.reference``).
+        """
+        scene = self.scene
+        x = scene.solution.x.array
+        precision = np.abs(x)
+        for spec in scene.requirements.unknowns:
+            if spec.reference:
+                rows = scene.dof_maps[spec.name]
+                precision[rows] = np.abs(spec.reference + x[rows])
+        if self._node_size is None:
+            cells = np.asarray(scene.mesh.geometry.dofmaps[0])
+            points = scene.mesh.geometry.x[:, :2]
+            corners = points[cells]
+            edges = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
+            size = np.zeros(points.shape[0])
+            np.maximum.at(size, cells.ravel(), np.repeat(edges, cells.shape[1]))
+            blocks = scene.node_blocks("displacement")
+            per_block = np.zeros(blocks.max() + 1 if blocks.size else 0)
+            per_block[blocks] = size
+            self._node_size = np.repeat(per_block, 2)
+        precision[scene.dof_maps["displacement"]] = self._node_size
+        return precision[: scene.owned_solution_size()]
 
     def start_from_initial_state(self) -> None:
         """Stress of the initial state; the mixed pressure starts at its mean; initial pw."""

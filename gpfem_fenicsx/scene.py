@@ -145,6 +145,7 @@ class Scene:
             name: self.material_history[:, sl] for name, sl in material.history_slices().items()
         }
         self.history.update(views)
+        self._cell_history: dict[str, fem.Function] = {}
 
         self._build_loading()
         #: converged values of the total nodal fields the forms difference (pw_n)
@@ -153,6 +154,27 @@ class Scene:
         self.flow = None
         if requirements.hydro_mechanical:
             self._build_flow()
+
+    def cell_history(self, name: str) -> fem.Function:
+        """A converged kinematic history variable as a DG0 Function, for rules other than q.
+
+        A quadrature Function has values only at its own rule's points: in an integral of
+        another degree (``dx_exact``) FFCx evaluates the whole integral at those points
+        instead, and a term that vanishes there (PPP at the centroid) is lost.  With one
+        Gauss point per cell the history is a cell constant, so the DG0 Function shares the
+        quadrature Function's vector and follows every update of it.
+        """
+        if name not in self._cell_history:
+            source = self.history_functions[name]
+            space = source.function_space
+            size = space.value_shape[0] if space.value_shape else 1
+            cell_space = fem.functionspace(self.mesh, ("DG", 0, (size,)))
+            if self.quadrature_points.shape[0] != 1 or not np.array_equal(
+                cell_space.dofmap.list, space.dofmap.list
+            ):
+                raise ValueError(f"history '{name}' is not one value per cell")
+            self._cell_history[name] = fem.Function(cell_space, x=source.x, name=f"{name}_cell")
+        return self._cell_history[name]
 
     # ------------------------------------------------------------------ pore water
     def _build_flow(self) -> None:

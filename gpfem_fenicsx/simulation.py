@@ -400,7 +400,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
             log.info(
                 f"  step {step:4d}  t = {stepping.t:.4f}  dt = {dt:.3g}"
                 f"  newton {report.iterations:2d}"
-                f"  |R| = {report.residual_norm:.2e}  {elapsed:.2f} s"
+                f"  |R|/S = {report.relative_residual:.1e}  {elapsed:.2f} s"
                 + (f"  (about {format_duration(left)} left)" if not stepping.done else "")
             )
             if distorted:

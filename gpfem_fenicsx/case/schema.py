@@ -651,9 +651,14 @@ class SolverSpec:
     """Newton (PETSc SNES) settings for each load step.
 
     Attributes:
-        rtol: residual norm reduction relative to the first residual of the step.
-        atol: absolute residual norm in units of ``E * L^(d-1)`` (a force scale from the
-            material stiffness and the geometry), so one value suits every case.
+        rtol: reduction of each field block's residual norm relative to its first residual
+            of the step (after at least one Newton update).
+        atol: each field block's residual norm relative to that block's force (or flux)
+            scale at the current iterate, the norm of the magnitudes of all cell, facet and
+            nodal terms assembled into its rows (``solver.convergence``): scale-free, so one
+            value suits every unit system, domain size and formulation.  A block is also
+            converged at its round-off floor, and a step is accepted without a Newton
+            update only at that floor.
         max_iterations: Newton iterations before a step counts as failed.
         line_search: SNES line search, ``basic`` (full Newton step) or ``bt``.
         linear_solver: ``mumps`` or ``superlu_dist`` (direct LU), or ``gamg`` (GMRES with
@@ -670,7 +675,7 @@ class SolverSpec:
     """
 
     rtol: float = 1.0e-9
-    atol: float = 1.0e-11
+    atol: float = 1.0e-10
     max_iterations: int = 25
     line_search: str = "basic"
     linear_solver: str = "mumps"

@@ -11,12 +11,16 @@ class FieldSpec:
 
     ``incremental`` fields (the displacement) are unknowns of the step, reset every step;
     the others (pressure, dilatation) are total values that carry over between steps.
+    ``reference``: the value the unknown is a difference from in the forms (theta = 1 + e
+    for the dilatation), so that it is known to eps |reference + value| (the round-off
+    floor of ``solver.convergence``).
     """
 
     name: str
     shape: tuple[int, ...]
     degree: int = 1
     incremental: bool = False
+    reference: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -74,7 +74,8 @@ def mass_balance(scene, f, volume_ratio_of_step, pw, q):
     j = ufl.det(f)
     w = scene.volume_weight
     pw_n = scene.previous["pore_pressure"]
-    J_n = scene.history_functions["volume_ratio"][0]
+    # the storage term is integrated exactly (degree 2): J_n enters as a cell constant
+    J_n = scene.cell_history("volume_ratio")[0]
     porosity = 1.0 - (1.0 - flow.initial_porosity) / J_n
     to_spatial = in_plane_inverse_transpose(f)
     grad_q = to_spatial * ufl.grad(q)

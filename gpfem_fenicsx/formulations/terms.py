@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import ufl
+import ufl.algorithms
 
 from .kinematics import grad3, grad_components, sym_tensor, tangent_action
 
@@ -129,12 +130,33 @@ class FormParts:
     volume_change: object
 
 
+def check_quadrature_rules(form, degree: int) -> None:
+    """Refuse a quadrature-element coefficient inside an integral of another degree.
+
+    FFCx evaluates every term of an integral group at the points of its quadrature
+    coefficients: the other terms of a degree-2 integral would silently be integrated at the
+    one-point rule (the PPP term vanishes at the centroid).
+    """
+    for integral in form.integrals():
+        rule = integral.metadata().get("quadrature_degree")
+        if rule is None or rule == degree:
+            continue
+        for coefficient in ufl.algorithms.extract_coefficients(integral.integrand()):
+            if getattr(coefficient.ufl_element(), "has_custom_quadrature", False):
+                raise ValueError(
+                    f"quadrature Function '{coefficient}' in a degree-{rule} integral (its "
+                    f"rule is degree {degree}): use the scene's cell_history instead"
+                )
+
+
 def finish(formulation, scene, parts: FormParts) -> None:
     """Set residual, Jacobian, kernel input and history updates of a formulation object."""
     formulation.scene = scene
     formulation.residual, formulation.jacobian = mixed_forms(
         scene, parts.stress_part, parts.rest, parts.kinematics
     )
+    check_quadrature_rules(formulation.residual, scene.quadrature_degree)
+    check_quadrature_rules(formulation.jacobian, scene.quadrature_degree)
     formulation.kinematic_input = grad_components(parts.kinematics)
     formulation.history_update = parts.history_update
     formulation.cauchy_divisor = parts.cauchy_divisor

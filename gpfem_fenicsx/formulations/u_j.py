@@ -28,7 +28,7 @@ from .kinematics import deformation_gradient
 from .terms import FormParts, finish, follower_pressure, internal_work, volume_equation
 from .u import DISPLACEMENT, VOLUME_RATIO
 
-DILATATION = FieldSpec("dilatation", (), 1)
+DILATATION = FieldSpec("dilatation", (), 1, reference=1.0)
 MIXED_VOLUME_RATIO = KinematicHistory("mixed_volume_ratio", 1, (1.0,))
 
 

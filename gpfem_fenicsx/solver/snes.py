@@ -21,6 +21,7 @@ import dolfinx.fem.petsc as fem_petsc
 import numpy as np
 from dolfinx import fem
 
+from gpfem_fenicsx.solver.convergence import BlockCheck, BlockConvergence
 from gpfem_fenicsx.timing import timed
 
 _prefix_counter = itertools.count()
@@ -36,6 +37,10 @@ class SolveReport:
     residual_evaluations: int
     residual_norm: float
     reason_name: str
+    #: max over the field blocks of |R_b| / S_b at the last iterate
+    relative_residual: float = float("nan")
+    #: the last per-block test (norms, scales, tolerances), or None
+    blocks: BlockCheck | None = None
 
 
 def _reason_name(reason: int) -> str:
@@ -119,6 +124,7 @@ class NonlinearSolver:
         dirichlet_stiffness: float = 1.0,
         contact=None,
         before_jacobian: Callable[[], bool] | None = None,
+        convergence: BlockConvergence | None = None,
     ):
         self.residual = residual
         self.jacobian = jacobian
@@ -149,12 +155,17 @@ class NonlinearSolver:
         if options.get("pc_type") == "gamg":
             self._near_nullspace = rigid_body_modes(V)
             self.A.setNearNullSpace(self._near_nullspace)
-        #: tolerances of the residual test, and the step's first residual norm: a stop on a
-        #: vanishing Newton update (CONVERGED_SNORM_RELATIVE) counts only near them
-        self._rtol = float(options.get("snes_rtol", 1e-9))
-        self._atol = float(options.get("snes_atol", 0.0))
-        self._first_norm = np.inf
-        self.snes.setMonitor(self._monitor)
+        if convergence is None:  # one block, absolute tolerance (scale 1)
+            owned = self.b.getLocalSize()
+            convergence = BlockConvergence(
+                {"unknown": np.arange(owned)}, options.get("snes_rtol", 1e-9),
+                options.get("snes_atol", 0.0), options.get("snes_stol", 1e-14),
+                options.get("snes_max_it", 50), V.mesh.comm,
+            )  # fmt: skip
+        #: the per-block test (``convergence.BlockConvergence``) that ends every solve
+        self.convergence = convergence
+        self.snes.setConvergenceTest(convergence)
+        self._contact_force = None
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self._evaluations = 0
@@ -179,29 +190,6 @@ class NonlinearSolver:
 
         self.snes.setLineSearchPreCheck(precheck)
 
-    def _monitor(self, _snes, iteration: int, norm: float) -> None:
-        if iteration == 0:
-            self._first_norm = float(norm)
-
-    #: a stagnated Newton is accepted only if its residual is within this factor of the
-    #: tolerance max(atol, rtol |R_0|): round-off, not a singular or wild Jacobian
-    STAGNATION_FACTOR = 100.0
-
-    def _accepted(self, reason: int, norm: float) -> bool:
-        """Converged: a positive reason, a finite residual, and no stagnation far from it.
-
-        A Newton update smaller than stol |x| (PETSc's CONVERGED_SNORM_RELATIVE) also stops
-        a solve whose Jacobian has gone singular or huge (a nearly incompressible mixed block
-        with its tangent blown up), with the residual still large: that step must be cut,
-        not accepted.
-        """
-        if reason <= 0 or not np.isfinite(norm):
-            return False
-        if reason == PETSc.SNES.ConvergedReason.CONVERGED_SNORM_RELATIVE:
-            tolerance = max(self._atol, self._rtol * self._first_norm)
-            return norm <= self.STAGNATION_FACTOR * tolerance
-        return True
-
     def _residual(self, _snes, x, b) -> None:
         with timed("residual_callback"):
             self._assemble_residual(x, b)
@@ -216,12 +204,18 @@ class NonlinearSolver:
         fem_petsc.assemble_vector(b, self.residual)
         fem_petsc.apply_lifting(b, [self.jacobian], bcs=[self.bcs], x0=[x], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        extra = []
         if self.contact is not None:
             with x.localForm() as xl, b.localForm() as bl:
-                self.contact.add_residual(xl.array_r, bl.array)
+                force = np.zeros_like(bl.array)
+                self.contact.add_residual(xl.array_r, force)
+                bl.array[:] += force
+            extra.append(force)
         if self.residual_offset is not None:
             owned = self.residual_offset.size
             b.array[:owned] -= self.residual_offset
+            extra.append(self.residual_offset)
+        self.convergence.extra_terms = extra
         fem_petsc.set_bc(b, self.bcs, x0=x, alpha=-self.k)
         if not ok:
             b.set(np.nan)
@@ -242,29 +236,33 @@ class NonlinearSolver:
         if self.contact is not None:
             with x.localForm() as xl:
                 self.contact.add_jacobian(A, xl.array_r)
+        self.convergence.observe_jacobian(A)
 
     def solve(self) -> SolveReport:
         """Newton from the current value of ``u``; ``u`` holds the last iterate afterwards."""
         self._evaluations = 0
-        self._first_norm = np.inf
+        self.convergence.reset()
         fem_petsc.assign(self.u, self.x)
         with timed("snes"):
             self.snes.solve(None, self.x)
         self.x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         fem_petsc.assign(self.x, self.u)
         reason = self.snes.getConvergedReason()
-        norm = self.snes.getFunctionNorm()
-        accepted = self._accepted(reason, float(norm))
+        norm = float(self.snes.getFunctionNorm())
+        check = self.convergence.last
+        accepted = reason > 0 and np.isfinite(norm) and check is not None and check.met
         name = _reason_name(reason)
-        if reason > 0 and not accepted:
-            name = f"STAGNATED ({name} with |R| = {float(norm):.3g})"
+        if self.convergence.stagnated:
+            name = f"STAGNATED (vanishing update with |R| = {norm:.3g})"
         return SolveReport(
-            converged=accepted,
+            converged=bool(accepted),
             reason=reason,
             iterations=self.snes.getIterationNumber(),
             residual_evaluations=self._evaluations,
-            residual_norm=float(norm),
+            residual_norm=norm,
             reason_name=name,
+            relative_residual=check.relative if check is not None else float("nan"),
+            blocks=check,
         )
 
     def residual_at_current(self) -> np.ndarray:

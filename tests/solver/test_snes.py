@@ -32,12 +32,10 @@ def test_newton_converges_quadratically_to_the_root():
 
 
 def test_a_stagnated_newton_far_from_the_tolerance_is_not_converged():
-    """A Jacobian 1e20 times too stiff makes the update vanish at once: PETSc stops with
-    CONVERGED_SNORM_RELATIVE at the first iteration while |R| is still ~7, which must be
-    reported as a failure (the step is then cut), not as a converged step."""
+    """A Jacobian 1e20 times too stiff makes the update vanish at once (|dx| < stol |x|)
+    while |R| is still ~7: reported as a stagnation, a failure (the step is then cut)."""
     _, solver = _solver(1e20)
     report = solver.solve()
-    assert report.reason > 0  # PETSc's own verdict: the step norm test
     assert report.residual_norm > 1.0
     assert not report.converged
     assert report.reason_name.startswith("STAGNATED")

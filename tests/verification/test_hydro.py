@@ -71,7 +71,13 @@ def test_mandel_cryer_effect(form, tmp_path):
 
 @pytest.mark.parametrize("fpl, bounded", [(1.0, True), (0.0, False)])
 def test_undrained_limit_and_fpl(fpl, bounded, tmp_path):
-    """k = 1e-12 m^2/(Pa s), first step t* = 1e-12: pw along the bottom against p0."""
+    """k = 1e-12 m^2/(Pa s), first step t* = 1e-12: pw along the bottom against p0.
+
+    With FPL every probe more than two cells (0.05 a) from the drained face is within 1 % of
+    p0 and the two next to it within 3 %: the PPP term on the mixed dilatation (u-J-pw, the
+    default) leaves 1.9 % there (0.35 % without PPP, 0.28 % for u-pw).  Without FPL the
+    field oscillates by more than 50 %.
+    """
     mandel = _module("mandel")
     case = mandel.case(early_steps=1, late_steps=1, undrained=1e-12, mobility=1e-12)
     probes = tuple(PointProbe(f"p{i}", 0.025 * i, 0.0) for i in range(41))
@@ -84,7 +90,8 @@ def test_undrained_limit_and_fpl(fpl, bounded, tmp_path):
     pw = np.array([row[f"pw_p{i}"] for i in range(41)]) / mandel.undrained_pressure()
     interior = pw[:40]  # x = a is drained (pw = 0)
     if bounded:
-        assert np.max(np.abs(interior - 1.0)) < 0.01, interior
+        assert np.max(np.abs(interior[:38] - 1.0)) < 0.01, interior
+        assert np.max(np.abs(interior[38:] - 1.0)) < 0.03, interior
     else:  # unstabilised equal-order P1: the drained face makes the field oscillate
         assert np.max(np.abs(interior - 1.0)) > 0.5, interior
         assert interior.min() < 0.0
