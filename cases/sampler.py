@@ -174,7 +174,7 @@ def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
         # Newton updates that fold a surface particle over its neighbour at the tube's faces
         # are shortened (no cell below 10 % of its area in one update): without it 74 of
         # the default run's 129 failed solves were inverted cells (NaN)
-        solver=SolverSpec(max_iterations=15, line_search="l2", atol=4e-3, inversion_guard=0.1),
+        solver=SolverSpec(max_iterations=15, line_search="l2", atol=2.5e-3, inversion_guard=0.1),
         remeshing=RemeshingSpec(
             enabled=True,
             every=1,

@@ -27,9 +27,12 @@ from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.plots import plot_mesh_field
 from gpfem_fenicsx.output.snapshot import StateSnapshot
 from gpfem_fenicsx.output.strain import almansi_strain
-from gpfem_fenicsx.particles import INITIAL_SIZE, distribute_cloud, gather_cloud
-from gpfem_fenicsx.particles.cloud import scatter_to_nodes
-from gpfem_fenicsx.particles.manager import initial_sizes
+from gpfem_fenicsx.particles.cloud import (
+    INITIAL_SIZE,
+    distribute_cloud,
+    gather_cloud,
+    scatter_to_nodes,
+)
 from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import NonlinearSolver, petsc_options
 from gpfem_fenicsx.solver.convergence import BlockConvergence, TermMagnitudes
@@ -706,6 +709,8 @@ def resume_epoch(case, material, checkpoint, fields: FieldWriter, comm):
 
 def initial_node_sizes(epoch: Epoch) -> None:
     """Give each particle of the first epoch its initial mesh size (one gather at set-up)."""
+    from gpfem_fenicsx.particles.manager import initial_sizes
+
     scene = epoch.scene
     cloud = gather_cloud(scene.mesh, scene.facet_tags, {}, {})
     sizes = initial_sizes(cloud) if cloud is not None else None

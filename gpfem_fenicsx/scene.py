@@ -429,7 +429,7 @@ class Scene:
 
     @property
     def force_scale(self) -> float:
-        """E L (plane strain, N/m) or E L R (axisymmetric, N/rad): scales the residual tolerance."""
+        """E L (plane strain, N/m) or E L R (axisymmetric, N/rad): scales the remesh imbalance."""
         g = self.case.geometry
         scale = self.case.material.reference_modulus * g.characteristic_length
         if self.axisymmetric:

@@ -1,21 +1,27 @@
-"""PNG plots of the history curves."""
+"""PNG plots of the history curves.
+
+Figures are ``matplotlib.figure.Figure`` objects, not pyplot's: no backend is chosen and no
+global state is touched, and matplotlib is imported only when a plot is drawn.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
+def _subplots(nrows: int = 1, ncols: int = 1, figsize=(6, 4)):
+    """A new figure and its axes (pyplot-free)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols)
 
 
 def _save(fig, path: Path, dpi: int = 120) -> Path:
-    """Lay out, write and close a figure."""
+    """Lay out and write a figure."""
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
-    plt.close(fig)
     return path
 
 
@@ -26,7 +32,7 @@ def plot_history(
     ys = [y for y in ys if rows and y in rows[0]]
     if not rows or x not in rows[0] or not ys:
         return None
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = _subplots(figsize=(6, 4))
     xs = [r[x] for r in rows]
     for y in ys:
         ax.plot(xs, [r[y] for r in rows], marker=".", label=y)
@@ -48,7 +54,7 @@ def plot_material_test(columns: dict, control: str, path: Path, title: str = "",
     import numpy as np
 
     p, q = columns["p"] / 1e3, columns["q"] / 1e3
-    fig, axes = plt.subplots(2, 2, figsize=(9, 7))
+    fig, axes = _subplots(2, 2, figsize=(9, 7))
     ax = axes[0, 0]
     ax.plot(columns["eps_q"], q, ".-")
     ax.set_xlabel("deviatoric strain eps_q")
@@ -92,7 +98,7 @@ def plot_mesh_field(pieces, label: str, path: Path, title: str = "") -> Path:
 
     polys = np.concatenate([x[c] for x, c, _ in pieces])
     values = np.concatenate([v for _, _, v in pieces])
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = _subplots(figsize=(7, 5))
     coll = PolyCollection(polys, array=values, cmap="viridis", edgecolors="k", linewidths=0.1)
     ax.add_collection(coll)
     ax.autoscale()

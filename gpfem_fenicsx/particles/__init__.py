@@ -4,10 +4,23 @@ Arrays in, arrays out (DESIGN.md section 2): nothing here imports formulations, 
 output.  ``cloud`` is the only module that touches dolfinx (gather to rank 0, distribute).
 """
 
-from .adapt import AdaptSettings
-from .cloud import NodeCloud, distribute_cloud, gather_cloud
-from .manager import INITIAL_SIZE, ParticleManager, RemeshError, RemeshReport, RemeshSettings
-from .transfer import KINDS, MAPPINGS, transfer_cell_data
+import importlib
+
+#: public name -> submodule; loaded on first use (scipy.spatial only when remeshing)
+_PUBLIC = {
+    "AdaptSettings": "adapt",
+    "NodeCloud": "cloud", "distribute_cloud": "cloud", "gather_cloud": "cloud",
+    "INITIAL_SIZE": "cloud", "ParticleManager": "manager", "RemeshError": "manager",
+    "RemeshReport": "manager", "RemeshSettings": "manager",
+    "KINDS": "transfer", "MAPPINGS": "transfer", "transfer_cell_data": "transfer",
+}  # fmt: skip
+
+
+def __getattr__(name: str):
+    if name in _PUBLIC:
+        return getattr(importlib.import_module(f".{_PUBLIC[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "INITIAL_SIZE",

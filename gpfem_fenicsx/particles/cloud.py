@@ -24,6 +24,9 @@ from dolfinx.io.utils import distribute_entity_data
 
 from .geometry import boundary_edges, orient_counter_clockwise
 
+#: nodal field holding each particle's initial mesh size (the coarsening target)
+INITIAL_SIZE = "initial_size"
+
 
 @dataclass
 class NodeCloud:

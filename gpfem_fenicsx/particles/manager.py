@@ -18,7 +18,7 @@ import numpy as np
 
 from ..timing import timed
 from .adapt import AdaptSettings, adapt, target_sizes
-from .cloud import NodeCloud
+from .cloud import INITIAL_SIZE, NodeCloud
 from .geometry import (
     cell_angles,
     mean_edge_length_at_nodes,
@@ -29,9 +29,6 @@ from .geometry import (
 )
 from .transfer import transfer_cell_data, vertex_patches
 from .triangulate import TriangulationError, cavity_triangulation
-
-#: nodal field holding each particle's initial mesh size (the coarsening target)
-INITIAL_SIZE = "initial_size"
 
 
 class RemeshError(RuntimeError):

@@ -25,7 +25,8 @@ The round-off floor F_b = ``ROUND_OFF`` eps (S_b + | |K| w |_b) adds to the summ
 the error of evaluating the terms from a state known to a relative eps: w is the absolute
 precision of each unknown (eps h for a displacement, whose strain near f = 1 is known to eps
 absolutely, so that a Hencky stress carries an error eps E; |x_j| for a scalar field) and |K|
-the entrywise absolute Jacobian, taken at the first Newton iteration of the previous solve.
+the entrywise absolute Jacobian at the first Jacobian of each solve (the test before it, at
+iteration 0, uses the previous solve's).
 """
 
 from __future__ import annotations
@@ -112,6 +113,7 @@ class BlockCheck:
 
     @property
     def met(self) -> bool:
+        """Every block within its tolerance."""
         return bool(np.all(self.residual <= self.tolerance))
 
     @property
@@ -200,13 +202,16 @@ class BlockConvergence:
             obj.destroy()
 
     def __call__(self, snes, iteration: int, norms) -> int:
+        """SNES convergence callback: the reason for (x, update, residual) norms."""
         xnorm, gnorm, fnorm = norms
         reasons = PETSc.SNES.ConvergedReason
         if not np.isfinite(fnorm):
             return reasons.DIVERGED_FNORM_NAN
         residual = snes.getFunction()[0].array_r
         if self.check(residual, iteration).met:
-            return reasons.CONVERGED_FNORM_ABS if iteration == 0 else reasons.CONVERGED_FNORM_RELATIVE
+            if iteration == 0:
+                return reasons.CONVERGED_FNORM_ABS
+            return reasons.CONVERGED_FNORM_RELATIVE
         if iteration >= self.max_iterations:
             return reasons.DIVERGED_MAX_IT
         if iteration > 0 and gnorm <= self.stol * xnorm:

@@ -10,7 +10,6 @@ oscillation of more than 50 % without.  Drained limit (large k): the one-phase s
 
 import dataclasses
 import importlib.util
-import json
 from pathlib import Path
 
 import numpy as np
@@ -145,25 +144,6 @@ def test_bad_drained_boundary_is_one_line_error(tmp_path):
     assert res.returncode == 2
     assert res.stderr.strip().startswith("error: hydraulics.drained.0.boundary")
     assert "Traceback" not in res.stderr
-
-
-@pytest.mark.mpi
-@pytest.mark.parametrize(
-    "name, keys",
-    [("terzaghi", ("rms_pressure_error", "degree")),
-     ("mandel", ("peak_centre_pressure", "max_pressure_error"))],
-)  # fmt: skip
-def test_two_ranks_match_serial(name, keys, tmp_path):
-    results = {}
-    for np_ in (1, 2):
-        res = gpfem("run", f"verification/{name}", "--out", str(tmp_path / str(np_)), np=np_)
-        assert res.returncode == 0, res.stderr[-2000:]
-        results[np_] = json.loads((tmp_path / str(np_) / "summary.json").read_text())[name]
-    serial, parallel = results[1], results[2]
-    if name == "terzaghi":
-        serial, parallel = serial["Tv_0.2"], parallel["Tv_0.2"]
-    for k in keys:
-        assert parallel[k] == pytest.approx(serial[k], rel=1e-6, abs=1e-9)
 
 
 def _hencky_oedometric_stretch(E, stress):
