@@ -148,7 +148,7 @@ def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) 
         # stalled 0.2-0.6 R into the soil; held fixed, free particles sank into the cone
         # during a solve (the run took 4 times longer and gave up at 7.9 R)
         contact=ContactSpec(bodies=(cone,), penalty=100.0, active_set="growing"),
-        solver=SolverSpec(max_iterations=15, line_search="l2", atol=5e-6),
+        solver=SolverSpec(max_iterations=15, line_search="bt", atol=5e-6),
         # wrap_bodies: the soil boundary follows the cone (a stretched edge across the tip is
         # split onto its surface) instead of bridging across it with one long cell
         # every step: with every 4 steps the run stalled at 2.9-3.5 R (the cone had moved

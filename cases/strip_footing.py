@@ -79,7 +79,7 @@ def case() -> Case:
         contact=ContactSpec(bodies=(footing,), penalty=100.0),
         # the l2 line search keeps Newton off inverted iterates beside the footing: with the
         # full step, locked P1 `u` gave up at z/B = 0.135 and u-p took 3x longer
-        solver=SolverSpec(max_iterations=15, line_search="l2", atol=1e-4),
+        solver=SolverSpec(max_iterations=15, line_search="bt", atol=1e-4),
         remeshing=RemeshingSpec(enabled=True, every=4, min_angle=15.0, min_size=B / 8),
         output=OutputSpec(
             fields_every=10,

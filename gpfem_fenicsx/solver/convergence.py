@@ -139,7 +139,11 @@ class BlockConvergence:
     def __init__(self, blocks: dict[str, np.ndarray], rtol: float, atol: float, stol: float,
                  max_iterations: int, comm, magnitudes=None, precision=None):  # fmt: skip
         self.names = tuple(blocks)
-        self.blocks = [np.asarray(rows, dtype=np.int64) for rows in blocks.values()]
+        size = max((int(np.max(rows)) + 1 for rows in blocks.values() if len(rows)), default=0)
+        #: block number of each owned row (len(blocks): in no block)
+        self._labels = np.full(size, len(blocks), dtype=np.int64)
+        for k, rows in enumerate(blocks.values()):
+            self._labels[np.asarray(rows, dtype=np.int64)] = k
         self.rtol, self.atol, self.stol = float(rtol), float(atol), float(stol)
         self.max_iterations = int(max_iterations)
         self.comm = comm
@@ -150,20 +154,21 @@ class BlockConvergence:
         self.last: BlockCheck | None = None
         self.stagnated = False
         #: per-block | |K| w | of the state-precision floor (zeros until a Jacobian is seen)
-        self.state_floor = np.zeros(len(self.blocks))
+        self.state_floor = np.zeros(len(self.names))
         #: owned absolute precision w of each unknown, or None (no state floor)
         self.precision = precision
         self._floor_due = precision is not None
 
     def _norms(self, vector: np.ndarray) -> np.ndarray:
-        local = np.array([float(np.dot(vector[rows], vector[rows])) for rows in self.blocks])
-        return np.sqrt(self.comm.allreduce(local, op=MPI.SUM))
+        values = vector[: self._labels.size]
+        local = np.bincount(self._labels, values * values, minlength=len(self.names) + 1)
+        return np.sqrt(self.comm.allreduce(local[: len(self.names)], op=MPI.SUM))
 
     def check(self, residual: np.ndarray, iteration: int) -> BlockCheck:
         """Test the owned residual of the last evaluation (collective)."""
         norms = self._norms(residual)
         if self.magnitudes is None:
-            scale = np.ones(len(self.blocks))
+            scale = np.ones(len(self.names))
         else:
             terms = self.magnitudes()
             for extra in self.extra_terms:
