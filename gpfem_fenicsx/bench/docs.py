@@ -91,6 +91,26 @@ def _finite(v) -> bool:
     return isinstance(v, (int, float)) and math.isfinite(v)
 
 
+PEER_RATIOS = "benchmarks/peer_ratios.txt"
+
+
+def peer_ratios_section(docs: Path) -> str:
+    """The section quoting the stored output of ``../shared/peers/ratios.sh`` (if present)."""
+    source = docs / PEER_RATIOS
+    if not source.exists():
+        return ""
+    lines = source.read_text().splitlines()
+    command = lines[0].removeprefix("# command: ") if lines else ""
+    body = "\n".join(lines[1:])
+    return (
+        "\n## Ratios against the peers (whole process, one machine, one call)\n\n"
+        "Every comparison is a pair of runs taken in turn (A = this project, B = the peer:\n"
+        "Kratos GeoMechanics for Terzaghi, the dolfinx PFEM prototype for the footing); A/B is\n"
+        f"taken pair by pair and the median is the figure to quote.  Stored in `{PEER_RATIOS}`,\n"
+        f"reproduced by\n\n```\n{command}\n```\n\n```\n{body}\n```\n"
+    )
+
+
 def write_docs(root: Path, docs: Path) -> Path:
     """Write ``docs/benchmarks.md`` (and its figures) from the results under ``root``."""
     figures = docs / "benchmarks"
@@ -118,6 +138,7 @@ def write_docs(root: Path, docs: Path) -> Path:
         text.append("\n" + "\n".join(body) + "\n")
         if study == "accuracy":
             text.append(_accuracy_digest(data))
+    text.append(peer_ratios_section(docs))
     path = docs / "benchmarks.md"
     path.write_text("".join(text))
     return path

@@ -12,7 +12,7 @@ import math
 
 import pytest
 
-from tests.conftest import gpfem, run_case
+from tests.conftest import ROOT, gpfem, run_case
 
 
 def _rows(path):
@@ -166,3 +166,17 @@ def test_partial_rerun_replaces_only_its_rows(tmp_path):
     assert [r["problem"] for r in rows] == ["a", "a", "b", "c", "c"]
     assert rows[2]["redone"] and seconds == 12.0
     assert merge_rerun(path, new, "problem", ["a", "b", "c"], True, 2.0) == (new, 2.0)
+
+
+def test_peer_ratios_are_quoted_from_their_stored_file(tmp_path):
+    """docs/benchmarks.md quotes the stored ratios.sh output verbatim, with its command."""
+    from gpfem_fenicsx.bench.docs import PEER_RATIOS, peer_ratios_section
+
+    assert peer_ratios_section(tmp_path) == ""  # no stored run: no section
+    stored = tmp_path / PEER_RATIOS
+    stored.parent.mkdir(parents=True)
+    stored.write_text("# command: bash ratios.sh\n  A/B wall  0.9  1.1  1.3\n")
+    section = peer_ratios_section(tmp_path)
+    assert "bash ratios.sh" in section and "A/B wall  0.9  1.1  1.3" in section
+    repository = (ROOT / "docs" / PEER_RATIOS).read_text().splitlines()
+    assert "\n".join(repository[1:]) in (ROOT / "docs" / "benchmarks.md").read_text()
