@@ -150,19 +150,26 @@ class Recorder:
         Point probes: their displacement and, with pore pressure, their pw (Pa).
         """
         comm, out = self.scene.comm, {}
+        # one reduction for every boundary mean (sum, count) and point value (owned by one rank)
+        keys, values = [], []
         for b, per_comp in self.probe_dofs.items():
             for label, dofs in zip(self.labels, per_comp):
-                s = comm.allreduce(float(total[dofs].sum()))
-                n = comm.allreduce(int(dofs.size))
-                out[f"u_{b}_{label}"] = s / max(n, 1)
+                keys.append(f"u_{b}_{label}")
+                values += [float(total[dofs].sum()), float(dofs.size)]
         for name, dofs in self.point_dofs.items():
             for label, c in zip(self.labels, (0, 1)):
-                value = float(total[dofs[c]]) if dofs is not None else 0.0
-                out[f"u_{name}_{label}"] = comm.allreduce(value)
+                keys.append(f"u_{name}_{label}")
+                values += [float(total[dofs[c]]) if dofs is not None else 0.0, -1.0]
         if self.point_pressure_dofs:
             pw = self.scene.field_values("pore_pressure")
             for name, dof in self.point_pressure_dofs.items():
-                out[f"pw_{name}"] = comm.allreduce(float(pw[dof]) if dof is not None else 0.0)
+                keys.append(f"pw_{name}")
+                values += [float(pw[dof]) if dof is not None else 0.0, -1.0]
+        if keys:
+            reduced = np.array(values, dtype=np.float64)
+            comm.Allreduce(MPI.IN_PLACE, reduced, op=MPI.SUM)
+            for key, (value, count) in zip(keys, reduced.reshape(-1, 2), strict=True):
+                out[key] = float(value / max(count, 1.0)) if count >= 0.0 else float(value)
         x = self.scene.solution.x.array
         for name, body, point, radius in self.tool_probes:
             count = 0

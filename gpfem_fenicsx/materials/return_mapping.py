@@ -11,9 +11,10 @@ in the three principal values, whatever the rotation of the step:
 
 then tau = sum_i tau_i(eps) n_i (x) n_i and b^e = sum_i exp(2 eps_i) n_i (x) n_i with the
 trial directions n_i.  The five equations in x = (eps, q, dlambda) are solved by Newton
-with a backtracking line search on |R|; the Jacobian dR/dx is formed by forward differences
-of R (the same code path for Hencky and Houlsby elasticity and every surface of
-``yield_surfaces``).  The consistent tangent follows from the implicit function theorem:
+with a backtracking line search on |R|.  The Jacobian dR/dx is in closed form for von Mises
+and Tresca (``_analytic_jacobian``: their flow direction's derivative is a rank-one tensor in
+the deviatoric plane, ``yield_surfaces.flow_curvature``) and formed by forward differences of
+R for Cam clay (Houlsby elasticity, pc(q), the Lode-dependent M).  The consistent tangent follows from the implicit function theorem:
 d eps / d eps_tr = [J^-1]_(0:3, 0:3), so the algorithmic principal modulus is
 D_alg = D(eps) [J^-1]_(0:3, 0:3), and d tau / d f is the isotropic tensor-function
 derivative (``tensors.isotropic_tangent``) with D_alg and the trial eigenvalues.
@@ -40,7 +41,7 @@ from .elastoplastic import (
 from .hencky import hyperelastic_point, point_workspace, spin_modulus
 from .layout import P_FTOL, P_MODEL, P_TANGENT
 from .tensors import eig_sym2, from_principal, isotropic_tangent, push_forward
-from .yield_surfaces import yield_function, yield_scale
+from .yield_surfaces import CAM_CLAY, flow_curvature, yield_function, yield_scale
 
 MAX_ITERATIONS = 40
 JACOBIAN_STEP = 1.0e-8  # forward-difference step relative to the unknown's scale
@@ -73,6 +74,43 @@ def _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, 
         _residual(model, xp, eps_tr, q_n, params, f_scale, tau, a, rp)
         for i in range(5):
             J[i, k] = (rp[i] - r[i]) / steps[k]
+
+
+@numba.njit(cache=True)
+def _analytic_jacobian(model, x, eps_tr, q_n, params, f_scale, tau, a, direction, D, J):
+    """dR/dx in closed form for von Mises and Tresca (Hencky elasticity, h = 1, a(tau)).
+
+    d a / d tau = c e e^T (``yield_surfaces.flow_curvature``), so with tau = D eps:
+    dR_eps/deps = 1 + dlambda c e (e^T D), dR_eps/ddlambda = a, dR_q/dq = 1,
+    dR_q/ddlambda = -h, dR_f/deps = a^T D / f_scale, dR_f/dq = -Hmod / f_scale.
+    """
+    eps = x[:3]
+    law = elastic_law(model)
+    elastic_stress(law, eps, params, tau)
+    _, Hmod, h = yield_function(model, tau, x[3], params, a)
+    elastic_modulus(law, eps, params, D)
+    c = flow_curvature(model, tau, params, direction) * x[4]
+    for k in range(3):
+        eD = direction[0] * D[0, k] + direction[1] * D[1, k] + direction[2] * D[2, k]
+        aD = a[0] * D[0, k] + a[1] * D[1, k] + a[2] * D[2, k]
+        for i in range(3):
+            J[i, k] = (1.0 if i == k else 0.0) + c * direction[i] * eD
+        J[3, k] = 0.0
+        J[4, k] = aD / f_scale
+    for i in range(3):
+        J[i, 3] = 0.0
+        J[i, 4] = a[i]
+    J[3, 3], J[3, 4] = 1.0, -h
+    J[4, 3], J[4, 4] = -Hmod / f_scale, 0.0
+
+
+@numba.njit(cache=True)
+def _jacobian_of(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J, V, D):
+    """dR/dx: closed form for von Mises and Tresca, forward differences for Cam clay."""
+    if model == CAM_CLAY:
+        _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J)
+    else:
+        _analytic_jacobian(model, x, eps_tr, q_n, params, f_scale, tau, a, V[V_DIR, :3], D, J)
 
 
 @numba.njit(cache=True)
@@ -112,14 +150,14 @@ def _solve5(J, b, out, A):
 
 # rows of the (N_VECTORS, 5) workspace of one batch
 (V_TAU, V_A, V_R, V_RP, V_XP, V_XT, V_STEPS, V_DX, V_RHS, V_X, V_EPS_TR, V_XTR, V_COL,
- V_BT) = range(14)  # fmt: skip
-N_VECTORS = 14
+ V_BT, V_DIR) = range(15)  # fmt: skip
+N_VECTORS = 15
 
 
 @numba.njit(cache=True)
 def projection_workspace():
     """Scratch of the return mapping: vector rows, J, its elimination copy, three 3x3 matrices."""
-    return np.empty((N_VECTORS, 5)), np.empty((2, 5, 5)), np.empty((3, 3, 3))
+    return np.empty((N_VECTORS, 5)), np.empty((3, 5, 5)), np.empty((3, 3, 3))
 
 
 @numba.njit(cache=True)
@@ -132,7 +170,7 @@ def project(model, eps_tr, q_n, params, x, J, V, M):
     ftol = params[P_FTOL]
     f_scale = yield_scale(model, q_n, params)
     tau, a, r, rp, xp, xt = V[V_TAU, :3], V[V_A, :3], V[V_R], V[V_RP], V[V_XP], V[V_XT]
-    steps, dx, rhs, A = V[V_STEPS], V[V_DX], V[V_RHS], M[1]
+    steps, dx, rhs, A, D = V[V_STEPS], V[V_DX], V[V_RHS], M[1], M[2, :3, :3]
     for i in range(3):
         x[i] = eps_tr[i]
     x[3] = q_n
@@ -144,7 +182,7 @@ def project(model, eps_tr, q_n, params, x, J, V, M):
     _residual(model, x, eps_tr, q_n, params, f_scale, tau, a, r)
     norm = _norm(r)
     for iteration in range(MAX_ITERATIONS):
-        _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J)
+        _jacobian_of(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J, V, D)
         for i in range(5):
             rhs[i] = -r[i]
         if not _solve5(J, rhs, dx, A):
@@ -170,7 +208,8 @@ def project(model, eps_tr, q_n, params, x, J, V, M):
                 and abs(r[3]) <= 1e-12 * max(abs(x[3]), strain_scale)):  # fmt: skip
             if x[4] < 0.0:
                 return -1
-            _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J)
+            _jacobian_of(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J, V,
+                         D)  # fmt: skip
             return iteration + 1
     return -1
 

@@ -146,3 +146,40 @@ def yield_function(model, tau, internal, params, grad):
     grad[1] = K * s1 / (2.0 * q) + q * dK * grad[1]
     grad[2] = K * s2 / (2.0 * q) + q * dK * grad[2]
     return f, H, 1.0
+
+
+@numba.njit(cache=True)
+def flow_curvature(model, tau, params, direction):
+    """d a / d tau = c e e^T for von Mises and Tresca: returns c, writes the unit vector e.
+
+    Both are f = sqrt(J2) K(theta) - k.  In polar coordinates (rho = |s| = sqrt(2 J2), phi)
+    of the deviatoric plane the Hessian of f is (K + K'') / (sqrt(2) rho) e_phi e_phi (the
+    radial and mixed terms cancel), K'' = d^2 K / d theta^2, e_phi the unit deviatoric
+    vector normal to s: e_phi = (1, 1, 1)/sqrt(3) x s/|s|.  K + K'' is sqrt(3) for von Mises,
+    0 on Tresca's flat sides (K = cos theta) and A + 8 B sin(3 theta) on its rounded corners
+    (K = A - B sin 3 theta, ``lode_factor``).  Not for Cam clay (returns 0).
+    """
+    mean = (tau[0] + tau[1] + tau[2]) / 3.0
+    s0, s1, s2 = tau[0] - mean, tau[1] - mean, tau[2] - mean
+    J2 = 0.5 * (s0 * s0 + s1 * s1 + s2 * s2)
+    direction[0], direction[1], direction[2] = 0.0, 0.0, 0.0
+    if J2 <= 0.0 or model == CAM_CLAY:
+        return 0.0
+    rho = math.sqrt(2.0 * J2)
+    r0, r1, r2 = s0 / rho, s1 / rho, s2 / rho
+    w = 1.0 / SQRT3
+    direction[0] = w * (r2 - r1)
+    direction[1] = w * (r0 - r2)
+    direction[2] = w * (r1 - r0)
+    if model == VON_MISES:
+        curvature = SQRT3
+    else:
+        s3 = min(1.0, max(-1.0, -1.5 * SQRT3 * s0 * s1 * s2 / (J2 * math.sqrt(J2))))
+        theta_t = params[P_YIELD + 2] * math.pi / 180.0
+        if abs(s3) <= math.sin(3.0 * theta_t):
+            return 0.0
+        sign = 1.0 if s3 > 0 else -1.0
+        B = sign * math.sin(theta_t) / (3.0 * math.cos(3.0 * theta_t))
+        A = math.cos(theta_t) + B * sign * math.sin(3.0 * theta_t)
+        curvature = A + 8.0 * B * s3
+    return curvature / (math.sqrt(2.0) * rho)

@@ -162,7 +162,9 @@ class BlockConvergence:
     def _norms(self, vector: np.ndarray) -> np.ndarray:
         values = vector[: self._labels.size]
         local = np.bincount(self._labels, values * values, minlength=len(self.names) + 1)
-        return np.sqrt(self.comm.allreduce(local[: len(self.names)], op=MPI.SUM))
+        total = np.ascontiguousarray(local[: len(self.names)], dtype=np.float64)
+        self.comm.Allreduce(MPI.IN_PLACE, total, op=MPI.SUM)
+        return np.sqrt(total)
 
     def check(self, residual: np.ndarray, iteration: int) -> BlockCheck:
         """Test the owned residual of the last evaluation (collective)."""

@@ -140,3 +140,44 @@ def test_projection_converges_on_random_plastic_steps(model):
         assert abs(fval) <= 1e-8 * yield_scale(model_id, ht[4], m.parameters)
         assert np.isfinite(t).all()
     assert plastic >= 30
+
+
+@pytest.mark.parametrize("spec, s3_range", [
+    (VonMises(E=1e4, nu=0.3, Su=SU, H=50.0), (-1.0, 1.0)),
+    (Tresca(E=1e4, nu=0.3, Su=SU, H=50.0), (-0.99, 0.99)),  # flat sides: a is constant
+    (Tresca(E=1e4, nu=0.3, Su=SU, H=50.0), (0.9946, 1.0)),  # rounded corner
+    (Tresca(E=1e4, nu=0.3, Su=SU, H=50.0), (-1.0, -0.9946)),
+])  # fmt: skip
+def test_closed_form_return_jacobian_matches_finite_differences(spec, s3_range):
+    """dR/dx of the return equations (``_analytic_jacobian``) against central differences
+    of R at random states (h = 1e-7 of the unknowns' scale), to 1e-6 of the largest entry."""
+    from gpfem_fenicsx.materials import return_mapping as rm
+
+    m = _material(spec)
+    params, model = m.parameters, int(m.parameters[0])
+    rng = np.random.default_rng(3)
+    tau, a, r, rp, rm_ = np.empty(3), np.empty(3), np.empty(5), np.empty(5), np.empty(5)
+    direction, D, J = np.empty(3), np.empty((3, 3)), np.empty((5, 5))
+    checked = 0
+    while checked < 20:
+        eps = 3e-3 * rng.standard_normal(3)
+        mean = eps.mean()
+        dev = eps - mean
+        s3 = -1.5 * np.sqrt(3) * np.prod(dev) / (0.5 * dev @ dev) ** 1.5
+        if not s3_range[0] <= s3 <= s3_range[1]:
+            continue
+        x = np.array([*eps, 0.01 * rng.random(), 1e-3 * rng.random()])
+        eps_tr, q_n = eps + 1e-3 * rng.standard_normal(3), 0.0
+        scale = yield_scale(model, q_n, params)
+        rm._analytic_jacobian(model, x, eps_tr, q_n, params, scale, tau, a, direction, D, J)
+        fd = np.empty((5, 5))
+        for k in range(5):
+            step = 1e-7 * max(abs(x[k]), 1e-3)
+            xp, xm = x.copy(), x.copy()
+            xp[k] += step
+            xm[k] -= step
+            rm._residual(model, xp, eps_tr, q_n, params, scale, tau, a, rp)
+            rm._residual(model, xm, eps_tr, q_n, params, scale, tau, a, rm_)
+            fd[:, k] = (rp - rm_) / (2 * step)
+        assert np.abs(J - fd).max() <= 1e-6 * np.abs(fd).max(), (s3, J - fd)
+        checked += 1

@@ -19,23 +19,27 @@ from tests.conftest import gpfem, run_case
 RESULT_TOLERANCE = 1e3 * SolverSpec().atol
 
 CASES = [
-    ("terzaghi", "u-p'-pw", lambda s: (s["Tv_0.2"]["rms_pressure_error"], s["Tv_0.2"]["degree"])),
-    ("mandel", "u-J-pw", lambda s: (s["peak_centre_pressure"], s["max_pressure_error"])),
-]
+    ("terzaghi", "u-p'-pw", lambda s: (s["terzaghi"]["Tv_0.2"]["rms_pressure_error"],
+                                       s["terzaghi"]["Tv_0.2"]["degree"])),
+    ("mandel", "u-J-pw", lambda s: (s["mandel"]["peak_centre_pressure"],
+                                    s["mandel"]["max_pressure_error"])),
+    ("cook", "u-J-p", lambda s: (s["reference"]["computed"], s["pressure_oscillation"])),
+]  # fmt: skip
 
 
 def _run(name, form, out, np_=1):
     res = gpfem("run", f"verification/{name}", "--set", f"formulation={form}",
                 "--out", str(out), np=np_)  # fmt: skip
     assert res.returncode == 0, res.stdout[-1500:] + res.stderr[-1500:]
-    return json.loads((out / "summary.json").read_text())[name]
+    return json.loads((out / "summary.json").read_text())
 
 
 @pytest.mark.parametrize("name, form, values", CASES, ids=[c[0] for c in CASES])
 def test_blas_kernels_of_other_cpus_give_the_same_answer(name, form, values, tmp_path,
                                                          monkeypatch):  # fmt: skip
-    """Haswell (AVX2), Sandybridge (AVX) and Nehalem (SSE4.2) kernels: every run converges
-    and the results agree within RESULT_TOLERANCE.
+    """Haswell (AVX2), Sandybridge (AVX) and Nehalem (SSE4.2) kernels: every run of the
+    hydro-mechanical and the three-field mixed case converges and the results agree within
+    RESULT_TOLERANCE.
 
     Before the hydro forms kept their PPP term, u-p'-pw's Jacobian was singular (condition
     8.6e17) and its first Newton residual on the Terzaghi column varied 3000-fold with the
