@@ -14,10 +14,11 @@ trial directions n_i.  The five equations in x = (eps, q, dlambda) are solved by
 with a backtracking line search on |R|.  The Jacobian dR/dx is in closed form for von Mises
 and Tresca (``_analytic_jacobian``: their flow direction's derivative is a rank-one tensor in
 the deviatoric plane, ``yield_surfaces.flow_curvature``) and formed by forward differences of
-R for Cam clay (Houlsby elasticity, pc(q), the Lode-dependent M).  The consistent tangent follows from the implicit function theorem:
-d eps / d eps_tr = [J^-1]_(0:3, 0:3), so the algorithmic principal modulus is
-D_alg = D(eps) [J^-1]_(0:3, 0:3), and d tau / d f is the isotropic tensor-function
-derivative (``tensors.isotropic_tangent``) with D_alg and the trial eigenvalues.
+R for Cam clay (Houlsby elasticity, pc(q), the Lode-dependent M).  The consistent tangent
+follows from the implicit function theorem: d eps / d eps_tr = [J^-1]_(0:3, 0:3), so the
+algorithmic principal modulus is D_alg = D(eps) [J^-1]_(0:3, 0:3), and d tau / d f is the
+isotropic tensor-function derivative (``tensors.isotropic_tangent``) with D_alg and the
+trial eigenvalues.
 
 For Tresca's flat sides (plane strain) and von Mises with linear hardening the projection is
 exact for the whole step; elsewhere it is first order in the step, like any backward-Euler

@@ -150,7 +150,9 @@ def yield_function(model, tau, internal, params, grad):
 
 @numba.njit(cache=True)
 def flow_curvature(model, tau, params, direction):
-    """d a / d tau = c e e^T for von Mises and Tresca: returns c, writes the unit vector e.
+    """Curvature of the flow direction: da/dtau = c e e^T (von Mises, Tresca); returns c.
+
+    Writes the unit vector e into ``direction``.
 
     Both are f = sqrt(J2) K(theta) - k.  In polar coordinates (rho = |s| = sqrt(2 J2), phi)
     of the deviatoric plane the Hessian of f is (K + K'') / (sqrt(2) rho) e_phi e_phi (the

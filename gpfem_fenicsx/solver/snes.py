@@ -3,10 +3,10 @@
 The residual callback runs the constitutive update before assembling, so the Jacobian
 (assembled after the residual by ``newtonls``, line search included) uses the tangent of the
 last residual evaluation.  Dirichlet rows are scaled by a stiffness ``k`` so that they have
-force units like the rest of the residual (rows k (x - g), diagonal k): the relative
-tolerance then compares like with like.  A kernel failure (inverted element) sets the
-residual to NaN: SNES stops with DIVERGED_FNORM_NAN (or backtracks under ``bt``) and the step
-controller cuts the step.
+force units like the rest of the residual (rows k (x - g), diagonal k).  Every solve ends
+by the per-block test of ``convergence.BlockConvergence``, which replaces PETSc's norm tests.
+A kernel failure (inverted element) sets the residual to NaN: SNES stops with
+DIVERGED_FNORM_NAN (or backtracks under ``bt``) and the step controller cuts the step.
 """
 
 from __future__ import annotations
@@ -165,7 +165,6 @@ class NonlinearSolver:
         #: the per-block test (``convergence.BlockConvergence``) that ends every solve
         self.convergence = convergence
         self.snes.setConvergenceTest(convergence)
-        self._contact_force = None
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self._evaluations = 0

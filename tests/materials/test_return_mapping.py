@@ -156,7 +156,7 @@ def test_closed_form_return_jacobian_matches_finite_differences(spec, s3_range):
     m = _material(spec)
     params, model = m.parameters, int(m.parameters[0])
     rng = np.random.default_rng(3)
-    tau, a, r, rp, rm_ = np.empty(3), np.empty(3), np.empty(5), np.empty(5), np.empty(5)
+    tau, a, rp, rm_ = np.empty(3), np.empty(3), np.empty(5), np.empty(5)
     direction, D, J = np.empty(3), np.empty((3, 3)), np.empty((5, 5))
     checked = 0
     while checked < 20:
