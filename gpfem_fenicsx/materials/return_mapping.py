@@ -31,7 +31,7 @@ import math
 import numba
 import numpy as np
 
-from .elasticity import elastic_modulus, elastic_stress
+from .elasticity import HENCKY, elastic_modulus, elastic_stress
 from .elastoplastic import (
     elastic_law,
     plastic_point,
@@ -40,9 +40,9 @@ from .elastoplastic import (
     workspace,
 )
 from .hencky import hyperelastic_point, point_workspace, spin_modulus
-from .layout import P_FTOL, P_MODEL, P_TANGENT
+from .layout import P_ELASTIC, P_FTOL, P_MODEL, P_TANGENT, P_YIELD
 from .tensors import eig_sym2, from_principal, isotropic_tangent, push_forward
-from .yield_surfaces import CAM_CLAY, flow_curvature, yield_function, yield_scale
+from .yield_surfaces import CAM_CLAY, TRESCA, flow_curvature, yield_function, yield_scale
 
 MAX_ITERATIONS = 40
 JACOBIAN_STEP = 1.0e-8  # forward-difference step relative to the unknown's scale
@@ -149,6 +149,63 @@ def _solve5(J, b, out, A):
     return True
 
 
+@numba.njit(cache=True)
+def _tresca_corner_start(eps_tr, q_n, params, tau, x):
+    """Start at the sharp Tresca edge when the trial state returns to a corner.
+
+    With Hencky elasticity the flat-side return is (tau_1 - tau_3)/2 = k, dlambda =
+    f_tr / (G + H), tau_1 -= G dlambda, tau_3 += G dlambda (principal values sorted).  If that
+    breaks the order, the return is to the edge tau_1 = tau_2 (or tau_2 = tau_3): two
+    multipliers from [[G + H, G/2 + H], [G/2 + H, G + H]] (dl_a, dl_b) = (f_a, f_b) (de Souza
+    Neto et al 2008, box 8.1, with f = (tau_i - tau_j)/2 - k).  Newton on the rounded surface
+    cycles between the flat sides from the trial state; from the edge it converges at once.
+    Writes x = (eps, q_n + dl_a + dl_b, dl_a + dl_b) and returns True for a corner return.
+    """
+    G, H = params[P_ELASTIC + 1], params[P_YIELD + 1]
+    k_n = params[P_YIELD] + H * q_n
+    elastic_stress(HENCKY, eps_tr, params, tau)
+    hi = 0
+    lo = 0
+    for i in range(1, 3):
+        if tau[i] > tau[hi]:
+            hi = i
+        if tau[i] < tau[lo]:
+            lo = i
+    if hi == lo:
+        return False
+    mid = 3 - hi - lo
+    f_main = 0.5 * (tau[hi] - tau[lo]) - k_n
+    if f_main <= 0.0:
+        return False
+    dl = f_main / (G + H)
+    if tau[hi] - G * dl >= tau[mid] and tau[lo] + G * dl <= tau[mid]:
+        return False  # a flat side: Newton is exact in one iteration from the trial state
+    if tau[hi] - G * dl < tau[mid]:  # edge tau_hi = tau_mid
+        other_f = 0.5 * (tau[mid] - tau[lo]) - k_n
+    else:  # edge tau_mid = tau_lo
+        other_f = 0.5 * (tau[hi] - tau[mid]) - k_n
+    a11, a12 = G + H, 0.5 * G + H
+    det = a11 * a11 - a12 * a12
+    dl_a = (a11 * f_main - a12 * other_f) / det
+    dl_b = (a11 * other_f - a12 * f_main) / det
+    if dl_a < 0.0 or dl_b < 0.0:
+        return False
+    for i in range(3):
+        x[i] = eps_tr[i]
+    # plastic strains: dl_a (1/2)(e_hi - e_lo) + dl_b (1/2)(e_mid - e_lo) or (1/2)(e_hi - e_mid)
+    x[hi] -= 0.5 * dl_a
+    x[lo] += 0.5 * dl_a
+    if tau[hi] - G * dl < tau[mid]:
+        x[mid] -= 0.5 * dl_b
+        x[lo] += 0.5 * dl_b
+    else:
+        x[hi] -= 0.5 * dl_b
+        x[mid] += 0.5 * dl_b
+    x[4] = dl_a + dl_b
+    x[3] = q_n + x[4]
+    return True
+
+
 # rows of the (N_VECTORS, 5) workspace of one batch
 (V_TAU, V_A, V_R, V_RP, V_XP, V_XT, V_STEPS, V_DX, V_RHS, V_X, V_EPS_TR, V_XTR, V_COL,
  V_BT, V_DIR) = range(15)  # fmt: skip
@@ -172,10 +229,11 @@ def project(model, eps_tr, q_n, params, x, J, V, M):
     f_scale = yield_scale(model, q_n, params)
     tau, a, r, rp, xp, xt = V[V_TAU, :3], V[V_A, :3], V[V_R], V[V_RP], V[V_XP], V[V_XT]
     steps, dx, rhs, A, D = V[V_STEPS], V[V_DX], V[V_RHS], M[1], M[2, :3, :3]
-    for i in range(3):
-        x[i] = eps_tr[i]
-    x[3] = q_n
-    x[4] = 0.0
+    if not (model == TRESCA and _tresca_corner_start(eps_tr, q_n, params, tau, x)):
+        for i in range(3):
+            x[i] = eps_tr[i]
+        x[3] = q_n
+        x[4] = 0.0
     strain_scale = max(abs(eps_tr[0]), abs(eps_tr[1]), abs(eps_tr[2]), 1e-3)
     steps[0] = steps[1] = steps[2] = JACOBIAN_STEP * strain_scale
     steps[3] = JACOBIAN_STEP * max(abs(q_n), strain_scale)

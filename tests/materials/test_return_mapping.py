@@ -181,3 +181,24 @@ def test_closed_form_return_jacobian_matches_finite_differences(spec, s3_range):
             fd[:, k] = (rp - rm_) / (2 * step)
         assert np.abs(J - fd).max() <= 1e-6 * np.abs(fd).max(), (s3, J - fd)
         checked += 1
+
+
+def test_tresca_corner_start_lies_on_the_sharp_edge():
+    """A trial state beyond a Tresca corner starts Newton on the sharp edge: two principal
+    stresses equal and (tau_max - tau_min)/2 = Su + H dlambda (closed form, de Souza Neto et
+    al box 8.1).  A trial state that returns to a flat side keeps the trial start."""
+    from gpfem_fenicsx.materials.elasticity import HENCKY, elastic_stress
+    from gpfem_fenicsx.materials.return_mapping import _tresca_corner_start
+
+    m = _material(Tresca(E=1e4, nu=0.3, Su=SU, H=50.0))
+    params = m.parameters
+    tau, x = np.empty(3), np.empty(5)
+    # near triaxial compression (two equal principal strains) and far beyond yield
+    assert _tresca_corner_start(np.array([1e-2, 1e-2 - 1e-4, -2e-2]), 0.0, params, tau, x)
+    elastic_stress(HENCKY, x[:3], params, tau)
+    t = np.sort(tau)
+    assert min(t[2] - t[1], t[1] - t[0]) == pytest.approx(0.0, abs=1e-9 * SU)
+    assert 0.5 * (t[2] - t[0]) == pytest.approx(SU + 50.0 * x[4], rel=1e-12)
+    assert x[3] == pytest.approx(x[4]) and x[4] > 0.0
+    # plane strain shear (middle stress halfway): a flat-side return
+    assert not _tresca_corner_start(np.array([1e-2, -1e-2, 0.0]), 0.0, params, tau, x)
