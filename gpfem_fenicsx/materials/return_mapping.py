@@ -42,7 +42,14 @@ from .elastoplastic import (
 from .hencky import hyperelastic_point, point_workspace, spin_modulus
 from .layout import P_ELASTIC, P_FTOL, P_MODEL, P_TANGENT, P_YIELD
 from .tensors import eig_sym2, from_principal, isotropic_tangent, push_forward
-from .yield_surfaces import CAM_CLAY, TRESCA, flow_curvature, yield_function, yield_scale
+from .yield_surfaces import (
+    CAM_CLAY,
+    TRESCA,
+    flow_curvature,
+    preconsolidation,
+    yield_function,
+    yield_scale,
+)
 
 MAX_ITERATIONS = 40
 JACOBIAN_STEP = 1.0e-8  # forward-difference step relative to the unknown's scale
@@ -106,10 +113,47 @@ def _analytic_jacobian(model, x, eps_tr, q_n, params, f_scale, tau, a, direction
 
 
 @numba.njit(cache=True)
+def _cam_clay_jacobian(model, x, params, f_scale, tau, a, D, J):
+    """dR/dx in closed form for Cam clay with a constant M (Houlsby elasticity).
+
+    f = 3 J2 / M^2 + p (p - pc(q)), a = 3 s / M^2 - (2 p - pc)/3 1, h = -(2 p - pc), so
+    da/dtau = (3 / M^2)(1 - 1 1^T / 3) + (2/9) 1 1^T, da/dq = pc' / 3 1, dh/dtau = 2/3 1,
+    dh/dq = pc', df/dq = -p pc' with pc' = -pc / (lambda* - kappa*).
+    """
+    eps = x[:3]
+    law = elastic_law(model)
+    elastic_stress(law, eps, params, tau)
+    _, _, h = yield_function(model, tau, x[3], params, a)
+    elastic_modulus(law, eps, params, D)
+    M2 = params[P_YIELD] ** 2
+    dpc = -preconsolidation(x[3], params) / (params[P_YIELD + 1] - params[P_ELASTIC])
+    p = -(tau[0] + tau[1] + tau[2]) / 3.0
+    dl = x[4]
+    for k in range(3):
+        column = D[0, k] + D[1, k] + D[2, k]
+        aD = a[0] * D[0, k] + a[1] * D[1, k] + a[2] * D[2, k]
+        for i in range(3):
+            # (3/M^2)(D_ik - column/3) + (2/9) column
+            dadeps = 3.0 / M2 * (D[i, k] - column / 3.0) + 2.0 / 9.0 * column
+            J[i, k] = (1.0 if i == k else 0.0) + dl * dadeps
+        J[3, k] = -dl * 2.0 / 3.0 * column
+        J[4, k] = aD / f_scale
+    for i in range(3):
+        J[i, 3] = dl * dpc / 3.0
+        J[i, 4] = a[i]
+    J[3, 3], J[3, 4] = 1.0 - dl * dpc, -h
+    J[4, 3], J[4, 4] = -p * dpc / f_scale, 0.0
+
+
+@numba.njit(cache=True)
 def _jacobian_of(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J, V, D):
-    """dR/dx: closed form for von Mises and Tresca, forward differences for Cam clay."""
+    """dR/dx: closed form for von Mises, Tresca and Cam clay with a constant M, forward
+    differences for the Lode-dependent Cam clay."""
     if model == CAM_CLAY:
-        _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J)
+        if params[P_YIELD + 3] > 0.5:
+            _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J)
+        else:
+            _cam_clay_jacobian(model, x, params, f_scale, tau, a, D, J)
     else:
         _analytic_jacobian(model, x, eps_tr, q_n, params, f_scale, tau, a, V[V_DIR, :3], D, J)
 

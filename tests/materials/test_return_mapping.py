@@ -147,17 +147,20 @@ def test_projection_converges_on_random_plastic_steps(model):
     (Tresca(E=1e4, nu=0.3, Su=SU, H=50.0), (-0.99, 0.99)),  # flat sides: a is constant
     (Tresca(E=1e4, nu=0.3, Su=SU, H=50.0), (0.9946, 1.0)),  # rounded corner
     (Tresca(E=1e4, nu=0.3, Su=SU, H=50.0), (-1.0, -0.9946)),
+    (CamClay(kappa_star=KAP, lambda_star=LAM, M=M, G0=400e3, p0=10e3, pc0=70e3,
+             sigma_v0=57.5e3, sigma_h0=28.9e3), (-1.0, 1.0)),
 ])  # fmt: skip
 def test_closed_form_return_jacobian_matches_finite_differences(spec, s3_range):
-    """dR/dx of the return equations (``_analytic_jacobian``) against central differences
-    of R at random states (h = 1e-7 of the unknowns' scale), to 1e-6 of the largest entry."""
+    """dR/dx of the return equations in closed form (``_jacobian_of``: von Mises, Tresca,
+    Cam clay with a constant M) against central differences of R at random states (h = 1e-7
+    of the unknowns' scale), to 1e-6 of the largest entry."""
     from gpfem_fenicsx.materials import return_mapping as rm
 
     m = _material(spec)
     params, model = m.parameters, int(m.parameters[0])
     rng = np.random.default_rng(3)
-    tau, a, rp, rm_ = np.empty(3), np.empty(3), np.empty(5), np.empty(5)
-    direction, D, J = np.empty(3), np.empty((3, 3)), np.empty((5, 5))
+    tau, a, r, rp, rm_ = np.empty(3), np.empty(3), np.empty(5), np.empty(5), np.empty(5)
+    D, J = np.empty((3, 3)), np.empty((5, 5))
     checked = 0
     while checked < 20:
         eps = 3e-3 * rng.standard_normal(3)
@@ -169,7 +172,9 @@ def test_closed_form_return_jacobian_matches_finite_differences(spec, s3_range):
         x = np.array([*eps, 0.01 * rng.random(), 1e-3 * rng.random()])
         eps_tr, q_n = eps + 1e-3 * rng.standard_normal(3), 0.0
         scale = yield_scale(model, q_n, params)
-        rm._analytic_jacobian(model, x, eps_tr, q_n, params, scale, tau, a, direction, D, J)
+        V = np.empty((rm.N_VECTORS, 5))
+        rm._jacobian_of(model, x, r, eps_tr, q_n, params, scale, np.zeros(5), tau, a, rp, rm_,
+                        J, V, D)  # fmt: skip
         fd = np.empty((5, 5))
         for k in range(5):
             step = 1e-7 * max(abs(x[k]), 1e-3)
