@@ -16,7 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import elastoplastic, hencky, implex, return_mapping
+from . import (
+    _cache,  # noqa: F401  (first: numba reads its cache folder when a kernel is decorated)
+    elastoplastic,
+    hencky,
+    implex,
+    return_mapping,
+)
 from .elasticity import HENCKY, HOULSBY, invert_elastic_stress
 from .layout import (
     EXPLICIT,

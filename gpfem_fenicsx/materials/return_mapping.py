@@ -147,8 +147,10 @@ def _cam_clay_jacobian(model, x, params, f_scale, tau, a, D, J):
 
 @numba.njit(cache=True)
 def _jacobian_of(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J, V, D):
-    """dR/dx: closed form for von Mises, Tresca and Cam clay with a constant M, forward
-    differences for the Lode-dependent Cam clay."""
+    """dR/dx: closed form, or forward differences for the Lode-dependent Cam clay.
+
+    The closed forms cover von Mises, Tresca and Cam clay with a constant M.
+    """
     if model == CAM_CLAY:
         if params[P_YIELD + 3] > 0.5:
             _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J)
