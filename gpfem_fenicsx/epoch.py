@@ -33,6 +33,7 @@ from gpfem_fenicsx.particles.cloud import (
     gather_cloud,
     scatter_to_nodes,
 )
+from gpfem_fenicsx.particles.geometry import mean_edge_length_at_nodes
 from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import NonlinearSolver, petsc_options
 from gpfem_fenicsx.solver.convergence import BlockConvergence, TermMagnitudes
@@ -357,8 +358,9 @@ class Epoch:
     def state_precision(self) -> np.ndarray:
         """Owned absolute precision / eps of each unknown (``convergence.BlockConvergence``).
 
-        A displacement is known to eps h (h: the longest edge at its node, so that the strain
-        is known to eps); a scalar field to eps |reference + value| (``FieldSpec.reference``).
+        A displacement is known to eps h (h: the mean edge length at its node, so that the
+        strain is known to eps); a scalar field to eps |reference + value|
+        (``FieldSpec.reference``).
         """
         scene = self.scene
         x = scene.solution.x.array
@@ -369,11 +371,7 @@ class Epoch:
                 precision[rows] = np.abs(spec.reference + x[rows])
         if self._node_size is None:
             cells = np.asarray(scene.mesh.geometry.dofmaps[0])
-            points = scene.mesh.geometry.x[:, :2]
-            corners = points[cells]
-            edges = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max(axis=1)
-            size = np.zeros(points.shape[0])
-            np.maximum.at(size, cells.ravel(), np.repeat(edges, cells.shape[1]))
+            size = mean_edge_length_at_nodes(scene.mesh.geometry.x[:, :2], cells)
             blocks = scene.node_blocks("displacement")
             per_block = np.zeros(blocks.max() + 1 if blocks.size else 0)
             per_block[blocks] = size

@@ -226,9 +226,10 @@ def _tresca_corner_start(eps_tr, q_n, params, tau, x):
     dl = f_main / (G + H)
     if tau[hi] - G * dl >= tau[mid] and tau[lo] + G * dl <= tau[mid]:
         return False  # a flat side: Newton is exact in one iteration from the trial state
-    if tau[hi] - G * dl < tau[mid]:  # edge tau_hi = tau_mid
+    upper = tau[hi] - G * dl < tau[mid]  # the edge tau_hi = tau_mid, else tau_mid = tau_lo
+    if upper:
         other_f = 0.5 * (tau[mid] - tau[lo]) - k_n
-    else:  # edge tau_mid = tau_lo
+    else:
         other_f = 0.5 * (tau[hi] - tau[mid]) - k_n
     a11, a12 = G + H, 0.5 * G + H
     det = a11 * a11 - a12 * a12
@@ -241,7 +242,7 @@ def _tresca_corner_start(eps_tr, q_n, params, tau, x):
     # plastic strains: dl_a (1/2)(e_hi - e_lo) + dl_b (1/2)(e_mid - e_lo) or (1/2)(e_hi - e_mid)
     x[hi] -= 0.5 * dl_a
     x[lo] += 0.5 * dl_a
-    if tau[hi] - G * dl < tau[mid]:
+    if upper:
         x[mid] -= 0.5 * dl_b
         x[lo] += 0.5 * dl_b
     else:

@@ -197,9 +197,8 @@ class BlockConvergence:
         self._floor_due = False
         w = A.createVecRight()
         w.array[:] = self.precision()
-        absolute = A.duplicate(copy=True)
-        indptr, columns, values = absolute.getValuesCSR()
-        absolute.zeroEntries()
+        indptr, columns, values = A.getValuesCSR()
+        absolute = A.duplicate(copy=False)  # the pattern, no values
         absolute.setValuesCSR(indptr, columns, np.abs(values))
         absolute.assemble()
         product = A.createVecLeft()

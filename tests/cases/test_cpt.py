@@ -75,18 +75,19 @@ def test_cpt_full_resolution_reaches_a_plateau_between_the_cone_factor_formulas(
 
 def test_cpt_short_run_two_ranks_match_serial(tmp_path):
     """mpiexec -n 2: q_c, the averaged u1 filter and the gathered interface equal the serial
-    run's to 1e-6 (rank-independent remeshing, collective probes and snapshot)."""
+    run's (rank-independent remeshing, collective probes and snapshot), within 1e3 x the
+    residual tolerance (solved to atol 1e-9 here; the case's own is 5e-6)."""
     import json
 
     from tests.conftest import gpfem
 
-    sets = [arg for s in SHORT for arg in ("--set", s)]
+    sets = [arg for s in [*SHORT, "solver.atol=1e-9"] for arg in ("--set", s)]
     for np_, name in ((1, "serial"), (2, "parallel")):
         proc = gpfem("run", "cpt", "--out", str(tmp_path / name), *sets, np=np_)
         assert proc.returncode == 0, proc.stderr[-2000:]
     serial, parallel = (json.loads((tmp_path / n / "summary.json").read_text())
                         for n in ("serial", "parallel"))  # fmt: skip
     for key in ("qc", "pw_u1", "pw_u2", "sn_u1"):
-        assert parallel["final"][key] == pytest.approx(serial["final"][key], rel=1e-6)
+        assert parallel["final"][key] == pytest.approx(serial["final"][key], rel=1e3 * 1e-9)
     assert parallel["cpt_interface"]["particles"] == serial["cpt_interface"]["particles"]
     assert parallel["cells"] == serial["cells"]

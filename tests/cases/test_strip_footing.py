@@ -50,17 +50,18 @@ def test_distortion_stop_keeps_results(tmp_path):
 
 @pytest.mark.mpi
 def test_short_run_two_ranks_match_serial(tmp_path):
-    """u (the hardest form here) in short mode: same Nc on 1 and 2 ranks."""
+    """u (the hardest form here) in short mode: the same Nc on 1 and 2 ranks, within 1e3 x
+    the residual tolerance (solved to atol 1e-10 here; the case's own 1e-4 is loose)."""
     import json
 
     from tests.conftest import gpfem
 
-    sets = [a for s in [*SHORT, "formulation=u"] for a in ("--set", s)]
+    sets = [a for s in [*SHORT, "formulation=u", "solver.atol=1e-10"] for a in ("--set", s)]
     for np_ in (1, 2):
         res = gpfem("run", "strip_footing", "--out", str(tmp_path / str(np_)), *sets, np=np_)
         assert res.returncode == 0, res.stderr
     s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
-    assert s1["bearing_factor"] == pytest.approx(s2["bearing_factor"], rel=1e-8)
+    assert s1["bearing_factor"] == pytest.approx(s2["bearing_factor"], rel=1e3 * 1e-10)
 
 
 @pytest.mark.slow

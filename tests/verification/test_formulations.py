@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+from gpfem_fenicsx.case.schema import SolverSpec
 from tests.conftest import gpfem, run_case
 
 MIXED = ("u-p", "u-J", "u-J-p")
@@ -105,7 +106,7 @@ def test_prandtl_refinement_and_richardson(tmp_path):
 
 @pytest.mark.mpi
 def test_cook_two_ranks_match_serial(tmp_path):
-    """u-J-p Cook on 2 ranks: the same tip displacement to 1e-9."""
+    """u-J-p Cook on 2 ranks: the same tip displacement to 1e3 x the residual tolerance."""
     import json
 
     for np_ in (1, 2):
@@ -114,7 +115,7 @@ def test_cook_two_ranks_match_serial(tmp_path):
         assert res.returncode == 0, res.stderr
     s1, s2 = (json.loads((tmp_path / str(k) / "summary.json").read_text()) for k in (1, 2))
     a, b = s1["reference"]["computed"], s2["reference"]["computed"]
-    assert abs(a - b) <= 1e-9 * abs(a)
+    assert abs(a - b) <= 1e3 * SolverSpec().atol * abs(a)
     assert s2["ranks"] == 2
 
 

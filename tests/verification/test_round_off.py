@@ -72,34 +72,41 @@ def _newton_per_step(out):
 
 
 def _thousand_steps(form, rows, tmp_path):
-    """Terzaghi with 1000 steps of dT_v = 1e-3 against the default 100 steps, default solver.
+    """Terzaghi with 100 and 1000 steps (dT_v = 1e-3), default solver: per run the exit code,
+    the fewest Newton iterations in a step and the RMS pw error at T_v = 0.2.
 
     Before: u-J-pw gave up at T_v = 0.0066 (20 rows) and 0.207 (40 rows), and with a tighter
     tolerance 583 of 1001 steps were accepted without a Newton update.
     """
-    mesh = f"mesh.size={1.0 / rows}"
-    errors = {}
+    runs = {}
     for steps in (100, 1000):
         out = tmp_path / f"{steps}"
-        sets = [f"formulation={form}", mesh, f"loading.schedule.1.steps={steps}"]
+        sets = [f"formulation={form}", f"mesh.size={1.0 / rows}",
+                f"loading.schedule.1.steps={steps}"]  # fmt: skip
         result = run_case("verification/terzaghi", out, sets)
-        assert result.exit_code == 0, result.summary.get("message")
-        assert min(_newton_per_step(out)) >= 1  # the state moves every step
-        errors[steps] = result.summary["terzaghi"]["Tv_0.2"]["rms_pressure_error"]
-    assert errors[1000] <= 2.0 * errors[100], errors
+        error = result.summary.get("terzaghi", {}).get("Tv_0.2", {}).get("rms_pressure_error")
+        runs[steps] = (result.exit_code, min(_newton_per_step(out)), error)
+    return runs
 
 
 @pytest.mark.parametrize("form", ["u-pw", "u-J-pw", "u-p'-pw"])
 def test_terzaghi_with_a_thousand_steps_converges(form, tmp_path):
-    """20 rows; measured RMS at T_v = 0.2: 6.2-6.8e-4 (1000 steps)."""
-    _thousand_steps(form, 20, tmp_path)
+    """20 rows: both runs complete, every step takes a Newton update, and the 1000-step error
+    is at most twice the 100-step one (measured RMS at T_v = 0.2: 6.2-6.8e-4)."""
+    runs = _thousand_steps(form, 20, tmp_path)
+    assert [code for code, _, _ in runs.values()] == [0, 0]
+    assert min(fewest for _, fewest, _ in runs.values()) >= 1
+    assert runs[1000][2] <= 2.0 * runs[100][2], runs
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("form", ["u-pw", "u-J-pw", "u-p'-pw"])
 def test_terzaghi_with_a_thousand_steps_converges_on_40_rows(form, tmp_path):
-    """40 rows; measured RMS at T_v = 0.2: 2.5-2.7e-4 (1000 steps)."""
-    _thousand_steps(form, 40, tmp_path)
+    """40 rows, the same checks (measured RMS at T_v = 0.2: 2.5-2.7e-4)."""
+    runs = _thousand_steps(form, 40, tmp_path)
+    assert [code for code, _, _ in runs.values()] == [0, 0]
+    assert min(fewest for _, fewest, _ in runs.values()) >= 1
+    assert runs[1000][2] <= 2.0 * runs[100][2], runs
 
 
 def test_stress_units_do_not_change_the_answer(tmp_path):
