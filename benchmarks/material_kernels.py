@@ -3,7 +3,7 @@
 1. Throughput (one core, stress + tangent, batches of N points): every model, elastic and
    plastic regimes, explicit, IMPLEX and implicit (backward Euler).  "Plastic" points start
    from a yielded state with a rotated, anisotropic b^e and take a non-proportional plastic
-   step.
+   step; "plane strain" points take a simple-shear step from plane-strain yield (``_states``).
 2. Error against step size: an undrained triaxial test of the seed's CPT clay to eps_a = 5 %
    and a Tresca simple shear to gamma = 2 %, each in N equal steps, with each integration;
    error of q at the end (and its maximum along the path) against a 4000-step explicit
@@ -53,18 +53,31 @@ def _run(m, f, h):
     return time.perf_counter() - tic, bad, ht
 
 
-def _states(m, n, rng):
-    """(elastic f, plastic f, yielded history) batches."""
+def _yielded(m, n, f_step):
     h = m.initial_history(n)
-    if m.name != "hencky":
-        for _ in range(12):
-            h = _run(m, np.tile([1.0, 4e-3, 0.0, 0.998, 1.0], (n, 1)), h)[2]
+    for _ in range(12):
+        h = _run(m, np.tile(f_step, (n, 1)), h)[2]
+    return h
+
+
+def _states(m, n, rng):
+    """Regimes as (name, f, history) batches.
+
+    Elastic; plastic, a non-proportional step from a state yielded in shear with a vertical
+    compression (near the triaxial corner for Tresca); plane strain, a simple-shear step from
+    a state yielded in plane-strain simple shear (the footing's regime: Tresca's flat side).
+    """
     base = np.array([1.0, 0.0, 0.0, 1.0, 1.0])
     jitter = rng.standard_normal((n, 5))
-    f_elastic = base + 1e-6 * jitter
-    f_plastic = np.array([1.0005, 0.0008, -0.0003, 0.9993, 1.0001]) + 1e-5 * jitter
-    h_elastic = m.initial_history(n)
-    return f_elastic, h_elastic, f_plastic, h
+    regimes = [("elastic", base + 1e-6 * jitter, m.initial_history(n))]
+    if m.name != "hencky":
+        f_plastic = np.array([1.0005, 0.0008, -0.0003, 0.9993, 1.0001]) + 1e-5 * jitter
+        regimes.append(("plastic", f_plastic, _yielded(m, n, [1.0, 4e-3, 0.0, 0.998, 1.0])))
+        in_plane = jitter.copy()
+        in_plane[:, 4] = 0.0
+        f_shear = np.array([1.0, 8e-4, 0.0, 1.0, 1.0]) + 1e-5 * in_plane
+        regimes.append(("plane strain", f_shear, _yielded(m, n, [1.0, 4e-3, 0.0, 1.0, 1.0])))
+    return regimes
 
 
 def throughput(n: int) -> list[dict]:
@@ -73,9 +86,8 @@ def throughput(n: int) -> list[dict]:
     for name, spec in SPECS.items():
         for integration in INTEGRATIONS if name != "hencky" else ("-",):
             m = bind(spec if integration == "-" else _with(spec, integration=integration))
-            fe, he, fp, hp = _states(m, n, rng)
-            _run(m, fe[:10], he[:10])  # compile
-            regimes = [("elastic", fe, he)] + ([("plastic", fp, hp)] if name != "hencky" else [])
+            regimes = _states(m, n, rng)
+            _run(m, regimes[0][1][:10], regimes[0][2][:10])  # compile
             for regime, f, h in regimes:
                 best = min(_run(m, f, h)[0] for _ in range(3))
                 _, bad, ht = _run(m, f, h)
@@ -83,7 +95,7 @@ def throughput(n: int) -> list[dict]:
                 rows.append({"model": name, "integration": integration, "regime": regime,
                              "points": n, "plastic_points": plastic, "failed": int(bad),
                              "updates_per_s": n / best})  # fmt: skip
-                print(f"  {name:10s} {integration:8s} {regime:8s} {n / best:12.4g} /s")
+                print(f"  {name:10s} {integration:8s} {regime:12s} {n / best:12.4g} /s")
     return rows
 
 

@@ -18,7 +18,9 @@ R for Cam clay (Houlsby elasticity, pc(q), the Lode-dependent M).  The consisten
 follows from the implicit function theorem: d eps / d eps_tr = [J^-1]_(0:3, 0:3), so the
 algorithmic principal modulus is D_alg = D(eps) [J^-1]_(0:3, 0:3), and d tau / d f is the
 isotropic tensor-function derivative (``tensors.isotropic_tangent``) with D_alg and the
-trial eigenvalues.
+trial eigenvalues.  Where the solution itself has a closed form (von Mises with Hencky
+elasticity and linear hardening; a Tresca return to a flat side), ``closed_form_return``
+writes it and D_alg without Newton.
 
 For Tresca's flat sides (plane strain) and von Mises with linear hardening the projection is
 exact for the whole step; elsewhere it is first order in the step, like any backward-Euler
@@ -44,7 +46,9 @@ from .layout import P_ELASTIC, P_FTOL, P_MODEL, P_TANGENT, P_YIELD
 from .tensors import eig_sym2, from_principal, isotropic_tangent, push_forward
 from .yield_surfaces import (
     CAM_CLAY,
+    SQRT3,
     TRESCA,
+    VON_MISES,
     flow_curvature,
     preconsolidation,
     yield_function,
@@ -253,6 +257,133 @@ def _tresca_corner_start(eps_tr, q_n, params, tau, x):
     return True
 
 
+@numba.njit(cache=True)
+def _von_mises_return(eps_tr, q_n, params, x, D_alg):
+    """Radial return of von Mises with Hencky elasticity and linear hardening, in closed form.
+
+    With e_tr the deviatoric trial strain, q_tr = sqrt(J2(tau_tr)) = sqrt(2) G |e_tr| and
+    k_n = Su + H q_n, the return equations of the module docstring have the exact solution
+    dlambda = (q_tr - k_n) / (sqrt(3) G + H), eps = tr(eps_tr)/3 + beta e_tr with
+    beta = 1 - sqrt(3) G dlambda / q_tr, and the algorithmic modulus
+    D_alg = K 1 1^T + 2 G beta (I - 1 1^T / 3) - 2 G c (k_n / q_tr) n n^T,
+    c = sqrt(3) G / (sqrt(3) G + H), n = e_tr / |e_tr| (Simo & Hughes 1998, box 3.2, in
+    principal log strains).  Writes x = (eps, q, dlambda) and D_alg; False (nothing usable)
+    if the trial state is not beyond yield or H <= -sqrt(3) G.
+    """
+    lam, G = params[P_ELASTIC], params[P_ELASTIC + 1]
+    Su, H = params[P_YIELD], params[P_YIELD + 1]
+    K = lam + 2.0 * G / 3.0
+    stiffness = SQRT3 * G + H
+    mean = (eps_tr[0] + eps_tr[1] + eps_tr[2]) / 3.0
+    e0, e1, e2 = eps_tr[0] - mean, eps_tr[1] - mean, eps_tr[2] - mean
+    norm_e = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    q_tr = math.sqrt(2.0) * G * norm_e
+    k_n = Su + H * q_n
+    if not (stiffness > 0.0 and q_tr > k_n and k_n > 0.0):
+        return False
+    dlambda = (q_tr - k_n) / stiffness
+    beta = 1.0 - SQRT3 * G * dlambda / q_tr
+    x[0], x[1], x[2] = mean + beta * e0, mean + beta * e1, mean + beta * e2
+    x[3], x[4] = q_n + dlambda, dlambda
+    c = SQRT3 * G / stiffness
+    radial = 2.0 * G * c * k_n / q_tr
+    n0, n1, n2 = e0 / norm_e, e1 / norm_e, e2 / norm_e
+    n = (n0, n1, n2)
+    for i in range(3):
+        for j in range(3):
+            D_alg[i, j] = (K + 2.0 * G * beta * ((1.0 if i == j else 0.0) - 1.0 / 3.0)
+                           - radial * n[i] * n[j])  # fmt: skip
+    return True
+
+
+@numba.njit(cache=True)
+def _tresca_side_return(eps_tr, q_n, params, tau, x, D_alg):
+    """Return of Tresca (Hencky, linear hardening) to a flat side, in closed form.
+
+    With the trial principal stresses ordered tau_hi >= tau_mid >= tau_lo, the flow
+    direction on the side (tau_hi - tau_lo)/2 = k is a = (e_hi - e_lo)/2 and D a = 2 G a, so
+    dlambda = f_tr / (G + H), eps = eps_tr - dlambda a, and
+    D_alg = D - G^2 / (G + H) (e_hi - e_lo)(e_hi - e_lo)^T (de Souza Neto et al 2008,
+    box 8.1).  This is the exact solution of the rounded surface when the returned state keeps
+    the order and lies where K(theta) = cos(theta) (|theta| <= theta_T, ``lode_factor``);
+    otherwise returns False (a corner: Newton from ``_tresca_corner_start``).
+    """
+    lam, G = params[P_ELASTIC], params[P_ELASTIC + 1]
+    Su, H = params[P_YIELD], params[P_YIELD + 1]
+    if not (G + H > 0.0):
+        return False
+    elastic_stress(HENCKY, eps_tr, params, tau)
+    hi = 0
+    lo = 0
+    for i in range(1, 3):
+        if tau[i] > tau[hi]:
+            hi = i
+        if tau[i] < tau[lo]:
+            lo = i
+    if hi == lo:
+        return False
+    mid = 3 - hi - lo
+    k_n = Su + H * q_n
+    f_tr = 0.5 * (tau[hi] - tau[lo]) - k_n
+    if not (f_tr > 0.0 and k_n > 0.0):
+        return False
+    dlambda = f_tr / (G + H)
+    t_hi, t_lo, t_mid = tau[hi] - G * dlambda, tau[lo] + G * dlambda, tau[mid]
+    if not (t_hi >= t_mid >= t_lo):
+        return False
+    mean = (t_hi + t_mid + t_lo) / 3.0
+    s0, s1, s2 = t_hi - mean, t_mid - mean, t_lo - mean
+    J2 = 0.5 * (s0 * s0 + s1 * s1 + s2 * s2)
+    sin3 = -1.5 * SQRT3 * s0 * s1 * s2 / (J2 * math.sqrt(J2))
+    if abs(sin3) > math.sin(3.0 * params[P_YIELD + 2] * math.pi / 180.0):
+        return False
+    for i in range(3):
+        x[i] = eps_tr[i]
+    x[hi] -= 0.5 * dlambda
+    x[lo] += 0.5 * dlambda
+    x[3], x[4] = q_n + dlambda, dlambda
+    w = G * G / (G + H)
+    for i in range(3):
+        for j in range(3):
+            D_alg[i, j] = lam + (2.0 * G if i == j else 0.0)
+    D_alg[hi, hi] -= w
+    D_alg[lo, lo] -= w
+    D_alg[hi, lo] += w
+    D_alg[lo, hi] += w
+    return True
+
+
+@numba.njit(cache=True)
+def closed_form_return(model, eps_tr, q_n, params, tau, x, D_alg):
+    """The backward-Euler return and its modulus D_alg in closed form where one exists.
+
+    Von Mises always (``_von_mises_return``), Tresca on a flat side (``_tresca_side_return``);
+    False for Cam clay and Tresca's corners, which ``project`` solves by Newton.
+    """
+    if model == VON_MISES:
+        return _von_mises_return(eps_tr, q_n, params, x, D_alg)
+    if model == TRESCA:
+        return _tresca_side_return(eps_tr, q_n, params, tau, x, D_alg)
+    return False
+
+
+@numba.njit(cache=True)
+def projected_modulus(law, x, params, J, D, deps, D_alg, column, e, A):
+    """D_alg = D(eps) [J^-1]_(0:3, 0:3) from the Jacobian of the converged projection."""
+    elastic_modulus(law, x[:3], params, D)
+    for k in range(3):  # d eps / d eps_tr: the first three columns of J^-1
+        for i in range(5):
+            e[i] = 1.0 if i == k else 0.0
+        if not _solve5(J, e, column, A):
+            return False
+        for i in range(3):
+            deps[i, k] = column[i]
+    for i in range(3):
+        for k in range(3):
+            D_alg[i, k] = D[i, 0] * deps[0, k] + D[i, 1] * deps[1, k] + D[i, 2] * deps[2, k]
+    return True
+
+
 # rows of the (N_VECTORS, 5) workspace of one batch
 (V_TAU, V_A, V_R, V_RP, V_XP, V_XT, V_STEPS, V_DX, V_RHS, V_X, V_EPS_TR, V_XTR, V_COL,
  V_BT, V_DIR) = range(15)  # fmt: skip
@@ -337,8 +468,9 @@ def implicit_point(f, hist_n, params, stress, tangent, hist_out, want_tangent, V
     xtr[0], xtr[1], xtr[2] = x1, x2, bt[3]
     for i in range(3):
         eps_tr[i] = 0.5 * math.log(xtr[i])
-    J = M[0]
-    if project(model, eps_tr, hist_n[4], params, x, J, V, M) < 0:
+    J, D_alg = M[0], M3[2]
+    closed = closed_form_return(model, eps_tr, hist_n[4], params, V[V_TAU, :3], x, D_alg)
+    if not closed and project(model, eps_tr, hist_n[4], params, x, J, V, M) < 0:
         return False
     eps, tau = x[:3], V[V_TAU, :3]
     elastic_stress(law, eps, params, tau)
@@ -347,19 +479,9 @@ def implicit_point(f, hist_n, params, stress, tangent, hist_out, want_tangent, V
                    hist_out[:4])  # fmt: skip
     hist_out[4] = x[3]
     if want_tangent:
-        D, deps, D_alg = M3[0], M3[1], M3[2]
-        elastic_modulus(law, eps, params, D)
-        column, e = V[V_COL], V[V_RHS]
-        for k in range(3):  # d eps / d eps_tr: the first three columns of J^-1
-            for i in range(5):
-                e[i] = 1.0 if i == k else 0.0
-            if not _solve5(J, e, column, M[1]):
-                return False
-            for i in range(3):
-                deps[i, k] = column[i]
-        for i in range(3):
-            for k in range(3):
-                D_alg[i, k] = D[i, 0] * deps[0, k] + D[i, 1] * deps[1, k] + D[i, 2] * deps[2, k]
+        if not closed and not projected_modulus(law, x, params, J, M3[0], M3[1], D_alg, V[V_COL],
+                                                V[V_RHS], M[1]):  # fmt: skip
+            return False
         isotropic_tangent(f, hist_n[:4], xtr, c, s, D_alg, spin_modulus(eps_tr, tau, D_alg),
                           tangent)  # fmt: skip
         for r in range(4):

@@ -16,6 +16,7 @@ import pytest
 from gpfem_fenicsx.case.schema import CamClay, Tresca, VonMises
 from gpfem_fenicsx.material_test import run_material_test
 from gpfem_fenicsx.materials import bind
+from gpfem_fenicsx.materials.elasticity import HENCKY, elastic_stress
 from gpfem_fenicsx.materials.elastoplastic import trial_is_elastic, workspace
 from gpfem_fenicsx.materials.return_mapping import implicit_point, projection_workspace
 from gpfem_fenicsx.materials.yield_surfaces import yield_function, yield_scale
@@ -192,7 +193,6 @@ def test_tresca_corner_start_lies_on_the_sharp_edge():
     """A trial state beyond a Tresca corner starts Newton on the sharp edge: two principal
     stresses equal and (tau_max - tau_min)/2 = Su + H dlambda (closed form, de Souza Neto et
     al box 8.1).  A trial state that returns to a flat side keeps the trial start."""
-    from gpfem_fenicsx.materials.elasticity import HENCKY, elastic_stress
     from gpfem_fenicsx.materials.return_mapping import _tresca_corner_start
 
     m = _material(Tresca(E=1e4, nu=0.3, Su=SU, H=50.0))
@@ -207,3 +207,49 @@ def test_tresca_corner_start_lies_on_the_sharp_edge():
     assert x[3] == pytest.approx(x[4]) and x[4] > 0.0
     # plane strain shear (middle stress halfway): a flat-side return
     assert not _tresca_corner_start(np.array([1e-2, -1e-2, 0.0]), 0.0, params, tau, x)
+
+
+@pytest.mark.parametrize("spec, hoop", [
+    (VonMises(E=1e4, nu=0.3, Su=SU, H=50.0), 0.3),
+    (VonMises(E=1e4, nu=0.3, Su=SU), 0.3),
+    (Tresca(E=1e4, nu=0.3, Su=SU, H=50.0), 0.0),  # plane strain: the flat sides
+    (Tresca(E=1e4, nu=0.3, Su=SU), 0.3),  # sides and corners
+])  # fmt: skip
+def test_closed_form_return_is_the_newton_projection(spec, hoop):
+    """The closed-form returns (von Mises radial return, Tresca's flat side) give the state and
+    the algorithmic modulus D_alg of the Newton projection (``project`` and J^-1) to 1e-10,
+    and a Tresca state the closed form refuses (a corner) is one where Newton leaves the
+    flat side (|theta| > theta_T or the principal order changes)."""
+    from gpfem_fenicsx.materials import return_mapping as rm
+
+    m = _material(spec)
+    params, model = m.parameters, int(m.parameters[0])
+    rng = np.random.default_rng(5)
+    V, M5, M3 = rm.projection_workspace()
+    tau, x_closed, D_closed = np.empty(3), np.empty(5), np.empty((3, 3))
+    closed = refused = 0
+    for _ in range(200):
+        g = 4e-3 * rng.standard_normal(3)
+        eps_tr = np.array([g[0], g[1], hoop * g[2]])
+        q_n = 0.02 * rng.random()
+        x = np.empty(5)
+        if rm.project(model, eps_tr, q_n, params, x, M5[0], V, M5) < 0 or x[4] <= 0.0:
+            continue
+        D_newton = np.empty((3, 3))
+        assert rm.projected_modulus(0, x, params, M5[0], M3[0], M3[1], D_newton, V[rm.V_COL],
+                                    V[rm.V_RHS], M5[1])  # fmt: skip
+        if rm.closed_form_return(model, eps_tr, q_n, params, tau, x_closed, D_closed):
+            closed += 1
+            assert np.allclose(x_closed, x, rtol=0, atol=1e-10 * np.abs(x).max())
+            assert np.allclose(D_closed, D_newton, rtol=0, atol=1e-10 * np.abs(D_newton).max())
+        else:
+            refused += 1
+            assert model == rm.TRESCA
+            elastic_stress(HENCKY, x[:3], params, tau)
+            t = np.sort(tau)
+            d = t - t.mean()
+            sin3 = -1.5 * np.sqrt(3) * np.prod(d) / (0.5 * d @ d) ** 1.5
+            assert abs(sin3) > np.sin(np.radians(3 * params[rm.P_YIELD + 2])) - 1e-9
+    assert closed >= 50
+    if model == rm.VON_MISES:
+        assert refused == 0
