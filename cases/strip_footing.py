@@ -1,4 +1,4 @@
-"""Rigid strip footing pushed into weightless Tresca clay (the seed's set-up, no remeshing).
+"""Rigid strip footing pushed into weightless Tresca clay (the seed's set-up), PFEM remeshing.
 
 Kardani et al (2015) / G-PFEM set-up (references.md "Strip footing"): footing width B = 1 m,
 soil 10 B wide and 5 B deep modelled as a half (5 B x 5 B, symmetry on the left), u_x = 0 on
@@ -6,6 +6,12 @@ the far side, fixed base; weightless uniform Tresca, E = 100 kPa, nu = 0.495, Su
 (G = 33.4 kPa, Ir = 33.4).  The footing is a rigid body in penalty contact, smooth
 (frictionless, default) or rough (``--set contact.bodies.0.friction=adhesion``, alpha = 1),
 pushed down by ``penetration`` (default 1 B).
+Footing condition (``--set parameters.footing=...``): ``contact`` (the rigid body, default);
+``prescribed``, the benchmark's own condition (Kardani et al 2015): the particles on the
+footing base, tagged through every remesh (a particle inserted between two of them is tagged
+too), carry u_x = 0 and u_y = -z, a rough footing; ``prescribed_smooth``: u_x free and u_y =
+-z only on the tagged particles currently under the footing (|x| <= B/2), so a particle that
+slides past the edge is released.  The force is the consistent reaction of those dofs.
 PFEM (default): the particles are remeshed every 4 steps and whenever a cell angle falls below
 15 degrees; yielding cells larger than ``remeshing.min_size`` get a particle at their centroid,
 crowded and sliver-making particles are removed, the Gauss-point history is mapped by
@@ -40,6 +46,7 @@ from gpfem_fenicsx.case import (
     RigidBodySpec,
     SolverSpec,
 )  # fmt: skip
+from gpfem_fenicsx.case.errors import CaseError
 from gpfem_fenicsx.case.schema import Tresca
 from gpfem_fenicsx.contact.shapes import footing as footing_shape
 
@@ -51,32 +58,48 @@ EDGE = B / 64  # the corner beyond the edge node of the initial mesh (B/8 or B/1
 CORNER = 0.0
 
 
-def case() -> Case:
+#: ``parameters.footing`` -> the number recorded in ``case.parameters["footing_condition"]``
+FOOTING_CONDITIONS = {"contact": 0, "prescribed": 1, "prescribed_smooth": 2}
+
+
+def _prescribed_base(smooth: bool) -> tuple[Dirichlet, ...]:
+    """u_y = -z on the footing base (only under the footing when smooth), and u_x = 0 (rough)."""
+    vertical = Dirichlet("footing", 1, "-penetration * t",
+                         region="0.5 * footing_width - xc" if smooth else "")  # fmt: skip
+    return (vertical,) if smooth else (vertical, Dirichlet("footing", 0, "0"))
+
+
+def case(footing: str = "contact") -> Case:
+    """The footing; ``footing`` is ``contact``, ``prescribed`` or ``prescribed_smooth``."""
+    if footing not in FOOTING_CONDITIONS:
+        known = ", ".join(FOOTING_CONDITIONS)
+        raise CaseError("parameters.footing", f"must be one of {known}, got {footing!r}")
+    prescribed = footing != "contact"
     top = 5.0 * B
-    footing = RigidBodySpec(
+    body = RigidBodySpec(
         name="footing",
         parts=footing_shape(B + EDGE, 2 * B, -0.5 * B, top, corner_radius=CORNER),
         displacement_y="-penetration * t",
         friction="frictionless",
         adhesion_factor=1.0,
     )  # fmt: skip
+    supports = (
+        Dirichlet("left", 0, "0"),
+        Dirichlet("right", 0, "0"),
+        Dirichlet("bottom", 0, "0"),
+        Dirichlet("bottom", 1, "0"),
+    )
+    if prescribed:
+        supports = supports + _prescribed_base(smooth=footing == "prescribed_smooth")
     return Case(
         name="strip_footing",
-        description="rigid strip footing into Tresca clay (Ir = 33), contact, no remeshing",
+        description=f"rigid strip footing into Tresca clay (Ir = 33), {footing.replace('_', ' ')}",
         geometry=Rectangle(width=5.0 * B, height=5.0 * B, footing_width=0.5 * B),
         mesh=MeshSpec(generator="gmsh", size=0.5 * B, size_near=B / 8, near_radius=0.75 * B),
         material=Tresca(E=100.0e3, nu=0.495, Su=1.0e3, integration="implicit", tolerance=1e-4),
         formulation="u-J",
-        loading=Loading(
-            steps=100,
-            dirichlet=(
-                Dirichlet("left", 0, "0"),
-                Dirichlet("right", 0, "0"),
-                Dirichlet("bottom", 0, "0"),
-                Dirichlet("bottom", 1, "0"),
-            ),
-        ),
-        contact=ContactSpec(bodies=(footing,), penalty=100.0),
+        loading=Loading(steps=100, dirichlet=supports),
+        contact=ContactSpec(bodies=() if prescribed else (body,), penalty=100.0),
         # the l2 line search keeps Newton off inverted iterates beside the footing: with the
         # full step, locked P1 `u` gave up at z/B = 0.135 and u-p took 3x longer
         solver=SolverSpec(max_iterations=15, line_search="bt", atol=1e-4),
@@ -85,8 +108,13 @@ def case() -> Case:
             fields_every=10,
             columns={"displacement": "penetration * time", "force": "-2 * reaction_footing_y"},
             stop_min_angle=5.0,
+            reactions=("footing",) if prescribed else (),
         ),
-        parameters={"penetration": 1.0 * B, "footing_width": B},
+        parameters={
+            "penetration": 1.0 * B,
+            "footing_width": B,
+            "footing_condition": float(FOOTING_CONDITIONS[footing]),
+        },
     )
 
 

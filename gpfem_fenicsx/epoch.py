@@ -322,17 +322,8 @@ class Epoch:
 
             self.contact = NodalContact(scene, case.contact, case.material.reference_modulus)
         self._node_size = None
-        owned = scene.owned_solution_size()
-        prescribed = np.unique(np.concatenate(
-            [bc.dof_indices()[0] for bc in scene.bcs] or [np.zeros(0, np.int32)]))  # fmt: skip
-        prescribed = prescribed[prescribed < owned]
-        # Dirichlet rows k (x - g) are a block of their own: they hold after one update, and
-        # their round-off k eps |g| must not set the floor of the field's equations
-        blocks = {name: np.setdiff1d(rows[rows < owned], prescribed)
-                  for name, rows in scene.dof_maps.items()}  # fmt: skip
-        blocks["prescribed"] = prescribed
         convergence = BlockConvergence(
-            blocks, case.solver.rtol, case.solver.atol, options["snes_stol"],
+            self.convergence_blocks(), case.solver.rtol, case.solver.atol, options["snes_stol"],
             case.solver.max_iterations, scene.comm,
             magnitudes=TermMagnitudes(formulation.residual, scene.unknown_space),
             precision=self.state_precision,
@@ -354,6 +345,27 @@ class Epoch:
         self.plastic_baseline = None
         #: initial mesh size carried by each local geometry node (remeshing only)
         self.initial_size = None
+
+    def convergence_blocks(self) -> dict[str, np.ndarray]:
+        """Owned solution rows of each field and of the Dirichlet rows ("prescribed").
+
+        Dirichlet rows k (x - g) are a block of their own: they hold after one update, and
+        their round-off k eps |g| must not set the floor of the field's equations.
+        """
+        scene = self.scene
+        owned = scene.owned_solution_size()
+        prescribed = np.unique(np.concatenate(
+            [bc.dof_indices()[0] for bc in scene.bcs] or [np.zeros(0, np.int32)]))  # fmt: skip
+        prescribed = prescribed[prescribed < owned]
+        blocks = {name: np.setdiff1d(rows[rows < owned], prescribed)
+                  for name, rows in scene.dof_maps.items()}  # fmt: skip
+        blocks["prescribed"] = prescribed
+        return blocks
+
+    def set_load_step(self, t_old: float, t_new: float) -> None:
+        """The scene's loads for the step; the convergence blocks follow a changed Dirichlet set."""
+        if self.scene.set_load_step(t_old, t_new):
+            self.solver.convergence.set_blocks(self.convergence_blocks())
 
     def state_precision(self) -> np.ndarray:
         """Owned absolute precision / eps of each unknown (``convergence.BlockConvergence``).
@@ -406,7 +418,7 @@ class Epoch:
         after a remesh).
         """
         scene = self.scene
-        scene.set_load_step(t, t)
+        self.set_load_step(t, t)
         if self.contact is not None:
             self.contact.begin_step(t)
         x = scene.solution.x.array

@@ -17,7 +17,7 @@ import numpy as np
 import ufl
 from dolfinx import default_scalar_type, fem
 
-from gpfem_fenicsx.case.expressions import CompiledExpression, namespace
+from gpfem_fenicsx.case.expressions import CompiledExpression, dirichlet_region, namespace
 from gpfem_fenicsx.case.schema import Case
 from gpfem_fenicsx.formulations.base import Requirements
 from gpfem_fenicsx.materials import Material
@@ -34,6 +34,10 @@ class DirichletData:
     dofs: np.ndarray  # local dofs (owned and ghost) of the collapsed component space
     coordinates: np.ndarray  # (n, 2) original coordinates of those dofs
     expression: CompiledExpression
+    parent: np.ndarray  # the same dofs in the displacement (sub)space of the unknown
+    nodes: np.ndarray  # local geometry node of each dof (current position)
+    region: CompiledExpression | None = None  # where the condition holds (``Dirichlet.region``)
+    active: np.ndarray | None = None  # held dofs (all without a region)
 
 
 class FlowConstants:
@@ -277,9 +281,7 @@ class Scene:
         # one DirichletBC per component, on the collapsed component space
         self._component_spaces = [V.sub(c).collapse() for c in (0, 1)]
         self.dirichlet: list[DirichletData] = []
-        self._component_values = []
         self.bcs = []
-        per_component: dict[int, list] = {0: [], 1: []}
         for i, bc in enumerate(case.loading.dirichlet):
             Vc, _ = self._component_spaces[bc.component]
             facets = self.facet_tags.find(self.boundary_ids[bc.boundary])
@@ -287,25 +289,30 @@ class Scene:
             expr = CompiledExpression(
                 f"loading.dirichlet.{i}.value", bc.value, names, ("x", "y", "t", "time")
             )
-            coords = self.reference_nodes[self._nodes_of_dofs(Vc)][np.asarray(collapsed)]
-            self.dirichlet.append(DirichletData(bc.component, np.asarray(collapsed), coords, expr))
-            per_component[bc.component].append((np.asarray(parent), np.asarray(collapsed)))
+            collapsed = np.asarray(collapsed)
+            nodes = self._nodes_of_dofs(Vc)[collapsed]
+            region = dirichlet_region(i, bc, names) if bc.region else None
+            self.dirichlet.append(DirichletData(
+                bc.component, collapsed, self.reference_nodes[nodes], expr, np.asarray(parent),
+                nodes, region, np.ones(collapsed.size, dtype=bool),
+            ))  # fmt: skip
         self._loaded_condition = None
         for i, final in enumerate(self.prescribed_displacement(1.0)):
             if self.comm.allreduce(float(np.max(np.abs(final), initial=0.0)), op=MPI.MAX) > 0:
                 self._loaded_condition = i
                 break
         self.dirichlet_increment = []
+        #: position in ``bcs`` of each component's condition (None: the component is free)
+        self._bc_slot: list[int | None] = []
         for c in (0, 1):
             Vc, _ = self._component_spaces[c]
-            g = fem.Function(Vc, name=f"dirichlet_increment_{c}")
-            self.dirichlet_increment.append(g)
-            if per_component[c]:
-                pairs = np.unique(
-                    np.concatenate([np.stack([p, q], 1) for p, q in per_component[c]]), axis=0
-                )
-                dofs = [pairs[:, 0].astype(np.int32), pairs[:, 1].astype(np.int32)]
-                self.bcs.append(fem.dirichletbc(g, dofs, V.sub(c)))
+            self.dirichlet_increment.append(fem.Function(Vc, name=f"dirichlet_increment_{c}"))
+            if any(d.component == c for d in self.dirichlet):
+                self._bc_slot.append(len(self.bcs))
+                self.bcs.append(self._component_bc(c))
+            else:
+                self._bc_slot.append(None)
+        self.update_dirichlet_regions(0.0)
         self.pressures: dict[str, fem.Constant] = {}
         #: per boundary, the UFL weight of a faded pressure (``Pressure.fade_below``)
         self.pressure_weights: dict[str, object] = {}
@@ -344,13 +351,54 @@ class Scene:
             for d in self.dirichlet
         ]
 
-    def set_load_step(self, t_old: float, t_new: float) -> None:
-        """Set the Dirichlet increments and the pressures for the step t_old -> t_new."""
+    def _component_bc(self, component: int):
+        """One DirichletBC on the held dofs of every condition on ``component``."""
+        V = self._displacement_view
+        held = [(d.parent[d.active], d.dofs[d.active]) for d in self.dirichlet
+                if d.component == component]  # fmt: skip
+        pairs = np.unique(np.concatenate([np.stack([p, q], 1) for p, q in held]), axis=0)
+        dofs = [pairs[:, 0].astype(np.int32), pairs[:, 1].astype(np.int32)]
+        return fem.dirichletbc(self.dirichlet_increment[component], dofs, V.sub(component))
+
+    def update_dirichlet_regions(self, t: float) -> bool:
+        """Re-evaluate the conditions' regions at the current positions (a step's start, t).
+
+        The DirichletBCs are rebuilt in place if a particle left or entered a region.  Returns
+        True (on every rank) if the held dofs changed anywhere.
+        """
+        changed_components = set()
+        time = self.case.loading.physical_time(t)
+        positions = self.mesh.geometry.x
+        for d in self.dirichlet:
+            if d.region is None:
+                continue
+            where = positions[d.nodes]
+            with np.errstate(all="ignore"):
+                value = d.region(xc=where[:, 0], yc=where[:, 1], t=t, time=time)
+            active = np.broadcast_to(np.asarray(value) >= 0.0, d.dofs.shape).copy()
+            if not np.array_equal(active, d.active):
+                d.active = active
+                changed_components.add(d.component)
+        changed = self.comm.allreduce(len(changed_components), op=MPI.MAX) > 0
+        if changed:  # collective: a component changed on one rank is rebuilt on all
+            for c in (0, 1):
+                if self._bc_slot[c] is not None:
+                    self.bcs[self._bc_slot[c]] = self._component_bc(c)
+        return changed
+
+    def set_load_step(self, t_old: float, t_new: float) -> bool:
+        """Set the Dirichlet increments and the pressures for the step t_old -> t_new.
+
+        Returns True if a condition's region changed its held dofs
+        (``update_dirichlet_regions``).
+        """
+        changed = self.update_dirichlet_regions(t_old)
         for g in self.dirichlet_increment:
             g.x.array[:] = 0.0
         for d, new, old in zip(self.dirichlet, self.prescribed_displacement(t_new),
                                self.prescribed_displacement(t_old)):  # fmt: skip
-            self.dirichlet_increment[d.component].x.array[d.dofs] = new - old
+            held = d.active
+            self.dirichlet_increment[d.component].x.array[d.dofs[held]] = (new - old)[held]
         time = self.case.loading.physical_time(t_new)
         for boundary, const in self.pressures.items():
             const.value = float(self._pressure_expr[boundary](t=t_new, time=time))
@@ -363,6 +411,7 @@ class Scene:
             values = self._drained_values.x.array
             for dofs, coords, expr in self._drained:
                 values[dofs] = expr(x=coords[:, 0], y=coords[:, 1], t=t_new, time=time)
+        return changed
 
     def _owned_mean(self, d: DirichletData, values: np.ndarray) -> float:
         owned = d.dofs < self._component_spaces[d.component][0].dofmap.index_map.size_local

@@ -292,7 +292,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
             contact, predictor, recorder = epoch.contact, epoch.predictor, epoch.recorder
             dt = stepping.next_increment()
             t_old, t_new = stepping.t, stepping.t + dt
-            scene.set_load_step(t_old, t_new)
+            epoch.set_load_step(t_old, t_new)
             bridge.set_time_increment(dt)
             if contact is not None:
                 contact.begin_step(t_new)

@@ -76,6 +76,8 @@ def check_expressions(case: Case) -> None:
         expr = CompiledExpression(f"loading.dirichlet.{i}.value", bc.value, names,
                                   ("x", "y", "t", "time"))  # fmt: skip
         _try(expr, x=np.zeros(2), y=np.ones(2), t=1.0, time=1.0)
+        if bc.region:
+            _try(dirichlet_region(i, bc, names), xc=np.zeros(2), yc=np.ones(2), t=1.0, time=1.0)
     for i, load in enumerate(case.loading.pressure):
         expr = CompiledExpression(f"loading.pressure.{i}.value", load.value, names,
                                   ("t", "time"))  # fmt: skip
@@ -91,6 +93,12 @@ def check_expressions(case: Case) -> None:
         expr = CompiledExpression("hydraulics.initial_pore_pressure", hyd.initial_pore_pressure,
                                   names, ("x", "y"))  # fmt: skip
         _try(expr, x=np.zeros(2), y=np.ones(2))
+
+
+def dirichlet_region(index: int, bc, names: dict[str, float]) -> CompiledExpression:
+    """The compiled ``region`` of the ``index``-th Dirichlet condition (current ``xc``, ``yc``)."""
+    return CompiledExpression(f"loading.dirichlet.{index}.region", bc.region, names,
+                              ("xc", "yc", "t", "time"))  # fmt: skip
 
 
 def _try(expr: CompiledExpression, **variables) -> None:

@@ -531,11 +531,19 @@ class Dirichlet:
     parameters and the geometry fields; the functions
     sqrt, exp, log, sin, cos, tan, arctan2, abs, minimum, maximum and the constant pi are
     available.  The total displacement of a node is value(x, y, t).
+
+    ``region`` (optional) is a level set: the condition holds only at the boundary's
+    particles whose current position (``xc``, ``yc``, m) gives region >= 0, re-evaluated at
+    the start of every step with ``t`` and ``time`` of the step's start.  A particle that
+    leaves the region is released (a smooth prescribed footing holds only the particles under
+    it: ``"0.5 * footing_width - abs(xc)"``); one that enters it is held from then on, with
+    the increments of ``value``.
     """
 
     boundary: str
     component: int
     value: str = "0"
+    region: str = ""
 
 
 @dataclass(frozen=True)

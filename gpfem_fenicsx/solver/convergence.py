@@ -138,12 +138,7 @@ class BlockConvergence:
 
     def __init__(self, blocks: dict[str, np.ndarray], rtol: float, atol: float, stol: float,
                  max_iterations: int, comm, magnitudes=None, precision=None):  # fmt: skip
-        self.names = tuple(blocks)
-        size = max((int(np.max(rows)) + 1 for rows in blocks.values() if len(rows)), default=0)
-        #: block number of each owned row (len(blocks): in no block)
-        self._labels = np.full(size, len(blocks), dtype=np.int64)
-        for k, rows in enumerate(blocks.values()):
-            self._labels[np.asarray(rows, dtype=np.int64)] = k
+        self.set_blocks(blocks)
         self.rtol, self.atol, self.stol = float(rtol), float(atol), float(stol)
         self.max_iterations = int(max_iterations)
         self.comm = comm
@@ -158,6 +153,15 @@ class BlockConvergence:
         #: owned absolute precision w of each unknown, or None (no state floor)
         self.precision = precision
         self._floor_due = precision is not None
+
+    def set_blocks(self, blocks: dict[str, np.ndarray]) -> None:
+        """The owned rows of each block (a Dirichlet set that changed between steps)."""
+        self.names = tuple(blocks)
+        size = max((int(np.max(rows)) + 1 for rows in blocks.values() if len(rows)), default=0)
+        #: block number of each owned row (len(blocks): in no block)
+        self._labels = np.full(size, len(blocks), dtype=np.int64)
+        for k, rows in enumerate(blocks.values()):
+            self._labels[np.asarray(rows, dtype=np.int64)] = k
 
     def _norms(self, vector: np.ndarray) -> np.ndarray:
         values = vector[: self._labels.size]

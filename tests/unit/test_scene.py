@@ -60,3 +60,34 @@ def test_mixed_scene_allocates_only_its_fields(form, fields, kinematic):
     joined = np.concatenate([scene.dof_maps[name] for name in fields])
     assert np.array_equal(np.sort(joined), np.arange(scene.solution.x.array.size))
     assert bridge.update()
+
+
+def test_dirichlet_region_releases_particles_that_leave_it():
+    """The smooth prescribed footing holds u_y only at the footing-base particles with
+    x <= B/2 at the step's start: moving the edge particles past the edge releases them from
+    the DirichletBC (and the convergence blocks), moving them back holds them again."""
+    import numpy as np
+
+    case = load_case("strip_footing", ["parameters.footing=prescribed_smooth"]).case
+    scene, _, _ = build_problem(case)
+    vertical = [d for d in scene.dirichlet if d.region is not None]
+    assert len(vertical) == 1 and vertical[0].component == 1
+    d = vertical[0]
+    x = scene.mesh.geometry.x
+    under = x[d.nodes, 0]
+    assert d.active.all() and under.max() == pytest.approx(0.5)
+
+    def held_y_dofs():
+        bc = scene.bcs[scene._bc_slot[1]]
+        return set(np.asarray(bc.dof_indices()[0]).tolist())
+
+    before = held_y_dofs()
+    edge = np.flatnonzero(under > 0.5 - 1e-9)
+    x[d.nodes[edge], 0] += 0.01
+    assert scene.set_load_step(0.0, 0.01)
+    assert not d.active[edge].any() and d.active.sum() == d.dofs.size - edge.size
+    after = held_y_dofs()
+    assert after < before and len(before - after) == edge.size
+    assert not scene.set_load_step(0.01, 0.02)  # nothing moved: no rebuild
+    x[d.nodes[edge], 0] -= 0.01
+    assert scene.set_load_step(0.02, 0.03) and held_y_dofs() == before

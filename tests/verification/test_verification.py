@@ -199,3 +199,24 @@ def test_faded_pressure_scales_the_load(level, below, factor, tmp_path):
     sets = [f"loading.pressure.0.fade_level={level}", f"loading.pressure.0.fade_below={below}"]
     faded = run_case("verification/thick_cylinder_lame", tmp_path / "faded", sets).history[-1]
     assert faded["u_left_r"] == pytest.approx(factor * base["u_left_r"], rel=2e-2, abs=1e-15)
+
+
+def test_dirichlet_region_releases_the_platen(tmp_path):
+    """The Hencky block's platen is held while its region 0.55 - t >= 0 at the step's start
+    (until t = 0.6), then released: sigma_yy at t = 0.6 is the closed form at stretch 0.7
+    (1e-8, as the full compression), and the released elastic block returns to its
+    stress-free state (reaction and top displacement at solver-tolerance level)."""
+    from gpfem_fenicsx.analytical import hencky_plane_strain_compression
+    from gpfem_fenicsx.case import load_case
+
+    sets = ["loading.dirichlet.2.region=0.55 - t"]
+    case = load_case("verification/hencky_compression", sets).case
+    result = run_case("verification/hencky_compression", tmp_path, sets)
+    rows = {round(r["time"], 9): r for r in result.history}
+    held = rows[0.6]
+    width = case.geometry.width + held["u_right_x"]
+    exact = hencky_plane_strain_compression(case.material.E, case.material.nu, 0.7)
+    assert held["reaction_top_y"] / width == pytest.approx(exact["sigma_yy"], rel=1e-8)
+    last = rows[1.0]
+    assert abs(last["reaction_top_y"]) <= 1e-6 * abs(held["reaction_top_y"])
+    assert abs(last["u_top_y"]) <= 1e-6 * abs(held["u_top_y"])
