@@ -66,10 +66,15 @@ def _parser() -> argparse.ArgumentParser:
     mt.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a material key, e.g. material.OCR=2 (repeatable)")  # fmt: skip
     bench = sub.add_parser("bench", help="accuracy, stability and scaling studies")
-    bench.add_argument("study", choices=("accuracy", "stability", "scaling", "docs"),
+    bench.add_argument("study",
+                       choices=("accuracy", "stability", "scaling", "docs", "references"),
                        help="accuracy: error against wall time and dofs; stability: extreme "
                             "cases; scaling: time per step and its split, 1 and 2 ranks; "
-                            "docs: write docs/benchmarks.md from the results")  # fmt: skip
+                            "docs: write docs/benchmarks.md from the results; references: "
+                            "rerun the headline runs against references/headline.json")  # fmt: skip
+    bench.add_argument("--update", action="store_true",
+                       help="references: store the measured values (an intended change) and "
+                            "regenerate the README's table from them")  # fmt: skip
     bench.add_argument("--quick", action="store_true",
                        help="the short version (coarse levels, fewer formulations)")  # fmt: skip
     bench.add_argument("--out", type=Path, default=None,

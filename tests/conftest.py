@@ -29,6 +29,16 @@ def run_case(name: str, out: Path, overrides: list[str] | None = None):
     return _run(load_case(name, overrides or []), out)
 
 
+def assert_headline(key: str, result) -> None:
+    """The run's headline quantities are within the tolerances of ``references/headline.json``
+    (``gpfem bench references --update`` stores an intended change)."""
+    from gpfem_fenicsx.bench import references
+
+    measured = references.measure(key, result.summary, result.history)
+    moved = references.deviations(key, measured)
+    assert not moved, "\n".join(moved)
+
+
 def gpfem(*args: str, np: int = 1, cwd: Path = ROOT, timeout: float = 600):
     """Run the gpfem CLI in a subprocess (under mpiexec when np > 1)."""
     env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")

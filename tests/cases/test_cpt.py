@@ -10,13 +10,10 @@ import math
 
 import pytest
 
-from tests.conftest import run_case
+from gpfem_fenicsx.bench.references import CPT_SHORT
+from tests.conftest import assert_headline, run_case
 
-SHORT = [
-    "parameters.penetration=0.01784", "loading.schedule.0.steps=8",
-    "loading.schedule.0.duration=0.892", "mesh.size_near=0.006", "remeshing.min_size=0.006",
-    "mesh.refine_boxes.0.size=0.006",
-]  # fmt: skip
+SHORT = list(CPT_SHORT)
 
 
 def test_cpt_short_run_writes_the_cone_outputs(tmp_path):
@@ -30,6 +27,7 @@ def test_cpt_short_run_writes_the_cone_outputs(tmp_path):
     assert last["physical_time"] == pytest.approx(0.892)
     assert last["qc"] > 0.0 and last["contact_nodes"] > 0
     assert last["pw_u1"] > 80.0e3  # excess pore pressure under the advancing face
+    assert_headline("cpt_short", result)
     cpt = result.summary["cpt"]
     assert 16.0e3 < cpt["Su"] < 19.0e3
     ir, delta = cpt["Ir"], cpt["Delta"]

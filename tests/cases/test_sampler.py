@@ -10,9 +10,10 @@ one recomputed from the particles' positions.
 import numpy as np
 import pytest
 
-from tests.conftest import gpfem, run_case
+from gpfem_fenicsx.bench.references import SAMPLER_SHORT
+from tests.conftest import assert_headline, gpfem, run_case
 
-SHORT = ["parameters.penetration=0.015", "parameters.mesh_factor=2", "loading.steps=15"]
+SHORT = list(SAMPLER_SHORT)
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +29,7 @@ def test_sampler_short_run_writes_the_sampling_outputs(short_run):
     assert last["advance"] == pytest.approx(0.015)
     assert last["sample_length"] == pytest.approx(0.015 + last["u_sample_top_z"])
     assert 0.5 < last["recovery_ratio"] < 2.0
+    assert_headline("sampler_short", result)
     summary = result.summary
     assert summary["sampler"]["advance_over_D"] == pytest.approx(0.2)
     centre = summary["sampler_centreline"]

@@ -17,7 +17,7 @@ import pytest
 
 from gpfem_fenicsx.case import CaseError, HydraulicsSpec, LoadedCase, PointProbe, load_case
 from gpfem_fenicsx.simulation import run_case as run_loaded
-from tests.conftest import ROOT, gpfem, run_case
+from tests.conftest import ROOT, assert_headline, gpfem, run_case
 
 FORMS = ["u-pw", "u-J-pw", "u-p'-pw"]
 
@@ -45,6 +45,8 @@ def test_terzaghi_isochrones_and_degree_of_consolidation(form, tmp_path):
         assert checks[f"Tv_{tv}"]["degree_error"] < 0.01, (tv, checks)
     # the Kratos GeoMechanics column (40 cells, dT_v = 0.01): RMS 0.0038 q at T_v = 0.2
     assert checks["Tv_0.2"]["rms_pressure_error"] < 0.0038
+    if form == "u-J-pw":  # the case's own formulation: its stored headline result
+        assert_headline("terzaghi", result)
 
 
 def test_terzaghi_axisymmetric_oedometer(tmp_path):
@@ -66,6 +68,8 @@ def test_mandel_cryer_effect(form, tmp_path):
     assert m["max_pressure_error"] < 0.03
     low, high = m["platen_force_range"]  # the rigid platen carries a sigma
     assert 0.99 < low and high < 1.01
+    if form == "u-J-pw":
+        assert_headline("mandel", result)
 
 
 @pytest.mark.parametrize("fpl, bounded", [(1.0, True), (0.0, False)])

@@ -1,0 +1,49 @@
+"""The deep footing's stored headline results (``references/headline.json``, 1 % on Nc).
+
+The contact footing (the default) and the benchmark's prescribed base, rough and smooth, at
+the x-coarse default resolution to z/B = 1.  The CPT, sampler, Terzaghi and Mandel headline
+checks run inside those cases' own tests, on the same runs.  The README's table of these
+numbers is generated from the stored file.
+"""
+
+import pytest
+
+from gpfem_fenicsx.bench import references
+from tests.conftest import assert_headline, run_case
+
+
+@pytest.mark.parametrize("key", references.FOOTINGS)
+def test_footing_bearing_factor_is_the_stored_reference(key, tmp_path):
+    run = references.RUNS[key]
+    result = run_case(run.case, tmp_path, list(run.overrides))
+    assert result.exit_code == 0, result.summary["message"]
+    assert_headline(key, result)
+
+
+def test_readme_table_is_generated_from_the_stored_references():
+    text = references.README.read_text()
+    assert references.readme_with_block(text) == text, (
+        "README's footing table differs from references/headline.json: "
+        "run `gpfem bench references --update` or regenerate the block"
+    )
+
+
+def test_every_headline_run_has_a_stored_value_and_tolerance():
+    stored = references.stored()
+    for run in references.HEADLINE_RUNS:
+        entry = stored[run.key]
+        assert entry["case"] == run.case and entry["overrides"] == list(run.overrides)
+        for q in run.quantities:
+            assert entry[q.name]["tolerance"] == q.tolerance
+            assert isinstance(entry[q.name]["value"], float)
+
+
+def test_a_moved_result_is_reported():
+    """The comparison is not vacuous: a 2 % change of a stored Nc is a deviation, 0.5 % not."""
+    key = "footing_prescribed_rough"
+    stored = references.stored()[key]
+    name = "Nc(z/B=1)"
+    value = stored[name]["value"]
+    assert references.deviations(key, {name: value * 1.005}) == []
+    moved = references.deviations(key, {name: value * 1.02})
+    assert len(moved) == 1 and name in moved[0]
