@@ -41,6 +41,7 @@ bench: install
 	$(BIN)/gpfem bench accuracy
 	$(BIN)/gpfem bench stability
 	$(BIN)/gpfem bench scaling
+	$(BIN)/gpfem bench footing
 	$(BIN)/gpfem bench docs
 
 test-slow: install

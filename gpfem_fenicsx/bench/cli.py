@@ -24,6 +24,10 @@ def run_bench(args) -> int:
         if any(n < 1 for n in args.ranks):
             raise CaseError("--ranks", f"must be positive, got {args.ranks}")
         run_scaling(out, args.quick, args.ranks, args.max_dofs)
+    elif args.study == "footing":
+        from .footing import run_footing
+
+        run_footing(out, args.quick)
     elif args.study == "references":
         return _references(out, args.update, args.problem)
     else:

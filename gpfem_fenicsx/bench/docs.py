@@ -51,6 +51,13 @@ SECTIONS = {
         "about 2 for a checkerboard, 0.1 or less for a smooth field; for `u` it is "
         "the mean stress) and the final error against the closed form.",
     ),
+    "footing": (
+        "Deep strip footing: Nc against mesh size",
+        "`cases/strip_footing` (Tresca, Ir = 33, PFEM remeshing) to z/B = 1 for four "
+        "footing conditions (rigid body in contact, smooth and rough; the benchmark's "
+        "prescribed base, rough and smooth) at h = B/8, B/16 and B/32 at the edge, u-J "
+        "with both history mappings and u-p (`gpfem bench footing`).",
+    ),
     "scaling": (
         "Scaling: time per step, its split, and 1 against 2 ranks",
         "The PFEM strip footing meshed uniformly, 4 steps with a remesh after the "

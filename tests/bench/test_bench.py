@@ -7,6 +7,7 @@ document are written and that the errors, orders and splits are consistent.
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import math
 
@@ -180,3 +181,22 @@ def test_peer_ratios_are_quoted_from_their_stored_file(tmp_path):
     assert "bash ratios.sh" in section and "A/B wall  0.9  1.1  1.3" in section
     repository = (ROOT / "docs" / PEER_RATIOS).read_text().splitlines()
     assert "\n".join(repository[1:]) in (ROOT / "docs" / "benchmarks.md").read_text()
+
+
+def test_footing_study_reads_nc_and_drops_from_a_run(tmp_path, monkeypatch):
+    """One footing run through the study's own runner, shortened to z/B = 0.05: Nc read at
+    the depths it reached (nan beyond), the largest one-step drop and the table."""
+    from gpfem_fenicsx.bench import footing
+
+    run = footing.FootingRun("prescribed rough", 8, "u-J", "centroid")
+    short = [*run.overrides(), "parameters.penetration=0.05", "loading.steps=5"]
+    monkeypatch.setattr(footing.FootingRun, "overrides", lambda self: short)
+    row = footing._run(run, tmp_path)
+    assert row["status"] == "completed" and row["depth_reached"] == pytest.approx(0.05)
+    assert all(math.isnan(row[f"Nc(z/B={z:g})"]) for z in footing.DEPTHS)
+    history = _rows(tmp_path / "runs" / run.folder / "history.csv")
+    nc = [float(r["force"]) / 1e3 for r in history]
+    drops = [1 - b / a for a, b in itertools.pairwise(nc)]
+    assert row["largest_drop"] == pytest.approx(max(0.0, *drops))
+    table = footing.markdown([row])
+    assert "| prescribed rough | B/8 | u-J | centroid | completed | - | - | - |" in table
