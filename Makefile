@@ -42,6 +42,7 @@ bench: install
 	$(BIN)/gpfem bench stability
 	$(BIN)/gpfem bench scaling
 	$(BIN)/gpfem bench footing
+	$(BIN)/gpfem bench remesh
 	$(BIN)/gpfem bench docs
 
 test-slow: install

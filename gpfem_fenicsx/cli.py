@@ -67,11 +67,12 @@ def _parser() -> argparse.ArgumentParser:
                     help="override a material key, e.g. material.OCR=2 (repeatable)")  # fmt: skip
     bench = sub.add_parser("bench", help="accuracy, stability and scaling studies")
     bench.add_argument("study",
-                       choices=("accuracy", "stability", "scaling", "footing", "docs",
-                                "references"),
+                       choices=("accuracy", "stability", "scaling", "footing", "remesh",
+                                "docs", "references"),
                        help="accuracy: error against wall time and dofs; stability: extreme "
                             "cases; scaling: time per step and its split, 1 and 2 ranks; "
-                            "footing: Nc of the deep footing against mesh size; "
+                            "footing: Nc of the deep footing against mesh size; remesh: "
+                            "the cavity's error against the number of remeshes; "
                             "docs: write docs/benchmarks.md from the results; references: "
                             "rerun the headline runs against references/headline.json")  # fmt: skip
     bench.add_argument("--update", action="store_true",

@@ -102,6 +102,12 @@ class Recorder:
             b: [to_solution[scene.boundary_dofs(b, c)] for c in (0, 1)]
             for b in case.output.reactions
         }
+        #: per radial-reaction boundary: (solution rows (n, 2), geometry nodes (n,))
+        self.radial_dofs = {}
+        nodes = scene.dof_nodes("displacement")
+        for b in case.output.radial_reactions:
+            dofs = scene.boundary_dofs(b, 0)  # x dofs 2k: the y dof of the node is 2k + 1
+            self.radial_dofs[b] = (to_solution[np.stack([dofs, dofs + 1], 1)], nodes[dofs // 2])
         self.probe_dofs = {
             b: [scene.boundary_dofs(b, c) for c in (0, 1)] for b in case.output.probes
         }
@@ -134,13 +140,20 @@ class Recorder:
             out["contact_nodes"] = self.scene.comm.allreduce(touching)
             for name, depth in self.contact.deepest_particles(x).items():
                 out[f"deepest_in_{name}"] = self.scene.comm.allreduce(depth, op=MPI.MAX)
-        if not self.reaction_dofs:
+        if not (self.reaction_dofs or self.radial_dofs):
             return out
         vec = solver.internal_force()
         local = vec.array_r
         for b, per_comp in self.reaction_dofs.items():
             for label, dofs in zip(self.labels, per_comp):
                 out[f"reaction_{b}_{label}"] = self.scene.comm.allreduce(float(local[dofs].sum()))
+        # current positions: the step's start geometry plus the converged increment
+        x = self.scene.solution.x.array
+        for b, (rows, nodes) in self.radial_dofs.items():
+            position = self.scene.mesh.geometry.x[nodes, :2] + x[rows]
+            unit = position / np.linalg.norm(position, axis=1)[:, None]
+            value = float(np.sum(local[rows] * unit))
+            out[f"reaction_{b}_radial"] = self.scene.comm.allreduce(value)
         vec.destroy()
         return out
 

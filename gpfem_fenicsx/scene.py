@@ -426,6 +426,10 @@ class Scene:
         return self._owned_mean(d, self.prescribed_displacement(t)[self._loaded_condition])
 
     # ------------------------------------------------------------------ helpers
+    def dof_nodes(self, name: str = "displacement") -> np.ndarray:
+        """Geometry node of each dof block of field ``name`` (its plain P1 space)."""
+        return self._nodes_of_dofs(self.spaces[name])
+
     def _nodes_of_dofs(self, V) -> np.ndarray:
         """Geometry node of each dof block of a P1 space V."""
         out = np.empty(V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts, np.int64)

@@ -28,6 +28,10 @@ def run_bench(args) -> int:
         from .footing import run_footing
 
         run_footing(out, args.quick)
+    elif args.study == "remesh":
+        from .remesh import run_remesh
+
+        run_remesh(out, args.quick)
     elif args.study == "references":
         return _references(out, args.update, args.problem)
     else:

@@ -58,6 +58,12 @@ SECTIONS = {
         "prescribed base, rough and smooth) at h = B/8, B/16 and B/32 at the edge, u-J "
         "with both history mappings and u-p (`gpfem bench footing`).",
     ),
+    "remesh": (
+        "Remeshing against an exact large-strain answer",
+        "The Tresca cavity in a quarter annulus (`cases/verification/cavity_remesh`) "
+        "expanded to a/a0 = 2 with 0, 5, 20 and 60 forced remeshes (refinement and removal "
+        "on), both mappings, two mesh sizes (`gpfem bench remesh`).",
+    ),
     "scaling": (
         "Scaling: time per step, its split, and 1 against 2 ranks",
         "The PFEM strip footing meshed uniformly, 4 steps with a remesh after the "

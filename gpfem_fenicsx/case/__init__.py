@@ -4,6 +4,7 @@ from .convert import apply_overrides, from_dict, to_dict
 from .errors import CaseError
 from .loader import LoadedCase, list_cases, load_case
 from .schema import (
+    Annulus,
     Case,
     ContactSpec,
     Dirichlet,
@@ -27,7 +28,7 @@ from .schema import (
 )
 
 __all__ = [
-    "Case", "CaseError", "ContactSpec", "Dirichlet", "DrainedBoundary", "Hencky",
+    "Annulus", "Case", "CaseError", "ContactSpec", "Dirichlet", "DrainedBoundary", "Hencky",
     "HydraulicsSpec", "LoadedCase", "Loading", "MeshSpec", "OutputSpec", "PointProbe",
     "Pressure", "Quadrilateral", "Rectangle", "RefineBox",
     "RemeshingSpec", "RigidBodySpec", "SolverSpec", "TimeSegment", "ToolProbe", "Traction",

@@ -151,7 +151,45 @@ class Quadrilateral:
                          for i in range(4))  # fmt: skip
 
 
-GEOMETRIES = {cls.family: cls for cls in (Rectangle, Quadrilateral)}
+@dataclass(frozen=True)
+class Annulus:
+    """A quarter annulus a0 <= r <= b0, 0 <= theta <= 90 deg, centred at the origin (m).
+
+    Boundaries: ``inner`` (r = a0), ``outer`` (r = b0), ``bottom`` (y = 0) and ``left``
+    (x = 0).  Meshed by gmsh: ``mesh.size_near`` within ``mesh.near_radius`` of the inner
+    arc, graded to ``mesh.size`` over a further ``near_radius`` (``size_near`` = 0: uniform
+    ``size``).
+    """
+
+    family: ClassVar[str] = "annulus"
+    boundaries: ClassVar[tuple[str, ...]] = ("inner", "outer", "bottom", "left")
+    inner_radius: float = 1.0
+    outer_radius: float = 20.0
+
+    def validate(self, prefix: str = "geometry") -> None:
+        """0 < a0 < b0."""
+        _positive(f"{prefix}.inner_radius", self.inner_radius)
+        if not (math.isfinite(self.outer_radius) and self.outer_radius > self.inner_radius):
+            reason = f"must be finite and larger than inner_radius = {self.inner_radius}"
+            raise CaseError(f"{prefix}.outer_radius", reason)
+
+    @property
+    def characteristic_length(self) -> float:
+        """Outer radius (m)."""
+        return self.outer_radius
+
+    @property
+    def area(self) -> float:
+        """Area (m^2)."""
+        return 0.25 * math.pi * (self.outer_radius**2 - self.inner_radius**2)
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """Smallest and largest x (m)."""
+        return 0.0, self.outer_radius
+
+
+GEOMETRIES = {cls.family: cls for cls in (Rectangle, Quadrilateral, Annulus)}
 
 
 # --------------------------------------------------------------------------- mesh
@@ -746,6 +784,10 @@ class OutputSpec:
     Attributes:
         fields_every: write ParaView fields every N converged steps (0: only the last).
         reactions: boundaries whose reaction force is written to history.csv.
+        radial_reactions: boundaries whose radial reaction about the origin, the sum over
+            their particles of f . x / |x| at the current positions x, is written to
+            history.csv as ``reaction_<name>_radial`` (a cavity's or pile's pressure
+            resultant, free of what a symmetry support adds at the boundary's ends).
         probes: boundaries whose mean displacement is written to history.csv.
         point_probes: particles whose displacement is written to history.csv.
         columns: extra history.csv columns, name -> expression of the row's other columns
@@ -762,6 +804,7 @@ class OutputSpec:
 
     fields_every: int = 1
     reactions: tuple[str, ...] = ()
+    radial_reactions: tuple[str, ...] = ()
     probes: tuple[str, ...] = ()
     point_probes: tuple[PointProbe, ...] = ()
     tool_probes: tuple[ToolProbe, ...] = ()
@@ -778,6 +821,8 @@ class OutputSpec:
             raise CaseError(f"{prefix}.checkpoint_every", "must be an integer >= 0")
         for i, name in enumerate(self.reactions):
             _one_of(f"{prefix}.reactions.{i}", name, boundaries)
+        for i, name in enumerate(self.radial_reactions):
+            _one_of(f"{prefix}.radial_reactions.{i}", name, boundaries)
         for i, name in enumerate(self.probes):
             _one_of(f"{prefix}.probes.{i}", name, boundaries)
         if not 0.0 <= self.stop_min_angle < 60.0:

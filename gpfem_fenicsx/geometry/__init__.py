@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from gpfem_fenicsx.compat import MPI, dolfinx
 
+from .annulus import annulus_mesh
 from .quadrilateral import quadrilateral_mesh
 from .rectangle import rectangle_mesh
 
@@ -19,7 +20,11 @@ class TaggedMesh:
     boundary_ids: dict[str, int]
 
 
-_BUILDERS = {"rectangle": rectangle_mesh, "quadrilateral": quadrilateral_mesh}
+_BUILDERS = {
+    "rectangle": rectangle_mesh,
+    "quadrilateral": quadrilateral_mesh,
+    "annulus": annulus_mesh,
+}
 
 
 def build_mesh(geometry, mesh_spec, comm=MPI.COMM_WORLD) -> TaggedMesh:
