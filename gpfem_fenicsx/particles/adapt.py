@@ -8,8 +8,10 @@ and its initial mesh size elsewhere:
 - removal of an interior particle closer than ``remove_fraction`` h_t to another particle
   (crowding, and coarsening back in elastic regions), greedy from the shortest edge, never
   two neighbours in one pass;
-- removal of an interior particle closer than ``boundary_clearance`` times a boundary edge's
-  length to that edge (it would make a sliver against the contour);
+- removal of an interior particle closer than ``boundary_clearance`` times the contour's
+  spacing to a boundary edge (it would make a sliver against the contour): the edge's length,
+  or the particle's target where the edge is longer (a stretched contour is split to about
+  the target, so its length says nothing of the spacing);
 - removal of the obtuse vertex of every cell flatter than ``sliver_angle``: an interior
   particle, or a boundary particle between two edges of one tag (its edges merge);
 - merging of crowded boundary particles between two edges of the same boundary tag that turn
@@ -291,13 +293,16 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
             remove(choices[0])
     removed_interior = int(removed.sum())
 
-    # interior particles too close to a boundary edge: the vertex opposite the edge
+    # interior particles too close to a boundary edge: the vertex opposite the edge, closer
+    # than the clearance times the contour's spacing, which is the edge's length or, for an
+    # edge longer than the particle's target (a stretched contour, split below), the target
     apex, depth, chord_length = side_apex_depth(points, cells, boundary)
     for i in np.flatnonzero(apex >= 0):
         opposite = int(apex[i])
         if on_boundary[opposite] or removed[opposite]:
             continue
-        if depth[i] < settings.boundary_clearance * chord_length[i]:
+        spacing = min(chord_length[i], target[opposite])
+        if depth[i] < settings.boundary_clearance * spacing:
             removed[opposite] = True
             removed_interior += 1
 

@@ -42,16 +42,24 @@ def test_cpt_short_run_writes_the_cone_outputs(tmp_path):
     assert deep and max(abs(v - (57.5 + 2 * 28.9) / 3) for v in deep) < 0.2
     interface = result.summary["cpt_interface"]
     assert interface["particles"] > 0 and interface["max_pore_pressure"] > 80.0e3
-    # u1 is the mean pw of the particles touching the cone within R/4 of the mid-face point
+    # u1 is the mean pw of the particles touching the cone within R/4 of the mid-face point,
+    # or (none there: this coarse run's face particles are R/3 apart) the pw of the boundary
+    # particle nearest to it
     import numpy as np
+
+    from gpfem_fenicsx.particles.geometry import boundary_edges
 
     state = np.load(tmp_path / "final_state.npz")
     R, top = 0.01784, 40 * 0.01784
     point = np.array([0.5 * R, top + 0.5 * R / math.tan(math.radians(30)) - 0.01784])
     x, y = state["interface:cone:x"], state["interface:cone:y"]
     near = np.hypot(x - point[0], y - point[1]) <= R / 4
-    assert near.any()
-    expected = state["interface:cone:pore_pressure"][near].mean()
+    if near.any():
+        expected = state["interface:cone:pore_pressure"][near].mean()
+    else:
+        surface = np.unique(boundary_edges(state["cells"]))
+        distance = np.hypot(*(state["points"][surface] - point).T)
+        expected = state["nodal:pore_pressure"][surface[np.argmin(distance)]]
     assert last["pw_u1"] == pytest.approx(expected, rel=1e-9)
     assert (tmp_path / "fields" / "solution.pvd").exists()
 

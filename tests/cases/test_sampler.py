@@ -108,13 +108,19 @@ def _deepest_particle_in_the_tube(out, overrides) -> float:
 
 def test_the_wall_stays_outside_the_soil(short_run):
     """Every particle is outside the tube but for the penalty's micrometres: the round tip
-    never passes between two particles."""
+    never passes between two particles.  A tip between two particles leaves them a good part
+    of their spacing inside the wall (3 mm once, against a spacing of 1.9 mm at the tip); the
+    penalty's compliance p h / (penalty E_ref) is micrometres (13 um at the tip's peak nodal
+    pressure): the bound is 1 % of the tip's particle spacing (``remeshing.contact_size``)."""
+    from gpfem_fenicsx.case import load_case
+
     out, result = short_run
+    spacing = load_case("sampler", SHORT).case.remeshing.contact_size
     deepest = _deepest_particle_in_the_tube(out, SHORT)
-    assert deepest < 1e-5
+    assert deepest < 0.01 * spacing
     # the run's own record of it, every step (history.csv deepest_in_tube)
     depths = [row["deepest_in_tube"] for row in result.history]
-    assert max(depths) < 1e-5
+    assert max(depths) < 0.01 * spacing
     assert depths[-1] == pytest.approx(deepest, rel=1e-6, abs=1e-12)
 
 

@@ -782,3 +782,23 @@ def test_needle_fan_under_a_finely_split_surface_merges_a_surface_particle():
     assert np.count_nonzero(new_tags == surface) < np.count_nonzero(tags == surface)
     np.testing.assert_array_equal(np.sort(new_tags[new_tags < 0]), np.sort(tags[tags < 0]))
     assert 0 < removed <= 4
+
+
+def test_clearance_from_a_stretched_contour_is_measured_against_the_target():
+    """The cavity's bore stretches its boundary edges to twice their length while the ring of
+    particles under it thins: an interior particle 0.4 h_t under an edge of 2 h_t (h_t its
+    target) is a sound cell, and removing it (as a clearance of 0.3 times the edge's length
+    did) added 2 % to the cavity pressure error in five remeshes.  It stays; a particle
+    0.1 h_t under the same edge crowds the contour and goes."""
+    from gpfem_fenicsx.particles.adapt import adapt
+
+    settings = AdaptSettings(min_size=0.0, remove_fraction=0.0, boundary_clearance=0.3)
+    for depth, kept in ((0.4, True), (0.1, False)):
+        # a unit-target strip: boundary edge (0, 0)-(2, 0) over the interior particle 4
+        pts = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0], [1.0, depth]])
+        cells = orient_counter_clockwise(pts, np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4],
+                                                        [3, 0, 4]]))  # fmt: skip
+        boundary = boundary_edges(cells)
+        plan = adapt(pts, cells, boundary, np.ones(boundary.shape[0], np.int32),
+                     np.ones(5), np.zeros(4), np.zeros(5, bool), settings)  # fmt: skip
+        assert bool(plan.keep[4]) is kept, depth
