@@ -220,3 +220,19 @@ def test_dirichlet_region_releases_the_platen(tmp_path):
     last = rows[1.0]
     assert abs(last["reaction_top_y"]) <= 1e-6 * abs(held["reaction_top_y"])
     assert abs(last["u_top_y"]) <= 1e-6 * abs(held["u_top_y"])
+
+
+def test_cavity_remeshing_adds_little_to_the_exact_answer(tmp_path):
+    """The Tresca cavity in a quarter annulus (h = a0/4 at the bore) to a/a0 = 2 in 20 steps:
+    without remeshing the pressure is within 1 % of the exact large-strain value (0.49 %
+    measured); with a remesh every 2 steps (refinement and removal on, the transfer
+    imbalance released over one step) the remeshes add <= 0.5 % to that error (0.32 %)."""
+    sets = ["parameters.cells_per_radius=4", "loading.steps=20", "output.plots=false"]
+    case = "verification/cavity_remesh"
+    plain = run_case(case, tmp_path / "a", [*sets, "remeshing.enabled=false"]).summary
+    remesh = [*sets, "remeshing.every=2", "remeshing.relaxation_steps=1"]
+    remeshed = run_case(case, tmp_path / "b", remesh).summary
+    assert plain["reference"]["relative_error"] < 0.01
+    assert remeshed["remeshes"] >= 9
+    added = remeshed["reference"]["relative_error"] - plain["reference"]["relative_error"]
+    assert added <= 0.005, remeshed["reference"]
