@@ -1,10 +1,11 @@
-"""``gpfem bench docs``: write ``docs/benchmarks.md`` from the three studies' results.
+"""``gpfem bench docs``: write ``docs/benchmarks.md`` from the studies' results.
 
 Reads ``<root>/{accuracy,stability,footing,remesh,scaling}/*.json`` and ``*.md`` (a missing
-study keeps its section of the existing document, or is listed as not run), copies the figures to ``docs/benchmarks/`` and adds, per accuracy
-problem, the cheapest run within 1 % and the most accurate one.  A hand-written reading of
-the results, ``docs/benchmarks_reading.md``, is inserted after the introduction when it
-exists (it names the run it reads; regenerate it when the numbers change).
+study keeps its section of the existing document, or is listed as not run), copies the
+figures to ``docs/benchmarks/`` and adds, per accuracy problem, the cheapest run within 1 %
+and the most accurate one.  A hand-written reading of the results,
+``docs/benchmarks_reading.md``, is inserted after the introduction when it exists (it names
+the run it reads; regenerate it when the numbers change).
 """
 
 from __future__ import annotations
