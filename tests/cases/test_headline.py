@@ -6,6 +6,7 @@ checks run inside those cases' own tests, on the same runs.  The README's table 
 numbers is generated from the stored file.
 """
 
+import numpy as np
 import pytest
 
 from gpfem_fenicsx.bench import references
@@ -14,10 +15,23 @@ from tests.conftest import assert_headline, run_case
 
 @pytest.mark.parametrize("key", references.FOOTINGS)
 def test_footing_bearing_factor_is_the_stored_reference(key, tmp_path):
+    """Nc within 1 % of the stored values; and the prescribed base where it belongs at z/B =
+    1 after 24 remeshes: rough, every particle on the base level (y = 5 B - z) carries
+    u = (0, -z) exactly; smooth, every particle there is under the footing (x <= B/2)."""
     run = references.RUNS[key]
     result = run_case(run.case, tmp_path, list(run.overrides))
     assert result.exit_code == 0, result.summary["message"]
     assert_headline(key, result)
+    if key == "footing_contact_smooth":
+        return
+    state = np.load(tmp_path / "final_state.npz")
+    points, u = state["points"], state["points"] - state["reference"]
+    base = np.abs(points[:, 1] - 4.0) < 1e-9
+    assert base.sum() >= 4
+    if key == "footing_prescribed_rough":
+        assert np.abs(u[base] - [0.0, -1.0]).max() < 1e-12
+    else:
+        assert points[base, 0].max() <= 0.5
 
 
 def test_readme_table_is_generated_from_the_stored_references():
