@@ -174,8 +174,9 @@ def markdown(rows: list[dict]) -> str:
 def _plots(out: Path, rows: list[dict]) -> None:
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7, 4.5))
+    fig = Figure(figsize=(9, 4.8))
     ax = fig.add_subplot()
+    colours = dict(zip(CONDITIONS, ("C0", "C1", "C2", "C3"), strict=True))
     for condition in CONDITIONS:
         for (form, mapping), style in (
             (("u-J", "centroid"), "o-"), (("u-J", "least-squares"), "s--"),
@@ -185,16 +186,18 @@ def _plots(out: Path, rows: list[dict]) -> None:
                          if r["condition"] == condition and r["formulation"] == form
                          and r["mapping"] == mapping)  # fmt: skip
             if sel:
-                h = [1.0 / n for n, _ in sel]
-                ax.plot(h, [v for _, v in sel], style, label=f"{condition}, {form} {mapping}")
-    for name, value in PUBLISHED.items():
-        ax.axhline(value, color="0.5", lw=0.8, ls="-.")
-        ax.text(0.005, value, name, fontsize=7, va="bottom", color="0.3")
-    ax.set_xscale("log")
-    ax.set_xlabel("h / B at the footing edge")
+                label = f"{condition}, {form} {mapping}"
+                ax.plot([n for n, _ in sel], [v for _, v in sel], style,
+                        color=colours[condition], label=label)  # fmt: skip
+    for (name, value), ls in zip(PUBLISHED.items(), ("-.", ":"), strict=True):
+        ax.axhline(value, color="0.4", lw=0.9, ls=ls, label=f"{name}: {value}")
+    sizes = sorted(SIZES)
+    ax.set_xscale("log", base=2)
+    ax.set_xticks(sizes, [f"B/{n}" for n in sizes])
+    ax.set_xlabel("h at the footing edge")
     ax.set_ylabel("Nc = F / (B Su) at z/B = 1")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=6, ncol=2)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     fig.tight_layout()
     fig.savefig(out / "footing_convergence.png", dpi=130)
 
