@@ -79,10 +79,12 @@ def test_remeshing_off_never_triangulates(tmp_path, monkeypatch):
 
 
 @pytest.mark.mpi
-def test_remeshing_on_two_ranks_matches_serial(tmp_path):
+@pytest.mark.parametrize("footing", ["contact", "prescribed_smooth"])
+def test_remeshing_on_two_ranks_matches_serial(footing, tmp_path):
     """Same remeshes, particle counts and Nc serially and on 2 ranks (the manager decides on
-    rank 0 from a rank-independent gathered cloud)."""
-    sets = [a for s in FOOTING_SHORT for a in ("--set", s)]
+    rank 0 from a rank-independent gathered cloud); with the smooth prescribed base, the
+    region that releases particles is evaluated on every rank alike."""
+    sets = [a for s in [*FOOTING_SHORT, f"parameters.footing={footing}"] for a in ("--set", s)]
     for np_ in (1, 2):
         res = gpfem("run", "strip_footing", "--out", str(tmp_path / str(np_)), *sets, np=np_)
         assert res.returncode == 0, res.stderr
