@@ -6,7 +6,7 @@ elastoplastic solution with an exact answer.  Model: plane strain, quarter annul
 gmsh triangles of size a0 / ``cells_per_radius`` within 8 a0 of the bore (the plastic zone),
 graded to 2 a0 beyond.  The bore is displaced radially to a = 2 a0 in ``loading.steps`` (60)
 steps (u = (expansion - 1) X t).
-Tresca, G / Su = 20 (the plastic radius reaches 7.6 a0 at a = 2 a0), nu = 0.49999, u-J.
+Tresca, G / Su = 20 (the plastic radius reaches 7.8 a0 at a = 2 a0), nu = 0.49999, u-J.
 Remeshing: every ``remeshing.every`` steps (``remeshing.enabled=false``: none), with
 refinement of yielding cells to the bore's size and removal of crowded particles; the number
 of remeshes is in summary.json.  Reference: ``analytical.tresca_cavity_expansion`` (as
