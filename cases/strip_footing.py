@@ -10,8 +10,9 @@ Footing condition (``--set parameters.footing=...``): ``contact`` (the rigid bod
 ``prescribed``, the benchmark's own condition (Kardani et al 2015): the particles on the
 footing base, tagged through every remesh (a particle inserted between two of them is tagged
 too), carry u_x = 0 and u_y = -z, a rough footing; ``prescribed_smooth``: u_x free and u_y =
--z only on the tagged particles currently under the footing (|x| <= B/2), so a particle that
-slides past the edge is released.  The force is the consistent reaction of those dofs.
+-z only on the tagged particles currently under the footing (|x| <= B/2) and on its base, so a
+particle that slides past the edge is released (and not pinned again above the base).  The
+force is the consistent reaction of those dofs.
 PFEM (default): the particles are remeshed every 4 steps and whenever a cell angle falls below
 15 degrees; yielding cells larger than ``remeshing.min_size`` get a particle at their centroid,
 crowded and sliver-making particles are removed, the Gauss-point history is mapped by
@@ -62,10 +63,16 @@ CORNER = 0.0
 FOOTING_CONDITIONS = {"contact": 0, "prescribed": 1, "prescribed_smooth": 2}
 
 
+#: smooth prescribed base: a tagged particle is held while it is under the footing (x <= B/2)
+#: and on its base (y no higher than the base level y0 + height - z, to 1e-6 B): one that slid
+#: past the edge and rose beside it is not pinned again above the base if it moves back in
+UNDER_THE_BASE = ("minimum(0.5 * footing_width - xc, "
+                  "y0 + height - penetration * t + 1e-6 * footing_width - yc)")  # fmt: skip
+
+
 def _prescribed_base(smooth: bool) -> tuple[Dirichlet, ...]:
     """u_y = -z on the footing base (only under the footing when smooth), and u_x = 0 (rough)."""
-    vertical = Dirichlet("footing", 1, "-penetration * t",
-                         region="0.5 * footing_width - xc" if smooth else "")  # fmt: skip
+    vertical = Dirichlet("footing", 1, "-penetration * t", region=UNDER_THE_BASE if smooth else "")
     return (vertical,) if smooth else (vertical, Dirichlet("footing", 0, "0"))
 
 

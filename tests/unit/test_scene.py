@@ -63,9 +63,10 @@ def test_mixed_scene_allocates_only_its_fields(form, fields, kinematic):
 
 
 def test_dirichlet_region_releases_particles_that_leave_it():
-    """The smooth prescribed footing holds u_y only at the footing-base particles with
-    x <= B/2 at the step's start: moving the edge particles past the edge releases them from
-    the DirichletBC (and the convergence blocks), moving them back holds them again."""
+    """The smooth prescribed footing holds u_y only at the footing-base particles under the
+    footing (x <= B/2) and on its base at the step's start: moving the edge particles past the
+    edge releases them from the DirichletBC (and the convergence blocks); back under the
+    footing but above its base they stay free; back on the base they are held again."""
     import numpy as np
 
     case = load_case("strip_footing", ["parameters.footing=prescribed_smooth"]).case
@@ -83,11 +84,17 @@ def test_dirichlet_region_releases_particles_that_leave_it():
 
     before = held_y_dofs()
     edge = np.flatnonzero(under > 0.5 - 1e-9)
+    # every call evaluates the region at the start of the step, t = 0: the base at y = 5 B
     x[d.nodes[edge], 0] += 0.01
     assert scene.set_load_step(0.0, 0.01)
     assert not d.active[edge].any() and d.active.sum() == d.dofs.size - edge.size
     after = held_y_dofs()
     assert after < before and len(before - after) == edge.size
-    assert not scene.set_load_step(0.01, 0.02)  # nothing moved: no rebuild
+    assert not scene.set_load_step(0.0, 0.01)  # nothing moved: no rebuild
+    # back under the footing but risen beside it: not pinned again above the base
     x[d.nodes[edge], 0] -= 0.01
-    assert scene.set_load_step(0.02, 0.03) and held_y_dofs() == before
+    x[d.nodes[edge], 1] += 0.02
+    assert not scene.set_load_step(0.0, 0.01) and not d.active[edge].any()
+    # back on the base: held again
+    x[d.nodes[edge], 1] -= 0.02
+    assert scene.set_load_step(0.0, 0.01) and held_y_dofs() == before
