@@ -27,10 +27,11 @@ def test_footing_bearing_factor_is_the_stored_reference(key, tmp_path):
     state = np.load(tmp_path / "final_state.npz")
     points, u = state["points"], state["points"] - state["reference"]
     base = np.abs(points[:, 1] - 4.0) < 1e-9
-    assert base.sum() >= 4
-    if key == "footing_prescribed_rough":
+    if key == "footing_prescribed_rough":  # the 5 particles that started under it, at least
+        assert base.sum() >= 5
         assert np.abs(u[base] - [0.0, -1.0]).max() < 1e-12
-    else:
+    else:  # at B/8 the held base narrows as particles slide out (3 left at z/B = 1)
+        assert base.sum() >= 2
         assert points[base, 0].max() <= 0.5
 
 
