@@ -95,3 +95,26 @@ def test_remeshing_on_two_ranks_matches_serial(footing, tmp_path):
     n1, n2 = (np.loadtxt(tmp_path / str(k) / "history.csv", delimiter=",", skiprows=1,
                          usecols=[0]) for k in (1, 2))  # fmt: skip
     assert n1.size == n2.size
+
+
+def test_remesh_of_the_deep_footing_at_a_held_load_keeps_its_reaction(tmp_path):
+    """The prescribed rough footing pushed to z/B = 0.3 (B/8, remeshing every 4 steps), then
+    held: each remesh during the hold (particles inserted and removed, history mapped, the
+    imbalance released over one step) moves the footing's reaction by <= 0.5 % (0.21 % and
+    0.41 % measured), and without a remesh the held reaction stays put."""
+    result = run_case("strip_footing", tmp_path, [
+        "parameters.footing=prescribed", "parameters.penetration=0.3", "loading.steps=40",
+        "loading.dirichlet.4.value=-penetration * minimum(t / 0.75, 1.0)",
+        "remeshing.relaxation_steps=1", "output.plots=false", "output.fields_every=0",
+    ])  # fmt: skip
+    assert result.exit_code == 0, result.summary["message"]
+    rows = result.history
+    held = [k for k, row in enumerate(rows) if row["time"] > 0.75 + 1e-9]
+    remeshed = [k for k in held[:-1] if rows[k]["remeshed"]]
+    assert len(remeshed) >= 2
+    for k in remeshed:
+        before, after = rows[k]["force"], rows[k + 1]["force"]
+        assert abs(after / before - 1.0) <= 5e-3, (k, before, after)
+    quiet = [k for k in held[1:] if not rows[k - 1]["remeshed"] and not rows[k - 2]["remeshed"]]
+    for k in quiet:
+        assert rows[k]["force"] == pytest.approx(rows[k - 1]["force"], rel=1e-3)
