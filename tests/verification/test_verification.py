@@ -236,3 +236,26 @@ def test_cavity_remeshing_adds_little_to_the_exact_answer(tmp_path):
     assert remeshed["remeshes"] >= 9
     added = remeshed["reference"]["relative_error"] - plain["reference"]["relative_error"]
     assert added <= 0.005, remeshed["reference"]
+
+
+HOLD_CAVITY = [
+    "parameters.cells_per_radius=4", "loading.steps=20", "remeshing.every=3",
+    "output.plots=false",
+    "loading.dirichlet.2.value=(expansion - 1) * x * minimum(t / 0.75, 1.0)",
+    "loading.dirichlet.3.value=(expansion - 1) * y * minimum(t / 0.75, 1.0)",
+]  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="open: a local remesh that splits bore edges loses 5 %")
+def test_cavity_remesh_at_a_held_expansion_keeps_its_pressure(tmp_path):
+    """The cavity expanded to a = 1.75 a0 and held, remeshed every 3 steps: the remesh at the
+    end of loading splits 6 stretched bore edges, and the held bore reaction must stay within
+    0.5 % of its value before it (without remeshing it stays within 0.1 %).  Measured: -5.2 %
+    on the first held step with the local re-triangulation, -1.5 % with ``local=false``."""
+    rows = run_case("verification/cavity_remesh", tmp_path, HOLD_CAVITY).history
+    held = [r for r in rows if r["time"] > 0.75 + 1e-9]
+    start = next(r for r in rows if abs(r["time"] - 0.75) < 1e-9)
+    for row in held:
+        assert row["reaction_inner_radial"] == pytest.approx(start["reaction_inner_radial"],
+                                                            rel=5e-3)  # fmt: skip
