@@ -17,9 +17,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .report import markdown_table, write_csv
+from .runner import run_cli
 
 CONDITIONS = {  # name: overrides
     "contact smooth": (),
@@ -86,20 +84,12 @@ def select(quick: bool) -> list[FootingRun]:
     return runs
 
 
-def _gpfem() -> str:
-    return str(Path(sys.executable).parent / "gpfem")
-
-
 def _run(run: FootingRun, out: Path) -> dict:
     folder = out / "runs" / run.folder
-    args = [_gpfem(), "run", "strip_footing", "--out", str(folder)]
-    for item in run.overrides():
-        args += ["--set", item]
-    env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
-    proc = subprocess.run(args, capture_output=True, text=True, env=env)
+    exit_code = run_cli("strip_footing", run.overrides(), folder)
     row = {"condition": run.condition, "h": f"B/{run.divisions}", "divisions": run.divisions,
            "formulation": run.formulation, "mapping": run.mapping,
-           "exit_code": proc.returncode}  # fmt: skip
+           "exit_code": exit_code}  # fmt: skip
     try:
         summary = json.loads((folder / "summary.json").read_text())
         with open(folder / "history.csv") as fh:

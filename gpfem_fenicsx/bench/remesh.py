@@ -11,15 +11,13 @@ mesh without remeshing).  Writes ``remesh.csv``, ``remesh.md`` and ``remesh.png`
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 from .report import markdown_table, write_csv
+from .runner import run_cli
 
 CASE = "verification/cavity_remesh"
 #: remeshes -> remeshing.every over the 60 steps (0: remeshing off)
@@ -50,13 +48,8 @@ def _run(run: tuple[float, int, str], out: Path) -> dict:
         sets.append("remeshing.enabled=false")
     else:
         sets.append(f"remeshing.every={SCHEDULE[count]}")
-    args = [str(Path(sys.executable).parent / "gpfem"), "run", CASE, "--out", str(folder)]
-    for item in sets:
-        args += ["--set", item]
-    env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
-    proc = subprocess.run(args, capture_output=True, text=True, env=env)
     row = {"cells_per_a0": n, "planned_remeshes": count, "mapping": mapping,
-           "exit_code": proc.returncode}  # fmt: skip
+           "exit_code": run_cli(CASE, sets, folder)}  # fmt: skip
     try:
         summary = json.loads((folder / "summary.json").read_text())
     except (OSError, ValueError):

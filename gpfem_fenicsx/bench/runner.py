@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,3 +70,16 @@ def run_one(case: str, overrides: list[str] | tuple[str, ...], out: Path | None 
         return BenchRun(case, overrides, "crashed", 1, message=f"{type(err).__name__}: {err}")
     finally:
         logger.setLevel(level)
+
+
+def run_cli(case: str, overrides, out: Path) -> int:
+    """``gpfem run case --out out --set ...`` in its own process (one thread); its exit code.
+
+    Studies that run two cases at a time use it: each run then has a core and a numba and
+    PETSc state of its own, and writes its usual results folder.
+    """
+    args = [str(Path(sys.executable).parent / "gpfem"), "run", case, "--out", str(out)]
+    for item in overrides:
+        args += ["--set", item]
+    env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    return subprocess.run(args, capture_output=True, text=True, env=env).returncode

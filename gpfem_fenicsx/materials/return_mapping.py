@@ -200,6 +200,27 @@ def _solve5(J, b, out, A):
 
 
 @numba.njit(cache=True)
+def _tresca_trial(eps_tr, q_n, params, tau):
+    """The trial Tresca state with Hencky elasticity: (hi, mid, lo, k_n, f_tr).
+
+    Writes tau = tau(eps_tr); hi, mid, lo index the largest, middle and smallest principal
+    stresses (hi = -1 if all three are equal); k_n = Su + H q_n; f_tr = (tau_hi - tau_lo)/2 - k_n.
+    """
+    elastic_stress(HENCKY, eps_tr, params, tau)
+    k_n = params[P_YIELD] + params[P_YIELD + 1] * q_n
+    hi = 0
+    lo = 0
+    for i in range(1, 3):
+        if tau[i] > tau[hi]:
+            hi = i
+        if tau[i] < tau[lo]:
+            lo = i
+    if hi == lo:
+        return -1, -1, -1, k_n, 0.0
+    return hi, 3 - hi - lo, lo, k_n, 0.5 * (tau[hi] - tau[lo]) - k_n
+
+
+@numba.njit(cache=True)
 def _tresca_corner_start(eps_tr, q_n, params, tau, x):
     """Start at the sharp Tresca edge when the trial state returns to a corner.
 
@@ -212,20 +233,8 @@ def _tresca_corner_start(eps_tr, q_n, params, tau, x):
     Writes x = (eps, q_n + dl_a + dl_b, dl_a + dl_b) and returns True for a corner return.
     """
     G, H = params[P_ELASTIC + 1], params[P_YIELD + 1]
-    k_n = params[P_YIELD] + H * q_n
-    elastic_stress(HENCKY, eps_tr, params, tau)
-    hi = 0
-    lo = 0
-    for i in range(1, 3):
-        if tau[i] > tau[hi]:
-            hi = i
-        if tau[i] < tau[lo]:
-            lo = i
-    if hi == lo:
-        return False
-    mid = 3 - hi - lo
-    f_main = 0.5 * (tau[hi] - tau[lo]) - k_n
-    if f_main <= 0.0:
+    hi, mid, lo, k_n, f_main = _tresca_trial(eps_tr, q_n, params, tau)
+    if hi < 0 or f_main <= 0.0:
         return False
     dl = f_main / (G + H)
     if tau[hi] - G * dl >= tau[mid] and tau[lo] + G * dl <= tau[mid]:
@@ -308,24 +317,11 @@ def _tresca_side_return(eps_tr, q_n, params, tau, x, D_alg):
     the order and lies where K(theta) = cos(theta) (|theta| <= theta_T, ``lode_factor``);
     otherwise returns False (a corner: Newton from ``_tresca_corner_start``).
     """
-    lam, G = params[P_ELASTIC], params[P_ELASTIC + 1]
-    Su, H = params[P_YIELD], params[P_YIELD + 1]
+    lam, G, H = params[P_ELASTIC], params[P_ELASTIC + 1], params[P_YIELD + 1]
     if not (G + H > 0.0):
         return False
-    elastic_stress(HENCKY, eps_tr, params, tau)
-    hi = 0
-    lo = 0
-    for i in range(1, 3):
-        if tau[i] > tau[hi]:
-            hi = i
-        if tau[i] < tau[lo]:
-            lo = i
-    if hi == lo:
-        return False
-    mid = 3 - hi - lo
-    k_n = Su + H * q_n
-    f_tr = 0.5 * (tau[hi] - tau[lo]) - k_n
-    if not (f_tr > 0.0 and k_n > 0.0):
+    hi, mid, lo, k_n, f_tr = _tresca_trial(eps_tr, q_n, params, tau)
+    if hi < 0 or not (f_tr > 0.0 and k_n > 0.0):
         return False
     dlambda = f_tr / (G + H)
     t_hi, t_lo, t_mid = tau[hi] - G * dlambda, tau[lo] + G * dlambda, tau[mid]
