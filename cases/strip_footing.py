@@ -15,9 +15,10 @@ particle that slides past the edge is released (and not pinned again above the b
 force is the consistent reaction of those dofs.
 PFEM (default): the particles are remeshed every 4 steps and whenever a cell angle falls below
 15 degrees; yielding cells larger than ``remeshing.min_size`` get a particle at their centroid,
-crowded and sliver-making particles are removed, the Gauss-point history is mapped by
-``remeshing.mapping`` (centroid, or ``least-squares``) and the transfer imbalance is released
-over 4 steps.  Default resolution: the seed's extra-coarse mesh, h = B/8 at the footing edge
+crowded and sliver-making particles are removed, the soil boundary is split onto the footing
+where a stretched edge crosses it (``remeshing.wrap_bodies``), the Gauss-point history is
+mapped by ``remeshing.mapping`` (centroid, or ``least-squares``) and the transfer imbalance is
+released over 4 steps.  Default resolution: the seed's extra-coarse mesh, h = B/8 at the footing edge
 (542 cells); coarse: ``--set mesh.size_near=0.0625 --set remeshing.min_size=0.0625``.
 Without remeshing (``--set remeshing.enabled=false``) the run stops when the smallest cell
 angle falls below ``output.stop_min_angle`` (5 degrees): ``summary.json`` reports that depth.
@@ -106,7 +107,11 @@ def case(footing: str = "contact") -> Case:
         material=Tresca(E=100.0e3, nu=0.495, Su=1.0e3, integration="implicit", tolerance=1e-4),
         formulation="u-J",
         loading=Loading(steps=100, dirichlet=supports),
-        contact=ContactSpec(bodies=() if prescribed else (body,), penalty=100.0),
+        # the contact set only grows within a solve (as on the CPT and the sampler): with the
+        # soil wrapped round the corner, particles on the side wall chattered in and out of
+        # contact when it was re-detected at every iterate, and Newton gave up at z/B = 0.94
+        contact=ContactSpec(bodies=() if prescribed else (body,), penalty=100.0,
+                            active_set="growing"),
         # the l2 line search keeps Newton off inverted iterates beside the footing: with the
         # full step, locked P1 `u` gave up at z/B = 0.135 and u-p took 3x longer
         solver=SolverSpec(max_iterations=15, line_search="bt", atol=1e-4),

@@ -981,7 +981,9 @@ class RemeshingSpec:
         contact_size: that target size (m); 0 means ``min_size``.
         wrap_bodies: a long boundary edge whose chord crosses a rigid body is split too,
             its new particles projected onto the body's surface (the soil wraps a tool such
-            as a cone instead of bridging across it); off: such an edge is not split.
+            as a cone instead of bridging across it); off: such an edge is not split, so it
+            stretches with the soil it joins (beside a footing, one edge from the particle at
+            the corner to the heave, with the soil hanging from that particle).
             With it, a boundary edge that a tool's corner protrudes through (a cutting shoe
             narrower than the particle spacing, passing between two particles) gets
             particles on the tool's outline on the soil side, and interior particles inside
@@ -1013,7 +1015,7 @@ class RemeshingSpec:
     max_nodes: int = 0
     refine_contact: bool = True
     contact_size: float = 0.0
-    wrap_bodies: bool = False
+    wrap_bodies: bool = True
     wrap_tolerance: float = 0.3
     sliver_angle: float = 10.0
     local: bool = True

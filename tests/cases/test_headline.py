@@ -23,6 +23,7 @@ def test_footing_bearing_factor_is_the_stored_reference(key, tmp_path):
     assert result.exit_code == 0, result.summary["message"]
     assert_headline(key, result)
     if key == "footing_contact_smooth":
+        assert_soil_follows_the_footing(np.load(tmp_path / "final_state.npz"))
         return
     state = np.load(tmp_path / "final_state.npz")
     points, u = state["points"], state["points"] - state["reference"]
@@ -33,6 +34,26 @@ def test_footing_bearing_factor_is_the_stored_reference(key, tmp_path):
     else:  # at B/8 the held base narrows as particles slide out (3 left at z/B = 1)
         assert base.sum() >= 2
         assert points[base, 0].max() <= 0.5
+
+
+def assert_soil_follows_the_footing(state) -> None:
+    """No soil boundary edge within B/2 of the footing's corner at z/B = 1 is longer than
+    3 x the refinement size (B/8 here: the remesher splits edges longer than 2 h_t).
+
+    An edge whose chord crossed the footing was not split: it stretched with the soil from
+    the particle at the corner to the heave (0.92 m at B/8), and the soil hanging from that
+    particle carried 40 % of the load.
+    """
+    points, cells = state["points"], state["cells"]
+    edges = np.concatenate([cells[:, [0, 1]], cells[:, [1, 2]], cells[:, [2, 0]]])
+    directed = set(map(tuple, edges))
+    boundary = np.array([e for e in edges if (e[1], e[0]) not in directed])
+    corner = np.array([0.5 + 1.0 / 64.0, 4.0])
+    ends = points[boundary]
+    near = np.linalg.norm(ends - corner, axis=2).min(axis=1) < 0.5
+    length = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1)
+    assert near.any()
+    assert length[near].max() <= 3 * 0.125, ends[near][np.argmax(length[near])]
 
 
 def test_readme_table_is_generated_from_the_stored_references():
