@@ -749,8 +749,11 @@ def initial_node_sizes(epoch: Epoch) -> None:
 
 @timed("remesh_epoch")
 def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, reason: str,
-                 step: int):  # fmt: skip
+                 step: int, load_factor: float):  # fmt: skip
     """Gather, remesh on rank 0, distribute: (the new epoch, its total displacement, report).
+
+    ``load_factor``: that of the converged step; the refinement indicator is the plastic
+    increment since the last remesh over the nominal interval (``refinement_indicator``).
 
     Raises ``particles.RemeshError`` (on every rank) when the remesh fails; the old epoch is
     then untouched.
@@ -759,7 +762,8 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
     comm = scene.comm
     nodal = epoch.nodal_state(total)
     cells, kinds = epoch.cell_state()
-    cells["indicator"] = epoch.plastic_indicator()[:, None, None]
+    indicator = manager.refinement_indicator(epoch.plastic_indicator(), load_factor)
+    cells["indicator"] = indicator[:, None, None]
     cloud = gather_cloud(scene.mesh, scene.facet_tags, nodal, cells)
     outcome = None
     if comm.rank == 0:
@@ -803,6 +807,7 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
     outcome = comm.bcast(outcome, root=0)
     if isinstance(outcome, Exception):
         raise outcome
+    manager.last_load_factor = load_factor
     if comm.rank != 0:
         manager.count += 1
         manager.last_step = step

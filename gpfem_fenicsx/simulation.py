@@ -94,6 +94,7 @@ def _remesh_settings(case, initial_nodes: int):
         mapping=r.mapping,
         local=r.local,
         quality_angle=r.quality_angle,
+        nominal_step=1.0 / case.loading.total_steps,
         adapt=AdaptSettings(
             min_size=r.min_size,
             refine_threshold=r.refine_threshold,
@@ -337,7 +338,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
                 tic_r = time.perf_counter()
                 try:
                     new_epoch, new_total, info = remesh_epoch(epoch, manager, total, fields,
-                                                              reason, step)  # fmt: skip
+                                                              reason, step, stepping.t)  # fmt: skip
                 except RemeshError as err:
                     log.info(f"  remesh after step {step} failed ({err}); keeping the mesh")
                     manager.last_step = step
@@ -502,7 +503,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
 
 
 #: the particle manager's counters a resumed run takes over
-_MANAGER_STATE = ("count", "last_step", "angle_after_last", "quality_after_last", "seconds")
+_MANAGER_STATE = ("count", "last_step", "last_load_factor", "angle_after_last",
+                  "quality_after_last", "seconds")  # fmt: skip
 
 
 def _history_until(path: Path, step: int) -> list[dict]:

@@ -966,8 +966,10 @@ class RemeshingSpec:
             Jacobian ratio: 1 equilateral, 0 flat) falls below this (0: off).
         mapping: Gauss-point history transfer, ``centroid`` or ``least-squares``.
         min_size: smallest cell size the refinement makes (m; 0: no insertion).
-        refine_threshold: increment of the accumulated plastic strain since the last remesh
-            above which a cell is refined (dimensionless).
+        refine_threshold: increment of the accumulated plastic strain over the nominal
+            remeshing interval (``every`` nominal steps; one if ``every`` is 0) above which a
+            cell is refined (dimensionless); a remesh that comes sooner scales the increment
+            since the last one to that interval.
         remove_fraction: particles closer than this fraction of their target size to another
             are removed (the target is min_size where the soil yields, the initial mesh size
             elsewhere).

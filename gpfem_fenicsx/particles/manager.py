@@ -57,6 +57,8 @@ class RemeshSettings:
     local: bool = True
     #: cells with a smaller angle (degrees) are rebuilt by every remesh
     quality_angle: float = 20.0
+    #: load factor of one nominal step (``refinement_indicator``; 0: no scaling)
+    nominal_step: float = 0.0
 
 
 @dataclass
@@ -103,9 +105,26 @@ class ParticleManager:
         self.settings = settings
         self.count = 0
         self.last_step = 0
+        #: load factor of the last remesh (the plastic indicator's baseline; 0 at the start)
+        self.last_load_factor = 0.0
         self.angle_after_last = 60.0
         self.quality_after_last = 1.0
         self.seconds = 0.0
+
+    def refinement_indicator(self, increment: np.ndarray, load_factor: float) -> np.ndarray:
+        """The plastic increment since the last remesh over the nominal remeshing interval.
+
+        increment * T / (t - t_last), with T = ``every`` nominal steps (one where only the
+        distortion triggers) and t - t_last the load since the last remesh: a remesh that
+        comes early (a distortion trigger, or ``every`` steps of which some were cut) sees
+        the plastic zone the regular interval would, instead of a fraction of it coarsened
+        back to the elastic size.
+        """
+        s = self.settings
+        interval = load_factor - self.last_load_factor
+        if s.nominal_step <= 0.0 or interval <= 0.0:
+            return np.asarray(increment)
+        return np.asarray(increment) * (max(s.every, 1) * s.nominal_step / interval)
 
     def due(self, step: int, min_angle: float, min_quality: float = 1.0) -> str | None:
         """The reason to remesh after converged step ``step``, or None.

@@ -111,6 +111,29 @@ def test_adaptation_inserts_in_yielding_cells_and_interpolates_nodal_values():
     assert err[:81].max() == 0.0 and err.max() < 0.125**2 / 3
 
 
+def test_an_early_remesh_refines_the_zone_a_regular_one_would():
+    """The refinement indicator is the plastic increment since the last remesh scaled to the
+    nominal interval (``every`` nominal steps): a zone yielding at a steady 2e-3 per nominal
+    step (threshold 5e-3, so 8e-3 over the regular 4 steps) refines the same cells when the
+    remesh comes after 1 step (a distortion trigger) as after 4.  The raw increment after 1
+    step (2e-3) refined nothing, and the zone was coarsened back to the elastic size."""
+    pts, cells = structured(8, 8)
+    centre = pts[cells].mean(axis=1)
+    rate = np.where(np.hypot(centre[:, 0] - 0.5, centre[:, 1] - 1.0) < 0.45, 2e-3, 0.0)
+    settings = RemeshSettings(every=4, nominal_step=0.01,
+                              adapt=AdaptSettings(min_size=0.125 / 3.0, refine_threshold=5e-3))
+    inserted = []
+    for steps in (4, 1):
+        manager = ParticleManager(settings)
+        manager.last_load_factor = 0.2
+        indicator = manager.refinement_indicator(rate * steps, 0.2 + 0.01 * steps)
+        _, report = manager.remesh(cloud_of(pts, cells), CENTROID, {}, indicator,
+                                   np.zeros(pts.shape[0], bool))  # fmt: skip
+        inserted.append(report.inserted)
+    assert inserted[0] > 0
+    assert inserted[1] == inserted[0]
+
+
 def test_adaptation_removes_crowded_particles_and_merges_straight_boundaries():
     """A cloud twice as fine as its target size loses particles, keeps its corners and area."""
     pts, cells = structured(16, 16)
