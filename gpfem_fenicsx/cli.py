@@ -10,6 +10,7 @@ SIGTERM / SIGINT between steps (the outputs of the steps done are complete).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -32,6 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                      help="override a case key, e.g. material.E=2e4 (repeatable)")  # fmt: skip
+    run.add_argument("--force", action="store_true",
+                     help="replace an earlier run's results in the output folder")  # fmt: skip
     run.add_argument("-v", "--verbose", action="store_true")
     val = sub.add_parser("validate", help="check a case without solving")
     val.add_argument("case")
@@ -50,6 +53,9 @@ def _parser() -> argparse.ArgumentParser:
     rs.add_argument("-v", "--verbose", action="store_true")
     rp = sub.add_parser("replot", help="redo a finished run's summary and plots (no solve)")
     rp.add_argument("folder", type=Path, help="the run's output folder (holds case.toml)")
+    rp.add_argument("--case", default=None, metavar="SCRIPT",
+                    help="the case script whose outputs and plots to redo (default: the "
+                         "project's script that wrote case.toml)")  # fmt: skip
     mt = sub.add_parser("material-test", help="drive one material point along a lab path")
     mt.add_argument("case", nargs="?", default=None,
                     help="take the material from this case (else --model, defaults)")  # fmt: skip
@@ -118,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "replot":
             from gpfem_fenicsx.simulation import replot
 
-            summary = replot(args.folder)
+            summary = replot(args.folder, script=args.case)
             print(f"{summary.get('case', args.folder)}: summary and plots redone in {args.folder}")
             return 0
         if args.command == "resume":
@@ -134,13 +140,32 @@ def main(argv: list[str] | None = None) -> int:
         from gpfem_fenicsx.output.log import setup_logging
         from gpfem_fenicsx.simulation import run_case
 
-        setup_logging(args.verbose)
         out = args.out if args.out is not None else Path("results") / loaded.case.name
+        _prepare_folder(out, args.force)
+        setup_logging(args.verbose)
         return run_case(loaded, out).exit_code
     except CaseError as err:
         return _error(str(err))
     except KeyboardInterrupt:
         return _error("interrupted", 130)
+
+
+def _prepare_folder(out: Path, force: bool) -> None:
+    """The run folder checked (every rank) and an earlier run removed (rank 0) first."""
+    from gpfem_fenicsx.compat import MPI
+    from gpfem_fenicsx.output.folder import check_writable_folder, prepare_run_folder
+
+    comm = MPI.COMM_WORLD
+    error = None
+    if comm.rank == 0:
+        try:
+            prepare_run_folder(out, force)
+        except CaseError as err:
+            error = (err.key, err.reason)
+    error = comm.bcast(error, root=0)
+    if error is not None:
+        raise CaseError(*error)
+    check_writable_folder(out)  # the other ranks see it too
 
 
 #: the settings a resumed run may change (the mesh, material and bodies come with the state)
@@ -184,6 +209,8 @@ def _material_test(args) -> int:
         raise CaseError("--to", f"expected comma-separated numbers, got {args.targets!r}") from None
     if not targets:
         raise CaseError("--to", "give at least one target")
+    if not all(math.isfinite(v) for v in targets):
+        raise CaseError("--to", f"the targets must be finite numbers, got {args.targets!r}")
     if args.steps < 1:
         raise CaseError("--steps", f"must be >= 1, got {args.steps}")
     if args.case is not None:
@@ -210,6 +237,8 @@ def _material_test(args) -> int:
                            title=f"{spec.model}: {args.path.replace('_', ' ')}",
                            critical_slope=getattr(spec, "M", None))  # fmt: skip
         last = {k: float(v[-1]) for k, v in columns.items()}
+        if not code and not all(math.isfinite(v) for v in last.values()):
+            code, message = 3, "the state is not finite at the end of the path"
         print(f"{spec.model} {args.path}: {len(columns['p']) - 1} steps; final p' = "
               f"{last['p']:.6g} Pa, q = {last['q']:.6g} Pa, eps_v = {last['eps_v']:.4g}, "
               f"eps_q = {last['eps_q']:.4g}; results in {out}")  # fmt: skip

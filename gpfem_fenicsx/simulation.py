@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from gpfem_fenicsx.materials import bind
 from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.log import Progress, format_duration, get_logger
 from gpfem_fenicsx.output.plots import plot_history
-from gpfem_fenicsx.output.writers import HistoryWriter, write_case, write_summary
+from gpfem_fenicsx.output.writers import HistoryWriter, read_run_id, write_case, write_summary
 from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import GaveUp, StepController
 
@@ -166,7 +167,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
         CheckpointError: ``resume`` without a readable checkpoint (nothing is written).
     """
     from gpfem_fenicsx.epoch import Epoch, initial_node_sizes, remesh_epoch, resume_epoch
-    from gpfem_fenicsx.output.checkpoint import load_checkpoint
+    from gpfem_fenicsx.output.checkpoint import CheckpointError, load_checkpoint
 
     log = get_logger()
     case = loaded.case
@@ -177,11 +178,18 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
     out_dir = Path(out_dir)
     checkpoint = load_checkpoint(out_dir / "checkpoint", comm) if resume else None
     run = checkpoint.run if checkpoint else {}
+    if checkpoint is not None:
+        run_id = run["run_id"]
+        if run_id != read_run_id(out_dir / "case.toml"):
+            raise CheckpointError(f"{out_dir / 'checkpoint'} belongs to another run than "
+                                  f"the one in {out_dir / 'case.toml'} (their run ids differ)")  # fmt: skip
+    else:
+        run_id = comm.bcast(uuid.uuid4().hex if rank == 0 else None, root=0)
     if rank == 0:
         out_dir.mkdir(parents=True, exist_ok=True)
         (out_dir / "plots").mkdir(exist_ok=True)
     comm.barrier()
-    write_case(out_dir / "case.toml", case, loaded.script or loaded.source, rank)
+    write_case(out_dir / "case.toml", case, loaded.script or loaded.source, rank, run_id)
 
     material = bind(case.material)
     if checkpoint is None:
@@ -266,7 +274,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
     def converged_state() -> dict:
         contact = epoch.contact
         return {
-            "step": step, "time": stepping.t, "stepping": stepping.state(),
+            "run_id": run_id, "step": step, "time": stepping.t, "stepping": stepping.state(),
             "newton_iterations": iterations, "solve_time": solve_time, "remeshes": remeshes,
             "remesh_time": remesh_time, "imbalances": list(imbalances),
             "predictor_dt": epoch.predictor.dt, "relaxation": epoch.relaxation,
@@ -553,10 +561,36 @@ class _StopRequest:
         self._previous = {}
 
 
-def replot(folder: Path) -> dict:
+def _read_results(path: Path, reader):
+    """``reader(path)``, with any failure to read a results file as a one-line CaseError."""
+    from gpfem_fenicsx.case import CaseError
+
+    try:
+        return reader(path)
+    except CaseError:
+        raise
+    except Exception as err:  # a truncated or hand-edited file: whatever it breaks
+        raise CaseError("DIR", f"{path} cannot be read ({type(err).__name__}: {err})") from None
+
+
+def _call_hook(folder: Path, name: str, hook, *args):
+    """A case script's hook on a run's files, its failure as a one-line CaseError."""
+    from gpfem_fenicsx.case import CaseError
+
+    try:
+        return hook(*args)
+    except CaseError:
+        raise
+    except Exception as err:
+        raise CaseError("DIR", f"{folder}: the case's {name}() failed on these files "
+                        f"({type(err).__name__}: {err}); truncated or hand-edited?") from None  # fmt: skip
+
+
+def replot(folder: Path, script: str | None = None) -> dict:
     """Redo a finished run's summaries and figures from what it wrote (no solve).
 
-    Reads ``case.toml`` (with the hooks of the case script its header names),
+    Reads ``case.toml`` (with the hooks of ``script``, or of the project's case script its
+    header names and hashes),
     ``history.csv`` and ``final_state.npz``; calls the script's ``results``, ``reference``,
     ``final`` and ``plots`` hooks and the generic history plots again; updates
     ``summary.json``.  For a changed post-processing on a long run.  A run killed outright
@@ -575,14 +609,21 @@ def replot(folder: Path) -> dict:
     for name in ("case.toml", "history.csv"):
         if not (folder / name).is_file():
             raise CaseError("DIR", f"{folder / name} does not exist (not a run's output folder?)")
-    loaded = load_case(str(folder / "case.toml"))
+    loaded = load_case(str(folder / "case.toml"), script=script)
     case = loaded.case
-    rows = read_history(folder / "history.csv")
+    rows = _read_results(folder / "history.csv", read_history)
     if not rows:
         raise CaseError("DIR", f"{folder / 'history.csv'} has no converged step")
+    if any(not isinstance(row.get("step"), int) for row in rows):
+        raise CaseError("DIR", f"{folder / 'history.csv'} has a row without a step number")
     summary_file = folder / "summary.json"
-    summary = json.loads(summary_file.read_text()) if summary_file.is_file() else None
-    if summary is None or summary.get("steps", 0) < rows[-1]["step"]:
+    summary = None
+    if summary_file.is_file():
+        summary = _read_results(summary_file, lambda p: json.loads(p.read_text()))
+        if not isinstance(summary, dict):
+            raise CaseError("DIR", f"{summary_file} does not hold a JSON object")
+    if summary is None or not isinstance(summary.get("steps", 0), int) or (
+            summary.get("steps", 0) < rows[-1]["step"]):  # fmt: skip
         # killed outright (no summary, or one of an earlier stop): from its checkpoint
         from gpfem_fenicsx.output.checkpoint import CheckpointError
 
@@ -595,19 +636,21 @@ def replot(folder: Path) -> dict:
                 f"was killed?) and the checkpoint cannot stand in: {err}",
             ) from None
     if loaded.results is not None:
-        summary.update(loaded.results(case, rows))
+        summary.update(_call_hook(folder, "results", loaded.results, case, rows))
     if loaded.reference is not None and summary.get("exit_code") == EXIT_OK:
-        summary["reference"] = loaded.reference(case, rows)
+        summary["reference"] = _call_hook(folder, "reference", loaded.reference, case, rows)
     (folder / "plots").mkdir(exist_ok=True)
     state = folder / "final_state.npz"
     if loaded.final is not None and state.is_file():
-        snapshot = StateSnapshot.load(state, case.analysis == "axisymmetric")
-        summary.update(loaded.final(case, snapshot, rows, folder / "plots"))
+        axisymmetric = case.analysis == "axisymmetric"
+        snapshot = _read_results(state, lambda p: StateSnapshot.load(p, axisymmetric))
+        summary.update(_call_hook(folder, "final", loaded.final, case, snapshot, rows,
+                                  folder / "plots"))  # fmt: skip
     write_summary(folder / "summary.json", summary, 0)
     if case.output.plots:
-        _plot(case, rows, folder)
+        _call_hook(folder, "plot", _plot, case, rows, folder)
         if loaded.plots is not None:
-            loaded.plots(case, rows, folder / "plots")
+            _call_hook(folder, "plots", loaded.plots, case, rows, folder / "plots")
     return summary
 
 

@@ -78,7 +78,7 @@ def run_cli(case: str, overrides, out: Path) -> int:
     Studies that run two cases at a time use it: each run then has a core and a numba and
     PETSc state of its own, and writes its usual results folder.
     """
-    args = [str(Path(sys.executable).parent / "gpfem"), "run", case, "--out", str(out)]
+    args = [str(Path(sys.executable).parent / "gpfem"), "run", case, "--out", str(out), "--force"]
     for item in overrides:
         args += ["--set", item]
     env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg")

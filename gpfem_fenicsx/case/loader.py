@@ -12,9 +12,11 @@ the value in ``case.parameters``.
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import inspect
 import os
+import re
 import sys
 import tomllib
 from collections.abc import Callable
@@ -151,26 +153,86 @@ def _case_arguments(function, overrides: list[str]) -> tuple[dict, list[str]]:
 SOURCE_HEADER = "# resolved case, from "
 
 
+def script_digest(path: Path) -> str:
+    """SHA-256 of a case script's content (recorded in a run's ``case.toml``)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def script_name(path: Path) -> str:
+    """A script's case name: its path under the case directory holding it, else its stem."""
+    path = Path(path).resolve()
+    for root in case_directories():
+        if root in path.parents:
+            return path.relative_to(root).with_suffix("").as_posix()
+    return path.stem
+
+
+def source_header(script: Path) -> str:
+    """First line of a run's ``case.toml``: the case script's name and content hash."""
+    return f"{SOURCE_HEADER}case {script_name(script)}, sha256 {script_digest(script)}\n"
+
+
 def _source_script(path: Path) -> Path | None:
-    """The case script a resolved ``case.toml`` names in its first line, if it still exists."""
-    with open(path) as fh:
-        first = fh.readline().strip()
+    """The project's case script that wrote a run's ``case.toml`` (None: a hand-written TOML).
+
+    The file is data: the script is looked up by the name in its first line among the
+    project's cases (``gpfem list``; a ``cases/`` inside the TOML's own folder does not
+    count), never at a path the file gives, and its content must hash to the recorded value.
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            first = fh.readline().strip()
+    except UnicodeDecodeError:
+        raise CaseError("CASE", f"{path} is not a UTF-8 text file") from None
     if not first.startswith(SOURCE_HEADER):
         return None
-    script = Path(first[len(SOURCE_HEADER) :])
-    return script if script.suffix == ".py" and script.is_file() else None
+    match = re.fullmatch(r"case (\S+), sha256 ([0-9a-f]{64})", first[len(SOURCE_HEADER) :])
+    if match is None:
+        raise CaseError("CASE", f"{path}: its first line does not name a case and its hash "
+                        "(an older run's file names a path): rerun the case by name, or "
+                        "delete that line to run the TOML without the script's outputs")  # fmt: skip
+    name, digest = match.groups()
+    folder = path.resolve().parent
+    scripts = {}
+    for root in case_directories():
+        if root == folder or folder in root.parents:  # a cases/ shipped inside the folder
+            continue
+        for candidate in sorted(root.rglob("*.py")):
+            if candidate.name.startswith("_"):
+                continue
+            scripts.setdefault(candidate.relative_to(root).with_suffix("").as_posix(), candidate)
+    script = scripts.get(name)
+    if script is None:
+        raise CaseError("CASE", f"{path} was written by case {name!r}, which is not among "
+                        "the project's cases (gpfem list)")  # fmt: skip
+    if script_digest(script) != digest:
+        raise CaseError("CASE", f"{path} was written by another version of case {name!r} "
+                        f"({script} has changed since): rerun it with gpfem run {name}")  # fmt: skip
+    return script
 
 
-def load_case(spec: str, overrides: list[str] | None = None) -> LoadedCase:
-    """Load, override and validate a case; raise :class:`CaseError` on any bad input."""
+def load_case(spec: str, overrides: list[str] | None = None,
+              script: str | Path | None = None) -> LoadedCase:  # fmt: skip
+    """Load, override and validate a case; raise :class:`CaseError` on any bad input.
+
+    ``script``: for a ``case.toml``, the case script whose hooks (outputs, plots) it runs
+    with, given on the command line; by default the project's script its header names.
+    """
     path = resolve(spec)
-    reference = results = plots = final = script = None
+    reference = results = plots = final = None
     if path.suffix == ".toml":
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError:
+            raise CaseError("CASE", f"{path} is not a UTF-8 text file") from None
         except tomllib.TOMLDecodeError as err:
             raise CaseError("CASE", f"{path.name} is not valid TOML: {err}") from None
-        script = _source_script(path)
+        if script is not None:
+            script = resolve(str(script))
+            if script.suffix != ".py":
+                raise CaseError("--case", f"{script} is not a Python case script")
+        else:
+            script = _source_script(path)
         if script is not None:  # a run's case.toml: its script's hooks (outputs, plots)
             module = _import_script(script)
             reference, results, plots, final = (

@@ -12,6 +12,7 @@ as empty slots so that case files and ``--set`` keys are stable.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -1171,8 +1172,10 @@ class Case:
 
     def validate(self) -> Case:
         """Validate every section; return self so calls chain."""
-        if not self.name or not isinstance(self.name, str):
-            raise CaseError("name", "must be a non-empty string")
+        if not isinstance(self.name, str) or not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*",
+                                                               self.name):  # fmt: skip
+            raise CaseError("name", "must be a file name of letters, digits, '_', '-' and '.' "
+                            f"(the run's folder under results/), got {self.name!r}")  # fmt: skip
         _one_of("analysis", self.analysis, ANALYSES)
         _one_of("formulation", self.formulation, FORMULATION_NAMES)
         if self.solver.linear_solver == "gamg" and self.formulation != "u":

@@ -2,8 +2,10 @@
 
 Written every ``output.checkpoint_every`` steps and where a run stops early.
 
-``DIR/checkpoint/`` holds two files, both written by rank 0 and replaced atomically (a run
-killed while writing keeps the previous checkpoint):
+``DIR/checkpoint/`` holds two files, written by rank 0 into ``checkpoint.new/`` and swapped
+in whole: the previous checkpoint is renamed ``checkpoint.old/``, the new one into place, and
+only then is the old one removed, so a run killed at any moment leaves one complete
+checkpoint (``load_checkpoint`` takes ``checkpoint/``, else ``.new``, else ``.old``):
 
 - ``state.npz``: the particle cloud gathered in its rank-independent order (positions,
   triangles, tagged boundary edges) with every particle value (``nodal/<name>``: reference
@@ -11,7 +13,9 @@ killed while writing keeps the previous checkpoint):
   and every Gauss-point value (``cell/<name>``: b^e and the hardening variables, the
   kinematic history), as the remesher hands them to a new mesh;
 - ``run.json``: the driver's state at that step (load factor, step size and cut-back
-  counters, step count, the bodies' positions, the particle manager's counters, wall time).
+  counters, step count, the bodies' positions, the particle manager's counters, wall time)
+  and the run's identity (``run_id``, also in the folder's ``case.toml``: a resume refuses a
+  checkpoint of another run).
 
 Because the cloud is rank-independent, a checkpoint written by a serial run resumes on any
 number of ranks and the other way round.
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,7 +35,12 @@ from gpfem_fenicsx.particles.cloud import NodeCloud
 
 STATE, RUN = "state.npz", "run.json"
 #: run.json ``format``: bumped when the contents change incompatibly
-FORMAT = 1
+FORMAT = 2
+#: the driver state every checkpoint holds (``run_case`` reads them on resume)
+REQUIRED = ("run_id", "step", "time", "stepping", "newton_iterations", "solve_time",
+            "remeshes", "remesh_time", "imbalances", "predictor_dt", "relaxation",
+            "body_offsets", "particle_manager", "boundary_ids", "initial_counts",
+            "setup_time", "wall_time", "nodes_in_cloud")  # fmt: skip
 
 
 @dataclass
@@ -46,7 +56,11 @@ def save_checkpoint(directory: Path, cloud: NodeCloud | None, run: dict, rank: i
     if rank != 0:
         return
     directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
+    fresh, previous = _sibling(directory, "new"), _sibling(directory, "old")
+    for stale in (fresh, previous):
+        if stale.exists():
+            shutil.rmtree(stale)
+    fresh.mkdir(parents=True)
     arrays = {
         "points": cloud.points,
         "cells": cloud.cells,
@@ -56,15 +70,20 @@ def save_checkpoint(directory: Path, cloud: NodeCloud | None, run: dict, rank: i
         **{f"nodal/{k}": np.asarray(v) for k, v in cloud.nodal.items()},
         **{f"cell/{k}": np.asarray(v) for k, v in cloud.cell_data.items()},
     }
-    tmp = directory / (STATE + ".tmp")
-    with open(tmp, "wb") as fh:  # a file object: numpy adds no second suffix
+    with open(fresh / STATE, "wb") as fh:  # a file object: numpy adds no second suffix
         np.savez(fh, **arrays)
-    tmp_run = directory / (RUN + ".tmp")
-    tmp_run.write_text(json.dumps({"format": FORMAT, **run}, indent=1) + "\n")
-    # both carry the step: a run killed between the two replaces leaves a pair that
-    # ``load_checkpoint`` refuses rather than mixes
-    os.replace(tmp, directory / STATE)
-    os.replace(tmp_run, directory / RUN)
+        fh.flush()
+        os.fsync(fh.fileno())
+    (fresh / RUN).write_text(json.dumps({"format": FORMAT, **run}, indent=1) + "\n")
+    if directory.exists():
+        os.replace(directory, previous)
+    os.replace(fresh, directory)
+    if previous.exists():
+        shutil.rmtree(previous)
+
+
+def _sibling(directory: Path, suffix: str) -> Path:
+    return directory.with_name(f"{directory.name}.{suffix}")
 
 
 class CheckpointError(Exception):
@@ -84,6 +103,14 @@ def load_checkpoint(directory: Path, comm) -> Checkpoint:
             payload = _read(directory)
         except CheckpointError as err:
             payload = err
+            # killed while swapping a new checkpoint in: the complete new or previous one
+            for other in (_sibling(directory, "new"), _sibling(directory, "old")):
+                if not directory.exists() and other.is_dir():
+                    try:
+                        payload = _read(other)
+                        break
+                    except CheckpointError:
+                        continue
     if comm.rank == 0:
         message = payload if isinstance(payload, Exception) else payload[1]
     else:
@@ -100,24 +127,29 @@ def _read(directory: Path) -> tuple[NodeCloud, dict]:
             raise CheckpointError(f"{directory / name} does not exist (the run wrote no "
                                   "checkpoint: set output.checkpoint_every)")  # fmt: skip
     try:
-        run = json.loads((directory / RUN).read_text())
-    except ValueError as err:
+        run = json.loads((directory / RUN).read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as err:
         raise CheckpointError(f"{directory / RUN} is not valid JSON ({err})") from None
-    if run.get("format") != FORMAT:
-        raise CheckpointError(f"{directory / RUN}: format {run.get('format')!r}, this version "
+    if not isinstance(run, dict) or run.get("format") != FORMAT:
+        found = run.get("format") if isinstance(run, dict) else None
+        raise CheckpointError(f"{directory / RUN}: format {found!r}, this version "
                               f"reads {FORMAT}")  # fmt: skip
+    missing = [key for key in REQUIRED if key not in run]
+    if missing:
+        raise CheckpointError(f"{directory / RUN} lacks {', '.join(missing)} (hand-edited?)")
     try:
         with np.load(directory / STATE) as data:
             arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as err:
-        raise CheckpointError(f"{directory / STATE} cannot be read ({err})") from None
-    written_at = int(arrays.pop("step", -1))
-    cloud = NodeCloud(
-        arrays.pop("points"), arrays.pop("cells"), arrays.pop("boundary"),
-        arrays.pop("boundary_tags"),
-        {k[6:]: v for k, v in arrays.items() if k.startswith("nodal/")},
-        {k[5:]: v for k, v in arrays.items() if k.startswith("cell/")},
-    )  # fmt: skip
-    if written_at != run.get("step") or cloud.points.shape[0] != run.get("nodes_in_cloud"):
+        written_at = int(arrays.pop("step", -1))
+        cloud = NodeCloud(
+            arrays.pop("points"), arrays.pop("cells"), arrays.pop("boundary"),
+            arrays.pop("boundary_tags"),
+            {k[6:]: v for k, v in arrays.items() if k.startswith("nodal/")},
+            {k[5:]: v for k, v in arrays.items() if k.startswith("cell/")},
+        )  # fmt: skip
+    except Exception as err:  # truncated or foreign: BadZipFile, a missing array, ...
+        raise CheckpointError(f"{directory / STATE} cannot be read "
+                              f"({type(err).__name__}: {err})") from None  # fmt: skip
+    if written_at != run["step"] or cloud.points.shape[0] != run["nodes_in_cloud"]:
         raise CheckpointError(f"{directory / STATE} does not match {RUN} (a partial write?)")
     return cloud, run

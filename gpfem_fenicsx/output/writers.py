@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from gpfem_fenicsx.case.convert import to_dict
-from gpfem_fenicsx.case.loader import SOURCE_HEADER
+from gpfem_fenicsx.case.loader import source_header
 from gpfem_fenicsx.case.toml_io import dumps
 
 
@@ -90,11 +90,35 @@ def write_summary(path: Path, summary: dict, rank: int) -> None:
         path.write_text(json.dumps(_clean(summary), indent=2) + "\n")
 
 
-def write_case(path: Path, case, source: Path | None, rank: int) -> None:
-    """The resolved case as TOML (rerunnable with ``gpfem run DIR/case.toml``)."""
+def write_case(path: Path, case, script: Path | None, rank: int,
+               run_id: str | None = None) -> None:  # fmt: skip
+    """The resolved case as TOML (rerunnable with ``gpfem run DIR/case.toml``).
+
+    Its first line names the case script and its content hash (``loader.source_header``),
+    so the script's hooks are found again among the project's cases, never at a path; a
+    comment line ``# run <id>`` identifies the run (its checkpoints carry the same id).
+    """
     if rank == 0:
-        header = f"{SOURCE_HEADER}{source}\n" if source else ""
+        header = source_header(script) if script is not None and script.suffix == ".py" else ""
+        if run_id is not None:
+            header += f"{RUN_ID_HEADER}{run_id}\n"
         path.write_text(header + dumps(to_dict(case)) + "\n")
+
+
+RUN_ID_HEADER = "# run "
+
+
+def read_run_id(path: Path) -> str | None:
+    """The run id a ``case.toml`` records (None: none, or no readable file)."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            for _ in range(2):
+                line = fh.readline()
+                if line.startswith(RUN_ID_HEADER):
+                    return line[len(RUN_ID_HEADER) :].strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    return None
 
 
 def write_columns(path: Path, columns: dict) -> Path:

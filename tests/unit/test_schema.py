@@ -66,7 +66,7 @@ def test_overrides_are_typed(override, path, expected):
         ("parameters.gamma=1", "parameters.gamma", "unknown case parameter"),
         ("loading.dirichlet.9.value=0", "loading.dirichlet.9", "out of range"),
         ("loading.dirichlet.2.value=foo*t", "loading.dirichlet.2.value", "unknown name 'foo'"),
-        ("loading.dirichlet.2.value=__import__('os')", "loading.dirichlet.2.value", "unknown name"),
+        ("loading.dirichlet.2.value=__import__('os')", "loading.dirichlet.2.value", "is not a function"),
         ("loading.dirichlet.2.value=(t", "loading.dirichlet.2.value", "cannot parse"),
         ("loading.dirichlet.0.boundary=middle", "loading.dirichlet.0.boundary", "must be one of"),
         ("remeshing.enabled=true", "remeshing", "needs a trigger"),

@@ -1,0 +1,204 @@
+"""Output and results folders: checked before any work, never mixed, never a source of code.
+
+Every refusal is exit 2 with one line on stderr and no traceback.
+"""
+
+import os
+import shutil
+
+import pytest
+
+from tests.conftest import ROOT, gpfem
+
+CASE = "verification/hencky_compression"
+QUICK = ["--set", "loading.steps=2"]
+
+
+def one_line_error(res, *fragments) -> str:
+    """The stderr of a refused command: exit 2, one line, no traceback, naming the fragments."""
+    assert res.returncode == 2, res.stdout + res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    """One short run with a checkpoint every step (copied by the tests that spoil it)."""
+    out = tmp_path_factory.mktemp("run") / "hencky"
+    res = gpfem("run", CASE, "--out", str(out), *QUICK, "--set", "output.checkpoint_every=1")
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+def copy_of(run, tmp_path):
+    target = tmp_path / "copy"
+    shutil.copytree(run, target)
+    return target
+
+
+def test_an_out_that_is_a_file_or_under_one_is_refused(tmp_path):
+    a_file = tmp_path / "file"
+    a_file.write_text("not a folder")
+    one_line_error(gpfem("run", CASE, "--out", str(a_file)), "--out", "is a file")
+    one_line_error(gpfem("run", CASE, "--out", str(a_file / "sub")), "lies under", "a file")
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_out_is_refused(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        one_line_error(gpfem("run", CASE, "--out", str(locked / "run")), "--out", "cannot create")
+        one_line_error(gpfem("run", CASE, "--out", str(locked)), "--out", "not writable")
+    finally:
+        locked.chmod(0o700)
+
+
+def test_a_folder_with_an_earlier_run_is_refused_and_force_replaces_it(finished_run, tmp_path):
+    out = copy_of(finished_run, tmp_path)
+    (out / "notes.txt").write_text("the user's own file")
+    one_line_error(gpfem("run", CASE, "--out", str(out), *QUICK), "holds an earlier run",
+                   "--force")  # fmt: skip
+    res = gpfem("run", CASE, "--out", str(out), *QUICK, "--force")
+    assert res.returncode == 0, res.stderr
+    assert not (out / "checkpoint").exists()  # the old run's checkpoint went with it
+    assert (out / "notes.txt").read_text() == "the user's own file"
+
+
+def test_resume_refuses_a_checkpoint_of_another_run(finished_run, tmp_path):
+    """A run's checkpoint copied into the folder of another run (same case, same settings)."""
+    other = tmp_path / "other"
+    assert gpfem("run", CASE, "--out", str(other), *QUICK).returncode == 0
+    shutil.copytree(finished_run / "checkpoint", other / "checkpoint")
+    one_line_error(gpfem("resume", str(other)), "belongs to another run")
+
+
+def test_a_checkpoint_swapped_in_while_killed_is_still_found(finished_run, tmp_path):
+    """Killed between the two renames of a checkpoint write: checkpoint/ is missing and the
+    complete new one (or the previous one) is taken."""
+    for kept in ("checkpoint.new", "checkpoint.old"):
+        out = tmp_path / kept
+        shutil.copytree(finished_run, out)
+        (out / "checkpoint").rename(out / kept)
+        res = gpfem("resume", str(out))
+        assert res.returncode == 0, res.stderr
+        assert "completed" in res.stdout + res.stderr
+
+
+@pytest.mark.parametrize("spoil", ["state.npz", "run.json", "run.json keys"])
+def test_a_spoiled_checkpoint_is_refused_with_one_line(finished_run, tmp_path, spoil):
+    out = copy_of(finished_run, tmp_path)
+    if spoil == "state.npz":
+        data = (out / "checkpoint" / "state.npz").read_bytes()
+        (out / "checkpoint" / "state.npz").write_bytes(data[: len(data) // 2])
+        fragment = "state.npz cannot be read"
+    elif spoil == "run.json":
+        (out / "checkpoint" / "run.json").write_text('{"format": 2, "step"')
+        fragment = "not valid JSON"
+    else:
+        (out / "checkpoint" / "run.json").write_text('{"format": 2, "step": 2}')
+        fragment = "lacks run_id"
+    one_line_error(gpfem("resume", str(out)), fragment)
+
+
+@pytest.mark.parametrize("spoil", ["history", "summary", "case"])
+def test_replot_of_a_spoiled_folder_is_refused_with_one_line(finished_run, tmp_path, spoil):
+    out = copy_of(finished_run, tmp_path)
+    if spoil == "history":
+        text = (out / "history.csv").read_text()
+        (out / "history.csv").write_text(text[: len(text) - 40])
+        fragment = "history.csv"
+    elif spoil == "summary":
+        (out / "summary.json").write_text('{"steps": 2, "status"')
+        fragment = "summary.json cannot be read"
+    else:
+        (out / "case.toml").write_bytes(b"\xff\xfe not utf-8")
+        fragment = "not a UTF-8 text file"
+    one_line_error(gpfem("replot", str(out)), fragment)
+
+
+def test_a_truncated_final_state_is_a_one_line_error(tmp_path):
+    """What replot hands the final-state hooks (the CPT's and the sampler's profiles)."""
+    from gpfem_fenicsx.case import CaseError
+    from gpfem_fenicsx.output.snapshot import StateSnapshot
+    from gpfem_fenicsx.simulation import _read_results
+
+    state = tmp_path / "final_state.npz"
+    state.write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(CaseError, match="final_state.npz cannot be read"):
+        _read_results(state, StateSnapshot.load)
+
+
+def test_a_results_folder_never_runs_code(finished_run, tmp_path):
+    """case.toml names its script by case name and content hash, looked up only among the
+    project's cases: a path in the header, a script shipped in the folder (even as
+    cases/<name>.py beside it) or a changed script is refused and nothing is imported."""
+    out = copy_of(finished_run, tmp_path)
+    marker = tmp_path / "pwned"
+    evil = f"import pathlib\npathlib.Path({str(marker)!r}).write_text('ran')\n"
+    (out / "evil.py").write_text(evil)
+    lines = (out / "case.toml").read_text().splitlines(keepends=True)
+    assert lines[0].startswith("# resolved case, from case verification/hencky_compression, ")
+    # an older header: a path
+    (out / "case.toml").write_text(f"# resolved case, from {out / 'evil.py'}\n" + "".join(lines[1:]))
+    for command in (["replot", str(out)], ["run", str(out / "case.toml"), "--out",
+                                           str(tmp_path / "rerun")]):  # fmt: skip
+        one_line_error(gpfem(*command), "does not name a case")
+    # a case of that name shipped inside the folder, with the hash of the shipped file
+    import hashlib
+
+    shipped = out / "cases" / "verification"
+    shipped.mkdir(parents=True)
+    (shipped / "evil_case.py").write_text(evil)
+    digest = hashlib.sha256(evil.encode()).hexdigest()
+    header = f"# resolved case, from case verification/evil_case, sha256 {digest}\n"
+    (out / "case.toml").write_text(header + "".join(lines[1:]))
+    one_line_error(gpfem("replot", str(out)), "not among the project's cases")
+    one_line_error(gpfem("replot", str(out), cwd=out), "not among the project's cases")
+    # the project's own case, but another version of it
+    real = lines[0].rsplit("sha256 ", 1)[0] + "sha256 " + "0" * 64 + "\n"
+    (out / "case.toml").write_text(real + "".join(lines[1:]))
+    one_line_error(gpfem("replot", str(out)), "another version of case")
+    assert not marker.exists()
+    # the script given on the command line is used
+    res = gpfem("replot", str(out), "--case", str(ROOT / "cases" / f"{CASE}.py"))
+    assert res.returncode == 0, res.stderr
+
+
+@pytest.mark.parametrize("name", ["../escaped", "/tmp/absolute", "a/b", ""])
+def test_the_case_name_cannot_leave_results(name, tmp_path):
+    one_line_error(gpfem("run", CASE, "--set", f"name={name}", cwd=tmp_path), "name:")
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("expression", "fragment"),
+    [
+        ("9**9**9", "OverflowError"),
+        ("1/0", "ZeroDivisionError"),
+        ("t / (t - 0.5)", "fails at the sample points"),
+        ("log(-1 - t)", "fails at the sample points"),
+        ("sqrt", "is a function: call it"),
+        ("pi(2)", "'pi' is not a function"),
+        ("sqrt(1, 2)", "takes 1 argument"),
+        ("(1)(2)", "is not a function"),
+        ("x.real", "Attribute is not allowed"),
+        ("'a'", "is not a number"),
+        ("+".join(["t"] * 11000), "expression longer than"),
+        ("+".join(["t"] * 3000), "nested too deeply"),
+        ("-" * 15000 + "t", "nested too deeply"),
+        ("sin(" * 300 + "t" + ")" * 300, "nested"),
+    ],
+)  # fmt: skip
+def test_an_expression_is_checked_completely_at_validation(expression, fragment):
+    res = gpfem("validate", CASE, "--set", f"loading.dirichlet.0.value={expression}", timeout=60)
+    one_line_error(res, "loading.dirichlet.0.value", fragment)
+
+
+def test_material_test_refuses_a_non_finite_target():
+    res = gpfem("material-test", "--model", "tresca", "--path", "simple_shear", "--to", "nan")
+    one_line_error(res, "--to", "finite")
