@@ -106,7 +106,10 @@ def case(footing: str = "contact") -> Case:
         mesh=MeshSpec(generator="gmsh", size=0.5 * B, size_near=B / 8, near_radius=0.75 * B),
         material=Tresca(E=100.0e3, nu=0.495, Su=1.0e3, integration="implicit", tolerance=1e-4),
         formulation="u-J",
-        loading=Loading(steps=100, dirichlet=supports),
+        # Nc at z/B = 1 (x-coarse): 7.09 with 100 steps, 7.99 with 20, 9.39 with 1; the
+        # largest plastic increment of a step (99th percentile of the points) is 0.095, 0.29
+        # and 0.70: above 0.15 the answer depends on the step size
+        loading=Loading(steps=100, dirichlet=supports, max_plastic_increment=0.15),
         # the contact set only grows within a solve (as on the CPT and the sampler): with the
         # soil wrapped round the corner, particles on the side wall chattered in and out of
         # contact when it was re-detected at every iterate, and Newton gave up at z/B = 0.94

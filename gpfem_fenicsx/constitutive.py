@@ -109,6 +109,15 @@ class ConstitutiveBridge:
         for name, (_, buffer) in self._updates.items():
             scene.history[name][:, 0] = buffer.ravel()
 
+    def plastic_increment(self, quantile: float = 0.99) -> float:
+        """The ``quantile`` over this rank's Gauss points of the plastic measure's increment
+        in the step about to be committed (0 for an elastic material or no points)."""
+        before = self.material.plastic_measure(self.scene.material_history)
+        if before is None or before.size == 0:
+            return 0.0
+        after = self.material.plastic_measure(self.history_trial)
+        return float(np.quantile(after - before, quantile))
+
     def commit(self) -> None:
         """Accept the trial state of the last evaluation as converged."""
         self._evaluate_kinematic_history()

@@ -249,6 +249,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
         wall0 -= run["wall_time"]
         setup_time = run["setup_time"]
     message = ""
+    step_size_warnings: list[str] = []
     finished = False  # the loop ended normally (or gave up): the final state is gathered
     snapshot = None
     checkpoint_at = step if checkpoint is not None else -1
@@ -326,6 +327,8 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
                 stepping.reject()
                 continue
             reactions = recorder.reactions(solver)
+            if case.loading.max_plastic_increment > 0.0:
+                _check_step_size(case, comm, bridge, step + 1, t_new, step_size_warnings)
             bridge.commit()
             scene.commit_fields()
             if contact is not None:
@@ -481,6 +484,13 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
     }
     if checkpoint is not None:
         summary["resumed_from_step"] = checkpoint.run["step"]
+    if step_size_warnings:
+        summary["warnings"] = [
+            f"{len(step_size_warnings)} step(s) above loading.max_plastic_increment = "
+            f"{case.loading.max_plastic_increment:g} (first: {step_size_warnings[0]}): the "
+            "result depends on the step size; use more loading steps"
+        ]  # fmt: skip
+        log.info(f"warning: {summary['warnings'][0]}")
     if history.rows:
         summary["final"] = {k: v for k, v in history.rows[-1].items() if isinstance(v, float)}
         summary["pressure_oscillation"] = epoch.recorder.pressure_oscillation()
@@ -508,6 +518,18 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
         f"{remeshes} remeshes, {wall:.2f} s; results in {out_dir}"
     )
     return RunResult(exit_code, summary, history.rows)
+
+
+def _check_step_size(case, comm, bridge, step: int, t: float, warnings: list[str]) -> None:
+    """Record (and log the first) step whose plastic increment exceeds the case's bound."""
+    increment = comm.allreduce(bridge.plastic_increment(), op=MPI.MAX)
+    bound = case.loading.max_plastic_increment
+    if increment > bound:
+        if not warnings:
+            get_logger().info(f"  warning: step {step} (t = {t:.4g}): plastic strain increment "
+                              f"{increment:.3g} at 1 % of the points > "
+                              f"loading.max_plastic_increment = {bound:g}")  # fmt: skip
+        warnings.append(f"step {step}, t = {t:.4g}, increment {increment:.3g}")
 
 
 #: the particle manager's counters a resumed run takes over

@@ -637,11 +637,16 @@ class Loading:
             e.g. one short undrained loading step then the consolidation.  The load factor
             runs uniformly over all steps; physical time is piecewise linear in it.  Empty:
             physical time = t (one second for the whole run).
+        max_plastic_increment: bound on a step's plastic strain increment (the plastic
+            measure's 99th percentile over the Gauss points); a step above it makes the
+            result depend on the step size, which ``summary.json`` (``warnings``) and the log
+            report (0: no check).  The case declares it from a step-size study.
     """
 
     steps: int = 10
     max_cuts: int = 8
     growth: float = 2.0
+    max_plastic_increment: float = 0.0
     dirichlet: tuple[Dirichlet, ...] = ()
     pressure: tuple[Pressure, ...] = ()
     traction: tuple[Traction, ...] = ()
@@ -677,6 +682,7 @@ class Loading:
             raise CaseError(f"{prefix}.max_cuts", f"must be an integer >= 0, got {self.max_cuts}")
         if not self.growth >= 1.0:
             raise CaseError(f"{prefix}.growth", f"must be >= 1, got {self.growth}")
+        _non_negative(f"{prefix}.max_plastic_increment", self.max_plastic_increment)
         for i, seg in enumerate(self.schedule):
             if not (isinstance(seg.steps, int) and seg.steps > 0):
                 raise CaseError(f"{prefix}.schedule.{i}.steps",

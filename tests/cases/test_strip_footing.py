@@ -84,3 +84,16 @@ def test_every_form_reaches_the_distortion_limit_on_two_ranks(form, tmp_path):
     assert s1["status"] == s2["status"] == "distorted"
     assert s1["depth_over_B"] == pytest.approx(s2["depth_over_B"])
     assert s1["bearing_factor"] == pytest.approx(s2["bearing_factor"], rel=1e-8)
+
+
+def test_a_result_that_depends_on_the_step_size_is_reported(tmp_path):
+    """z/B = 0.3: 6 steps exceed the case's loaded bound on a step's plastic increment
+    (``loading.max_plastic_increment``), 30 steps (the default's size) do not; the warning
+    is in summary.json and the answer is unchanged by the check."""
+    depth = ["parameters.penetration=0.3", "output.fields_every=0", "output.plots=false"]
+    coarse = run_case("strip_footing", tmp_path / "a", [*depth, "loading.steps=6"])
+    fine = run_case("strip_footing", tmp_path / "b", [*depth, "loading.steps=30"])
+    assert coarse.exit_code == 0 and fine.exit_code == 0
+    (warning,) = coarse.summary["warnings"]
+    assert "loading.max_plastic_increment = 0.15" in warning and "step size" in warning
+    assert "warnings" not in fine.summary
