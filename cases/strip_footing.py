@@ -18,8 +18,8 @@ PFEM (default): the particles are remeshed every 4 steps and whenever a cell ang
 crowded and sliver-making particles are removed, the soil boundary is split onto the footing
 where a stretched edge crosses it (``remeshing.wrap_bodies``), the Gauss-point history is
 mapped by ``remeshing.mapping`` (centroid, or ``least-squares``) and the transfer imbalance is
-released over 4 steps.  Default resolution: the seed's extra-coarse mesh, h = B/8 at the footing edge
-(542 cells); coarse: ``--set mesh.size_near=0.0625 --set remeshing.min_size=0.0625``.
+released over 4 steps.  Default resolution: the seed's extra-coarse mesh, h = B/8 at the
+footing edge (542 cells); coarse: ``--set mesh.size_near=0.0625 --set remeshing.min_size=0.0625``.
 Without remeshing (``--set remeshing.enabled=false``) the run stops when the smallest cell
 angle falls below ``output.stop_min_angle`` (5 degrees): ``summary.json`` reports that depth.
 Ir = 500 variant: ``--set material.E=1495e3`` (failure at small displacement,

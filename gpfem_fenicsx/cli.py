@@ -153,6 +153,7 @@ def main(argv: list[str] | None = None) -> int:
 def _prepare_folder(out: Path, force: bool) -> None:
     """The run folder checked (every rank) and an earlier run removed (rank 0) first."""
     from gpfem_fenicsx.compat import MPI
+
     from gpfem_fenicsx.output.folder import check_writable_folder, prepare_run_folder
 
     comm = MPI.COMM_WORLD

@@ -110,8 +110,10 @@ class ConstitutiveBridge:
             scene.history[name][:, 0] = buffer.ravel()
 
     def plastic_increment(self, quantile: float = 0.99) -> float:
-        """The ``quantile`` over this rank's Gauss points of the plastic measure's increment
-        in the step about to be committed (0 for an elastic material or no points)."""
+        """The plastic measure's increment in the step about to be committed.
+
+        Its ``quantile`` over this rank's Gauss points (0 for an elastic material).
+        """
         before = self.material.plastic_measure(self.scene.material_history)
         if before is None or before.size == 0:
             return 0.0

@@ -181,8 +181,9 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
     if checkpoint is not None:
         run_id = run["run_id"]
         if run_id != read_run_id(out_dir / "case.toml"):
-            raise CheckpointError(f"{out_dir / 'checkpoint'} belongs to another run than "
-                                  f"the one in {out_dir / 'case.toml'} (their run ids differ)")  # fmt: skip
+            here = out_dir / "case.toml"
+            raise CheckpointError(f"{out_dir / 'checkpoint'} belongs to another run than the "
+                                  f"one in {here} (the run ids differ)")  # fmt: skip
     else:
         run_id = comm.bcast(uuid.uuid4().hex if rank == 0 else None, root=0)
     if rank == 0:
@@ -604,8 +605,9 @@ def _call_hook(folder: Path, name: str, hook, *args):
     except CaseError:
         raise
     except Exception as err:
-        raise CaseError("DIR", f"{folder}: the case's {name}() failed on these files "
-                        f"({type(err).__name__}: {err}); truncated or hand-edited?") from None  # fmt: skip
+        what = f"{type(err).__name__}: {err}"
+        raise CaseError("DIR", f"{folder}: the case's {name}() failed on these files ({what}); "
+                        "truncated or hand-edited?") from None  # fmt: skip
 
 
 def replot(folder: Path, script: str | None = None) -> dict:

@@ -23,6 +23,12 @@ from gpfem_fenicsx.case.schema import CamClay
 CELL = 1.0e5
 
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    "material.lambda_star": "the stretch at which the block reaches its critical state",
+}
+
+
 def case() -> Case:
     return Case(
         name="cam_clay_block",

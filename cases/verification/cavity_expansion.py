@@ -25,6 +25,13 @@ A0, B0 = 1.0, 20.0
 SU, IR, NU = 1.0, 100.0, 0.49999
 
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    "material.nu": "its closed-form answer (an incompressible solid)",
+    "material.H": "its closed-form answer (perfect plasticity, H = 0)",
+}
+
+
 def case(cells_per_radius: float = 20.0) -> Case:
     """The slice meshed with ``cells_per_radius`` columns per a0."""
     if not 2 <= cells_per_radius <= 2000:

@@ -25,13 +25,26 @@ from gpfem_fenicsx.case.schema import Hencky, Quadrilateral
 REFERENCE_TIP = 8.0e-3  # m, small-strain converged value (load 100 N/mm)
 
 
-def case() -> Case:
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    "material.E": "the published tip displacement it is checked against",
+    "material.nu": "the published tip displacement it is checked against",
+    "geometry": "the published tip displacement it is checked against",
+}
+#: the case() argument to use instead
+FIXED_KEY_PARAMETERS = {"material.nu": "nu"}
+#: the published tip is that of a nearly incompressible membrane: nu from here to 0.5
+NEARLY_INCOMPRESSIBLE = 0.4999
+
+
+def case(nu: float = NEARLY_INCOMPRESSIBLE) -> Case:
+    """Cook's membrane; ``nu`` below 0.4999 has no published tip (reference NaN)."""
     return Case(
         name="cook",
         description="Cook's membrane, nu = 0.4999: locking of u, convergence of mixed forms",
         geometry=Quadrilateral(),
         mesh=MeshSpec(divisions=16),
-        material=Hencky(E=240.565e6, nu=0.4999),
+        material=Hencky(E=240.565e6, nu=nu),
         formulation="u-J-p",
         loading=Loading(
             steps=1,
@@ -46,9 +59,10 @@ def case() -> Case:
 
 def reference(case: Case, history: list[dict]) -> dict:
     computed = history[-1]["u_tip_y"] / case.parameters["load_scale"]
+    published = REFERENCE_TIP if case.material.nu >= NEARLY_INCOMPRESSIBLE else float("nan")
     return {
         "quantity": "tip vertical displacement per unit load scale (m)",
         "computed": computed,
-        "reference": REFERENCE_TIP,
-        "relative_error": abs(computed - REFERENCE_TIP) / REFERENCE_TIP,
+        "reference": published,
+        "relative_error": abs(computed - published) / published,
     }

@@ -63,6 +63,20 @@ def platen_displacement(mobility: float = MOBILITY) -> str:
     return f"minimum(time / loading_time, 1) * {scale:.15e} * ({constant} + {series})"
 
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    "material.E": "the platen motion and the closed form",
+    "material.nu": "the platen motion and the closed form",
+    "geometry.width": "the platen motion and the closed form",
+    "geometry.height": "the platen motion and the closed form",
+    "hydraulics.permeability": "the platen motion and the closed form",
+    "hydraulics.porosity": "the platen motion and the closed form",
+    "hydraulics.water_bulk_modulus": "the platen motion and the closed form",
+}
+#: the case() argument to use instead
+FIXED_KEY_PARAMETERS = {'hydraulics.permeability': 'mobility'}
+
+
 def case(early_steps: int = 20, late_steps: int = 30, undrained: float = 1e-6,
          mobility: float = MOBILITY) -> Case:  # fmt: skip
     _, cv = _constants(mobility)

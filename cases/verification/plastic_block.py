@@ -16,6 +16,11 @@ import math
 from gpfem_fenicsx.case import Case, Dirichlet, Loading, MeshSpec, OutputSpec, Rectangle
 from gpfem_fenicsx.case.schema import Tresca
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    "material.H": "the limit stress it is checked against (perfect plasticity, H = 0)",
+}
+
 
 def case() -> Case:
     return Case(

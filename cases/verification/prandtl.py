@@ -32,6 +32,12 @@ SU = 1.0e3
 PRANDTL = 2.0 + math.pi
 
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    'material.H': "Prandtl's 2 + pi (perfect plasticity, H = 0)",
+}
+
+
 def case() -> Case:
     return Case(
         name="prandtl",

@@ -17,6 +17,13 @@ B = 1.0
 EDGE = 0.003 * math.pi * B  # off the nodes of the graded meshes (a corner on a node never acts)
 
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    'material.H': "Prandtl's 2 + pi (perfect plasticity, H = 0)",
+    'geometry': "the punch's position on the soil surface",
+}
+
+
 def case() -> Case:
     base = load_case("verification/prandtl").case
     top = base.geometry.y0 + base.geometry.height

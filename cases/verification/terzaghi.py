@@ -45,6 +45,12 @@ PROBES = tuple(PointProbe(f"z{k}", 0.0, H - 0.1 * k) for k in range(11))
 CHECK_TV = (0.1, 0.2, 0.5, 1.0)
 
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    'geometry.height': "the probe depths and the closed form's drainage length",
+}
+
+
 def case(steps: int = 100, tv_end: float = 1.0, undrained_tv: float = 1e-6) -> Case:
     t_end = tv_end * H**2 / CV
     return Case(

@@ -48,7 +48,7 @@ PUNCH = ("mesh.size_near=0.0625", "mesh.size=0.5")
 SCENARIOS = (
     # near incompressibility (Cook's membrane, 16 per side, against 8.0 mm)
     *(Scenario("incompressibility", f"Cook nu = {nu}", "verification/cook",
-               ("mesh.divisions=16", f"material.nu={nu}"), quick=nu == 0.4999)
+               ("mesh.divisions=16", f"parameters.nu={nu}"), quick=nu == 0.4999)
       for nu in (0.4999, 0.49999)),
     # rigidity index (the exact Tresca cavity, 8 cells per radius)
     *(Scenario("rigidity", f"cavity Ir = {ir}", "verification/cavity_expansion",

@@ -117,8 +117,11 @@ def _is_number(value) -> bool:
 
 
 def sample_points(case: Case) -> dict[str, np.ndarray]:
-    """Where every expression is evaluated at validation: 4 points inside the geometry's box
-    (a third and two thirds across it, off the axes and edges) at t = 0.25, 0.5 and 1."""
+    """Where every expression is evaluated at validation.
+
+    Four points inside the geometry's box (a third and two thirds across it, off the axes
+    and edges) at t = 0.25, 0.5 and 1.
+    """
     x0, x1 = case.geometry.x_range
     y0 = float(getattr(case.geometry, "y0", 0.0))
     length = case.geometry.characteristic_length
@@ -130,8 +133,10 @@ def sample_points(case: Case) -> dict[str, np.ndarray]:
 
 
 def check_expressions(case: Case) -> None:
-    """Compile every expression of a case and evaluate it at the sample points: an error
-    there (a division by zero, a non-finite value, a wrong shape) is a CaseError."""
+    """Compile every expression of a case and evaluate it at the sample points.
+
+    An error there (a division by zero, a non-finite value, a wrong shape) is a CaseError.
+    """
     names = namespace(case)
     at = sample_points(case)
     for i, bc in enumerate(case.loading.dirichlet):
@@ -171,8 +176,8 @@ def _try(expr: CompiledExpression, at: dict[str, np.ndarray], variables: tuple[s
         with np.errstate(divide="raise", over="raise", invalid="raise", under="ignore"):
             result = np.asarray(expr(**values), dtype=float)
     except FloatingPointError as err:
-        raise CaseError(expr.key, f"{shown!r} fails at the sample points "
-                        f"({', '.join(variables)}) = {_where(values)}: {err}") from None  # fmt: skip
+        where = f"({', '.join(variables)}) = {_where(values)}"
+        raise CaseError(expr.key, f"{shown!r} fails at the sample points {where}: {err}") from None
     except (ZeroDivisionError, OverflowError, ArithmeticError) as err:
         raise CaseError(expr.key, f"{shown!r}: {type(err).__name__} ({err})") from None
     except Exception as err:

@@ -150,6 +150,30 @@ def _case_arguments(function, overrides: list[str]) -> tuple[dict, list[str]]:
     return arguments, rest
 
 
+def _refuse_fixed_keys(path: Path, module: ModuleType, overrides: list[str]) -> None:
+    """Refuse overrides of the keys a script derives other quantities from.
+
+    ``FIXED_KEYS``: key -> what the script computes from it when it builds the case (the
+    closed-form reference, a prescribed motion); changed afterwards, those would be stale.
+    """
+    from .convert import parse_override
+
+    fixed = getattr(module, "FIXED_KEYS", {})
+    for text in overrides:
+        key = parse_override(text)[0]
+        for prefix, depends in fixed.items():
+            if key == prefix or key.startswith(prefix + "."):
+                raise CaseError(key, f"case {path.stem} computes {depends} from it when it "
+                                "builds the case, so it cannot change with --set"
+                                + _parameter_hint(module, key))  # fmt: skip
+
+
+def _parameter_hint(module: ModuleType, key: str) -> str:
+    """``; use parameters.<name>`` where the script's case() takes that quantity."""
+    name = getattr(module, "FIXED_KEY_PARAMETERS", {}).get(key)
+    return f"; use parameters.{name}" if name else ""
+
+
 SOURCE_HEADER = "# resolved case, from "
 
 
@@ -190,7 +214,7 @@ def _source_script(path: Path) -> Path | None:
     if match is None:
         raise CaseError("CASE", f"{path}: its first line does not name a case and its hash "
                         "(an older run's file names a path): rerun the case by name, or "
-                        "delete that line to run the TOML without the script's outputs")  # fmt: skip
+                        "delete that line to run it without the script's outputs")  # fmt: skip
     name, digest = match.groups()
     folder = path.resolve().parent
     scripts = {}
@@ -207,7 +231,7 @@ def _source_script(path: Path) -> Path | None:
                         "the project's cases (gpfem list)")  # fmt: skip
     if script_digest(script) != digest:
         raise CaseError("CASE", f"{path} was written by another version of case {name!r} "
-                        f"({script} has changed since): rerun it with gpfem run {name}")  # fmt: skip
+                        f"({script} has changed since): rerun it, gpfem run {name}")  # fmt: skip
     return script
 
 
@@ -243,6 +267,7 @@ def load_case(spec: str, overrides: list[str] | None = None,
         if not callable(getattr(module, "case", None)):
             raise CaseError("CASE", f"{path.name} defines no function case()")
         arguments, overrides = _case_arguments(module.case, list(overrides or []))
+        _refuse_fixed_keys(path, module, overrides)
         try:
             built = module.case(**arguments)
         except CaseError:

@@ -145,7 +145,7 @@ def test_gamg_preset_matches_mumps(tmp_path):
     tips = {}
     for solver in ("mumps", "gamg"):
         result = run_case("verification/cook", tmp_path / solver,
-                          ["formulation=u", "material.nu=0.3", "mesh.divisions=32",
+                          ["formulation=u", "parameters.nu=0.3", "mesh.divisions=32",
                            f"solver.linear_solver={solver}"])  # fmt: skip
         assert result.exit_code == 0
         tips[solver] = result.summary["reference"]["computed"]

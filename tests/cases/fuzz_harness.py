@@ -29,12 +29,14 @@ NUMERIC_KEYS = ["material.E", "material.nu", "mesh.size", "loading.steps", "solv
 BAD_NUMBERS = ["nan", "-inf", "inf", "1e400", "abc", "", "[1, 2]", "-1", "0x", "1,5"]
 BAD_KEYS = ["material.Xyz", "a.b.c", "loading.dirichlet.99.value", "..", "material..E",
             "material.E.x", "=1", "loading.dirichlet.-1.value", "geometry", "name.x",
-            "__class__", "material.__dict__", "solver.", ".solver", "loading.dirichlet.x"]  # fmt: skip
+            "__class__", "material.__dict__", "solver.", ".solver",
+            "loading.dirichlet.x"]  # fmt: skip
 EXPRESSION_PARTS = ["__import__('os')", "sqrt", "pi(1)", "1/0", "9**9**9", "lambda t: t",
                     "[1]", "{}", "t if t else 0", "open('f')", "exp(1e6 * t)", "log(-t)",
                     "t.real", "'s'", "x @ y", "minimum(t)", "abs(t, t)", "(t)(t)", "t +",
                     "sin(" * 250 + "t" + ")" * 250, "-" * 12000 + "t",
-                    "+".join(["t"] * 12000), "t / (t - t)", "sqrt(-1 - t)", "unknown_name"]  # fmt: skip
+                    "+".join(["t"] * 12000), "t / (t - t)", "sqrt(-1 - t)",
+                    "unknown_name"]  # fmt: skip
 
 
 def mutations(base: Path, work: Path, seed: int):
@@ -77,8 +79,8 @@ def mutations(base: Path, work: Path, seed: int):
     }
     for label, text in spoiled_tomls.items():
         out.append((f"case file {label}", ["validate", "{folder}/case.toml"], case_file(text)))
-        out.append((f"run case file {label}",
-                    ["run", "{folder}/case.toml", "--out", "{folder}/out"], case_file(text)))  # fmt: skip
+        rerun = ["run", "{folder}/case.toml", "--out", "{folder}/out"]
+        out.append((f"run case file {label}", rerun, case_file(text)))
 
     def spoiled_run(spoil):
         def setup(folder: Path):
@@ -160,12 +162,12 @@ def mutations(base: Path, work: Path, seed: int):
     return out
 
 
-class _Timeout(Exception):
+class _TimeoutError(Exception):
     pass
 
 
 def _alarm(signum, frame):
-    raise _Timeout()
+    raise _TimeoutError()
 
 
 def _tree(root: Path) -> set[str]:
@@ -192,7 +194,7 @@ def main() -> None:
         try:
             with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
                 code = cli(argv)
-        except _Timeout:
+        except _TimeoutError:
             escaped = "timeout"
         except SystemExit as stop:
             code = stop.code

@@ -29,7 +29,8 @@ def test_every_mutation_is_refused_with_one_line(tmp_path):
         lines = r["stderr"].strip().splitlines()
         if not (r["code"] in (2, 3) and len(lines) == 1 and lines[0].startswith("error: ")
                 and not r["outside"] and r["escaped"] is None):  # fmt: skip
+            escaped = (r["escaped"] or "")[:200]
             failures.append(f"{r['label']}: exit {r['code']}, stderr {r['stderr'][:200]!r}, "
-                            f"outside {r['outside'][:3]}, escaped {(r['escaped'] or '')[:200]}")  # fmt: skip
+                            f"outside {r['outside'][:3]}, escaped {escaped}")  # fmt: skip
     assert not failures, "\n".join(failures)
     assert not (work / "results").exists()  # nothing written under the working directory

@@ -129,7 +129,7 @@ def test_a_truncated_final_state_is_a_one_line_error(tmp_path):
 
     state = tmp_path / "final_state.npz"
     state.write_bytes(b"PK\x03\x04 truncated")
-    with pytest.raises(CaseError, match="final_state.npz cannot be read"):
+    with pytest.raises(CaseError, match=r"final_state\.npz cannot be read"):
         _read_results(state, StateSnapshot.load)
 
 
@@ -144,7 +144,8 @@ def test_a_results_folder_never_runs_code(finished_run, tmp_path):
     lines = (out / "case.toml").read_text().splitlines(keepends=True)
     assert lines[0].startswith("# resolved case, from case verification/hencky_compression, ")
     # an older header: a path
-    (out / "case.toml").write_text(f"# resolved case, from {out / 'evil.py'}\n" + "".join(lines[1:]))
+    old_header = f"# resolved case, from {out / 'evil.py'}\n"
+    (out / "case.toml").write_text(old_header + "".join(lines[1:]))
     for command in (["replot", str(out)], ["run", str(out / "case.toml"), "--out",
                                            str(tmp_path / "rerun")]):  # fmt: skip
         one_line_error(gpfem(*command), "does not name a case")
