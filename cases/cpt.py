@@ -74,6 +74,12 @@ def _cone_parts(tip_y: float, length: float):
     return cone_shape(R, APEX, length, tip_y, shoulder_radius=R / 4, tip_radius=R / 4)
 
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    "geometry": "the cone's position on the soil surface, the mesh boxes and the probe depths",
+}
+
+
 def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) -> Case:
     """The CPTu case.
 

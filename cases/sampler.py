@@ -81,6 +81,10 @@ def wall_thickness(d_over_t: float) -> float:
     return D / d_over_t
 
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {"geometry": "the tube's position on the soil surface, the mesh boxes and the probes"}
+
+
 def case(d_over_t: float = 10.0, taper: float = 0.0, piston: float = 0.0,
          penetration: float = 2 * D, mesh_factor: float = 1.0,
          in_situ_stress: float = 0.0, depth: float = HEIGHT) -> Case:  # fmt: skip

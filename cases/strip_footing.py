@@ -77,6 +77,12 @@ def _prescribed_base(smooth: bool) -> tuple[Dirichlet, ...]:
     return (vertical,) if smooth else (vertical, Dirichlet("footing", 0, "0"))
 
 
+#: keys this case derives other quantities from when it builds the case: --set refuses them
+FIXED_KEYS = {
+    "geometry": "the footing's position on the soil surface, its width B and the mesh grading",
+}
+
+
 def case(footing: str = "contact") -> Case:
     """The footing; ``footing`` is ``contact``, ``prescribed`` or ``prescribed_smooth``."""
     if footing not in FOOTING_CONDITIONS:
