@@ -188,6 +188,9 @@ def _resume(args) -> int:
     if not case_file.is_file():
         raise CaseError("DIR", f"{case_file} does not exist (not a run's output folder?)")
     loaded = load_case(str(case_file), args.overrides)
+    from gpfem_fenicsx.simulation import _history_until
+
+    _history_until(args.folder / "history.csv", 0)  # a spoiled history: refused before any work
     setup_logging(args.verbose)
     try:
         return run_case(loaded, args.folder, resume=True).exit_code

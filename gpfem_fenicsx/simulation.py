@@ -542,7 +542,11 @@ def _history_until(path: Path, step: int) -> list[dict]:
     """The rows of an earlier run's history.csv up to ``step`` (a resume)."""
     from gpfem_fenicsx.output.writers import read_history
 
-    rows = read_history(path) if Path(path).is_file() else []
+    rows = _read_results(Path(path), read_history) if Path(path).is_file() else []
+    if any(not isinstance(row.get("step"), int) for row in rows):
+        from gpfem_fenicsx.case import CaseError
+
+        raise CaseError("DIR", f"{path} has a row without a step number")
     return [row for row in rows if row["step"] <= step]
 
 

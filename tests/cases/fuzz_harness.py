@@ -126,6 +126,8 @@ def mutations(base: Path, work: Path, seed: int):
         "state is a folder": lambda folder, rng: ((folder / "checkpoint" / "state.npz").unlink(),
                                                   (folder / "checkpoint" / "state.npz").mkdir()),
         "no case.toml": lambda folder, rng: (folder / "case.toml").unlink(),
+        "truncated history": truncate("history.csv"),
+        "scrambled history": scramble("history.csv"),
     }  # fmt: skip
     for label, spoil in checkpoint_spoils.items():
         out.append((f"resume {label}", ["resume", "{folder}"], spoiled_run(spoil)))
