@@ -188,9 +188,12 @@ def _resume(args) -> int:
     if not case_file.is_file():
         raise CaseError("DIR", f"{case_file} does not exist (not a run's output folder?)")
     loaded = load_case(str(case_file), args.overrides)
+    from gpfem_fenicsx.output.fields import FieldWriter, read_series
     from gpfem_fenicsx.simulation import _history_until
 
-    _history_until(args.folder / "history.csv", 0)  # a spoiled history: refused before any work
+    # a spoiled history or field series: refused before any work
+    _history_until(args.folder / "history.csv", 0)
+    read_series(args.folder / "fields" / FieldWriter.INDEX)
     setup_logging(args.verbose)
     try:
         return run_case(loaded, args.folder, resume=True).exit_code

@@ -113,5 +113,11 @@ def read_series(path: Path) -> list[tuple[float, str]]:
     path = Path(path)
     if not path.is_file():
         return []
-    root = ElementTree.parse(path).getroot()
-    return [(float(ds.get("timestep")), ds.get("file")) for ds in root.iter("DataSet")]
+    try:
+        root = ElementTree.parse(path).getroot()
+        return [(float(ds.get("timestep")), str(ds.get("file"))) for ds in root.iter("DataSet")]
+    except (ElementTree.ParseError, TypeError, ValueError) as err:
+        from gpfem_fenicsx.case.errors import CaseError
+
+        raise CaseError("DIR", f"{path} is not a readable ParaView collection ({err}); "
+                        "delete it to go on without the earlier series") from None  # fmt: skip

@@ -128,6 +128,9 @@ def mutations(base: Path, work: Path, seed: int):
         "no case.toml": lambda folder, rng: (folder / "case.toml").unlink(),
         "truncated history": truncate("history.csv"),
         "scrambled history": scramble("history.csv"),
+        "truncated series": truncate("fields/solution.pvd"),
+        "series of another kind": lambda folder, rng: (folder / "fields" / "solution.pvd")
+        .write_text('<VTKFile><Collection><DataSet timestep="x"/></Collection></VTKFile>'),
     }  # fmt: skip
     for label, spoil in checkpoint_spoils.items():
         out.append((f"resume {label}", ["resume", "{folder}"], spoiled_run(spoil)))
