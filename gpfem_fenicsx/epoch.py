@@ -687,20 +687,20 @@ class Epoch:
             return None
         return self._relax_from, self._relax_duration
 
-    def resume(self, nodal: dict, cells: dict, run: dict) -> None:
-        """Fill this epoch from a checkpoint (``checkpoint_state`` and the driver's ``run``)."""
-        self.restore(nodal, cells, run["predictor_dt"])
+    def resume(self, nodal: dict, cells: dict, run) -> None:
+        """Fill this epoch from a checkpoint (``checkpoint_state`` and its ``RunState``)."""
+        self.restore(nodal, cells, run.predictor_dt)
         base = cells.get("plastic_baseline")
         self.plastic_baseline = None if base is None else base[..., 0]
-        if run["relaxation"] is not None:
+        if run.relaxation is not None:
             scene = self.scene
             full = np.zeros_like(scene.solution.x.array)
             for name in scene.incremental:
                 self._set_per_node(full, name, nodal[f"relax:{name}"])
             self._imbalance = full[: self.solver.b.getLocalSize()]
-            self._relax_from, self._relax_duration = run["relaxation"]
+            self._relax_from, self._relax_duration = run.relaxation
         if self.contact is not None:
-            self.contact.restore_positions(run["body_offsets"], self._contact_slips(nodal))
+            self.contact.restore_positions(run.body_offsets, self._contact_slips(nodal))
 
     def continue_contact(self, previous: Epoch, nodal: dict) -> None:
         """Contact history from the previous epoch: body positions, nodal elastic slips."""
@@ -731,7 +731,7 @@ def checkpoint_cloud(epoch: Epoch, total: np.ndarray):
 def resume_epoch(case, material, checkpoint, fields: FieldWriter, comm):
     """(The epoch of a checkpoint's cloud, its total displacement) on ``comm``."""
     msh, tags, nodal, cells = distribute_cloud(checkpoint.cloud, comm)
-    tagged = TaggedMesh(msh, tags, dict(checkpoint.run["boundary_ids"]))
+    tagged = TaggedMesh(msh, tags, dict(checkpoint.run.boundary_ids))
     epoch = Epoch(case, material, tagged, fields, nodal["reference"])
     epoch.resume(nodal, cells, checkpoint.run)
     return epoch, epoch.total_from_nodes(nodal["total_displacement"])

@@ -30,6 +30,7 @@ from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.log import Progress, format_duration, get_logger
 from gpfem_fenicsx.output.plots import plot_history
 from gpfem_fenicsx.output.writers import HistoryWriter, read_run_id, write_case, write_summary
+from gpfem_fenicsx.run_state import ManagerCounters, RunState, StepperState
 from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import GaveUp, StepController
 
@@ -177,9 +178,9 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
     timing.begin("setup")
     out_dir = Path(out_dir)
     checkpoint = load_checkpoint(out_dir / "checkpoint", comm) if resume else None
-    run = checkpoint.run if checkpoint else {}
-    if checkpoint is not None:
-        run_id = run["run_id"]
+    run = checkpoint.run if checkpoint else None
+    if run is not None:
+        run_id = run.run_id
         if run_id != read_run_id(out_dir / "case.toml"):
             here = out_dir / "case.toml"
             raise CheckpointError(f"{out_dir / 'checkpoint'} belongs to another run than the "
@@ -200,28 +201,27 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
         epoch.start_from_initial_state()
         boundary_ids = dict(tagged.boundary_ids)
     else:
-        fields = FieldWriter(out_dir / "fields", comm, resume_until=run["time"],
-                             name=f"solution_r{run['step']}")  # fmt: skip
+        fields = FieldWriter(out_dir / "fields", comm, resume_until=run.time,
+                             name=f"solution_r{run.step}")  # fmt: skip
         epoch, total = resume_epoch(case, material, checkpoint, fields, comm)
-        boundary_ids = dict(run["boundary_ids"])
+        boundary_ids = dict(run.boundary_ids)
     manager = None
     if case.remeshing.enabled:  # no particle manager (and no gmsh after set-up) otherwise
         from gpfem_fenicsx.particles import ParticleManager, RemeshError
 
-        initial_nodes = run.get("initial_counts", {}).get("initial_nodes")
+        initial_nodes = run.initial_counts.get("initial_nodes") if run else None
         manager = ParticleManager(_remesh_settings(case, initial_nodes or epoch.scene.num_nodes()))
-        if checkpoint is None:
+        if run is None:
             initial_node_sizes(epoch)
-        else:
-            for name, value in run["particle_manager"].items():
-                setattr(manager, name, value)
+        elif run.particle_manager is not None:
+            run.particle_manager.apply(manager)
     history = HistoryWriter(out_dir / "history.csv", rank)
-    if checkpoint is not None:
-        history.resume(_history_until(out_dir / "history.csv", run["step"]))
+    if run is not None:
+        history.resume(_history_until(out_dir / "history.csv", run.step))
     timing.end()
     setup_time = time.perf_counter() - wall0
     scene = epoch.scene
-    initial_counts = run.get("initial_counts") or {
+    initial_counts = run.initial_counts if run else {
         "initial_nodes": scene.num_nodes(), "initial_cells": scene.num_global_cells()}  # fmt: skip
     log.info(
         f"{case.name}: {case.analysis}, formulation {case.formulation}, "
@@ -229,7 +229,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
         f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, {scene.num_dofs()} dofs, "
         f"{comm.size} rank(s); set-up {setup_time:.2f} s"
         + (f"; remeshing ({case.remeshing.mapping} mapping)" if manager else "")
-        + (f"; resumed at step {run['step']}, t = {run['time']:.6g}" if checkpoint else "")
+        + (f"; resumed at step {run.step}, t = {run.time:.6g}" if run else "")
     )
 
     columns = _DerivedColumns(case)
@@ -243,12 +243,12 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
         total = np.zeros_like(scene.field_values("displacement"))
         epoch.recorder.write_fields(0.0, total)
     else:
-        stepping.restore(run["stepping"])
-        step, iterations, solve_time = run["step"], run["newton_iterations"], run["solve_time"]
-        remeshes, remesh_time, imbalances = run["remeshes"], run["remesh_time"], run["imbalances"]
+        stepping.restore(dataclasses.asdict(run.stepping))
+        step, iterations, solve_time = run.step, run.newton_iterations, run.solve_time
+        remeshes, remesh_time, imbalances = run.remeshes, run.remesh_time, list(run.imbalances)
         written_at = step  # the fields of the checkpoint's step are in the series
-        wall0 -= run["wall_time"]
-        setup_time = run["setup_time"]
+        wall0 -= run.wall_time
+        setup_time = run.setup_time
     message = ""
     step_size_warnings: list[str] = []
     finished = False  # the loop ended normally (or gave up): the final state is gathered
@@ -270,23 +270,26 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
             finally:
                 x[:] = kept
             nodes = cloud.num_points if cloud is not None else None
-            state = dict(run_state, wall_time=time.perf_counter() - wall0, nodes_in_cloud=nodes)
+            state = dataclasses.replace(run_state, wall_time=time.perf_counter() - wall0,
+                                        nodes_in_cloud=nodes)  # fmt: skip
             save_checkpoint(out_dir / "checkpoint", cloud, state, rank)
 
-    def converged_state() -> dict:
+    def converged_state() -> RunState:
         contact = epoch.contact
-        return {
-            "run_id": run_id, "step": step, "time": stepping.t, "stepping": stepping.state(),
-            "newton_iterations": iterations, "solve_time": solve_time, "remeshes": remeshes,
-            "remesh_time": remesh_time, "imbalances": list(imbalances),
-            "predictor_dt": epoch.predictor.dt, "relaxation": epoch.relaxation,
-            "body_offsets": ([o.tolist() for o in contact.previous_offsets]
-                             if contact is not None else []),
-            "particle_manager": ({name: getattr(manager, name) for name in _MANAGER_STATE}
-                                 if manager is not None else {}),
-            "boundary_ids": boundary_ids, "initial_counts": initial_counts,
-            "setup_time": setup_time,
-        }  # fmt: skip
+        relaxation = epoch.relaxation
+        return RunState(
+            run_id=run_id, step=step, time=stepping.t,
+            stepping=StepperState(**stepping.state()),
+            newton_iterations=iterations, solve_time=solve_time, remeshes=remeshes,
+            remesh_time=remesh_time, imbalances=tuple(float(v) for v in imbalances),
+            predictor_dt=epoch.predictor.dt,
+            relaxation=None if relaxation is None else tuple(float(v) for v in relaxation),
+            body_offsets=(tuple(tuple(float(c) for c in o) for o in contact.previous_offsets)
+                          if contact is not None else ()),
+            particle_manager=ManagerCounters.of(manager) if manager is not None else None,
+            boundary_ids=dict(boundary_ids), initial_counts=dict(initial_counts),
+            setup_time=setup_time,
+        )  # fmt: skip
 
     stop = _StopRequest()
     progress = Progress(stepping.t, time.perf_counter())
@@ -484,7 +487,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
         "dolfinx": dolfinx.__version__,
     }
     if checkpoint is not None:
-        summary["resumed_from_step"] = checkpoint.run["step"]
+        summary["resumed_from_step"] = checkpoint.run.step
     if step_size_warnings:
         summary["warnings"] = [
             f"{len(step_size_warnings)} step(s) above loading.max_plastic_increment = "
@@ -531,11 +534,6 @@ def _check_step_size(case, comm, bridge, step: int, t: float, warnings: list[str
                               f"{increment:.3g} at 1 % of the points > "
                               f"loading.max_plastic_increment = {bound:g}")  # fmt: skip
         warnings.append(f"step {step}, t = {t:.4g}, increment {increment:.3g}")
-
-
-#: the particle manager's counters a resumed run takes over
-_MANAGER_STATE = ("count", "last_step", "last_load_factor", "angle_after_last",
-                  "quality_after_last", "seconds")  # fmt: skip
 
 
 def _history_until(path: Path, step: int) -> list[dict]:
@@ -695,7 +693,7 @@ def _summary_from_checkpoint(loaded, folder: Path, rows: list[dict]) -> tuple[di
 
     case = loaded.case
     checkpoint = load_checkpoint(folder / "checkpoint", MPI.COMM_SELF)
-    step = checkpoint.run["step"]
+    step = checkpoint.run.step
     epoch, _ = resume_epoch(case, bind(case.material), checkpoint, None, MPI.COMM_SELF)
     epoch.bridge.update()
     snapshot = epoch.recorder.snapshot()
@@ -710,14 +708,14 @@ def _summary_from_checkpoint(loaded, folder: Path, rows: list[dict]) -> tuple[di
         "analysis": case.analysis,
         "formulation": case.formulation,
         "material": case.material.model,
-        "final_time": checkpoint.run["time"],
+        "final_time": checkpoint.run.time,
         "steps": step,
-        "cutbacks": checkpoint.run["stepping"]["total_cuts"],
-        "remeshes": checkpoint.run["remeshes"],
-        "wall_time": checkpoint.run["wall_time"],
+        "cutbacks": checkpoint.run.stepping.total_cuts,
+        "remeshes": checkpoint.run.remeshes,
+        "wall_time": checkpoint.run.wall_time,
         "cells": int(checkpoint.cloud.num_cells),
         "nodes": int(checkpoint.cloud.num_points),
-        **checkpoint.run["initial_counts"],
+        **checkpoint.run.initial_counts,
         "final": {k: v for k, v in rows[-1].items() if isinstance(v, float)},
         "replotted_from_checkpoint_step": step,
     }

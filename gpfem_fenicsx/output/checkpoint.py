@@ -32,15 +32,11 @@ from pathlib import Path
 import numpy as np
 
 from gpfem_fenicsx.particles.cloud import NodeCloud
+from gpfem_fenicsx.run_state import RunState
 
 STATE, RUN = "state.npz", "run.json"
 #: run.json ``format``: bumped when the contents change incompatibly
 FORMAT = 2
-#: the driver state every checkpoint holds (``run_case`` reads them on resume)
-REQUIRED = ("run_id", "step", "time", "stepping", "newton_iterations", "solve_time",
-            "remeshes", "remesh_time", "imbalances", "predictor_dt", "relaxation",
-            "body_offsets", "particle_manager", "boundary_ids", "initial_counts",
-            "setup_time", "wall_time", "nodes_in_cloud")  # fmt: skip
 
 
 @dataclass
@@ -48,10 +44,10 @@ class Checkpoint:
     """A loaded checkpoint: the cloud (rank 0 only, None elsewhere) and the driver's state."""
 
     cloud: NodeCloud | None
-    run: dict
+    run: RunState
 
 
-def save_checkpoint(directory: Path, cloud: NodeCloud | None, run: dict, rank: int) -> None:
+def save_checkpoint(directory: Path, cloud: NodeCloud | None, run: RunState, rank: int) -> None:
     """Write ``state.npz`` and ``run.json`` into ``directory`` (rank 0; others return)."""
     if rank != 0:
         return
@@ -66,7 +62,7 @@ def save_checkpoint(directory: Path, cloud: NodeCloud | None, run: dict, rank: i
         "cells": cloud.cells,
         "boundary": cloud.boundary,
         "boundary_tags": cloud.boundary_tags,
-        "step": np.array(run["step"]),
+        "step": np.array(run.step),
         **{f"nodal/{k}": np.asarray(v) for k, v in cloud.nodal.items()},
         **{f"cell/{k}": np.asarray(v) for k, v in cloud.cell_data.items()},
     }
@@ -74,7 +70,7 @@ def save_checkpoint(directory: Path, cloud: NodeCloud | None, run: dict, rank: i
         np.savez(fh, **arrays)
         fh.flush()
         os.fsync(fh.fileno())
-    (fresh / RUN).write_text(json.dumps({"format": FORMAT, **run}, indent=1) + "\n")
+    (fresh / RUN).write_text(json.dumps({"format": FORMAT, **run.to_json()}, indent=1) + "\n")
     if directory.exists():
         os.replace(directory, previous)
     os.replace(fresh, directory)
@@ -121,7 +117,7 @@ def load_checkpoint(directory: Path, comm) -> Checkpoint:
     return Checkpoint(payload[0] if comm.rank == 0 else None, run)
 
 
-def _read(directory: Path) -> tuple[NodeCloud, dict]:
+def _read(directory: Path) -> tuple[NodeCloud, RunState]:
     for name in (STATE, RUN):
         if not (directory / name).is_file():
             raise CheckpointError(f"{directory / name} does not exist (the run wrote no "
@@ -134,9 +130,10 @@ def _read(directory: Path) -> tuple[NodeCloud, dict]:
         found = run.get("format") if isinstance(run, dict) else None
         raise CheckpointError(f"{directory / RUN}: format {found!r}, this version "
                               f"reads {FORMAT}")  # fmt: skip
-    missing = [key for key in REQUIRED if key not in run]
-    if missing:
-        raise CheckpointError(f"{directory / RUN} lacks {', '.join(missing)} (hand-edited?)")
+    try:
+        state = RunState.from_json({k: v for k, v in run.items() if k != "format"})
+    except ValueError as err:
+        raise CheckpointError(f"{directory / RUN} {err} (hand-edited?)") from None
     try:
         with np.load(directory / STATE) as data:
             arrays = {k: data[k] for k in data.files}
@@ -150,6 +147,6 @@ def _read(directory: Path) -> tuple[NodeCloud, dict]:
     except Exception as err:  # truncated or foreign: BadZipFile, a missing array, ...
         raise CheckpointError(f"{directory / STATE} cannot be read "
                               f"({type(err).__name__}: {err})") from None  # fmt: skip
-    if written_at != run["step"] or cloud.points.shape[0] != run["nodes_in_cloud"]:
+    if written_at != state.step or cloud.points.shape[0] != state.nodes_in_cloud:
         raise CheckpointError(f"{directory / STATE} does not match {RUN} (a partial write?)")
-    return cloud, run
+    return cloud, state
