@@ -167,361 +167,439 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
     Raises:
         CheckpointError: ``resume`` without a readable checkpoint (nothing is written).
     """
-    from gpfem_fenicsx.epoch import Epoch, initial_node_sizes, remesh_epoch, resume_epoch
-    from gpfem_fenicsx.output.checkpoint import CheckpointError, load_checkpoint
-
-    log = get_logger()
-    case = loaded.case
-    rank = comm.rank
-    wall0 = time.perf_counter()
-    timing.reset()
-    timing.begin("setup")
-    out_dir = Path(out_dir)
-    checkpoint = load_checkpoint(out_dir / "checkpoint", comm) if resume else None
-    run = checkpoint.run if checkpoint else None
-    if run is not None:
-        run_id = run.run_id
-        if run_id != read_run_id(out_dir / "case.toml"):
-            here = out_dir / "case.toml"
-            raise CheckpointError(f"{out_dir / 'checkpoint'} belongs to another run than the "
-                                  f"one in {here} (the run ids differ)")  # fmt: skip
-    else:
-        run_id = comm.bcast(uuid.uuid4().hex if rank == 0 else None, root=0)
-    if rank == 0:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "plots").mkdir(exist_ok=True)
-    comm.barrier()
-    write_case(out_dir / "case.toml", case, loaded.script or loaded.source, rank, run_id)
-
-    material = bind(case.material)
-    if checkpoint is None:
-        fields = FieldWriter(out_dir / "fields", comm)
-        tagged = build_mesh(case.geometry, case.mesh, comm)
-        epoch = Epoch(case, material, tagged, fields)
-        epoch.start_from_initial_state()
-        boundary_ids = dict(tagged.boundary_ids)
-    else:
-        fields = FieldWriter(out_dir / "fields", comm, resume_until=run.time,
-                             name=f"solution_r{run.step}")  # fmt: skip
-        epoch, total = resume_epoch(case, material, checkpoint, fields, comm)
-        boundary_ids = dict(run.boundary_ids)
-    manager = None
-    if case.remeshing.enabled:  # no particle manager (and no gmsh after set-up) otherwise
-        from gpfem_fenicsx.particles import ParticleManager, RemeshError
-
-        initial_nodes = run.initial_counts.get("initial_nodes") if run else None
-        manager = ParticleManager(_remesh_settings(case, initial_nodes or epoch.scene.num_nodes()))
-        if run is None:
-            initial_node_sizes(epoch)
-        elif run.particle_manager is not None:
-            run.particle_manager.apply(manager)
-    history = HistoryWriter(out_dir / "history.csv", rank)
-    if run is not None:
-        history.resume(_history_until(out_dir / "history.csv", run.step))
-    timing.end()
-    setup_time = time.perf_counter() - wall0
-    scene = epoch.scene
-    initial_counts = run.initial_counts if run else {
-        "initial_nodes": scene.num_nodes(), "initial_cells": scene.num_global_cells()}  # fmt: skip
-    log.info(
-        f"{case.name}: {case.analysis}, formulation {case.formulation}, "
-        f"material {case.material.model}; "
-        f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, {scene.num_dofs()} dofs, "
-        f"{comm.size} rank(s); set-up {setup_time:.2f} s"
-        + (f"; remeshing ({case.remeshing.mapping} mapping)" if manager else "")
-        + (f"; resumed at step {run.step}, t = {run.time:.6g}" if run else "")
-    )
-
-    columns = _DerivedColumns(case)
-    stepping = StepController(case.loading.total_steps, case.loading.max_cuts, case.loading.growth)
-    every = case.output.fields_every
-    checkpoint_every = case.output.checkpoint_every
-    step, iterations, solve_time, status, exit_code = 0, 0, 0.0, "completed", EXIT_OK
-    cuts_before, remeshes, remesh_time, imbalances = 0, 0, 0.0, []
-    written_at = 0
-    if checkpoint is None:
-        total = np.zeros_like(scene.field_values("displacement"))
-        epoch.recorder.write_fields(0.0, total)
-    else:
-        stepping.restore(dataclasses.asdict(run.stepping))
-        step, iterations, solve_time = run.step, run.newton_iterations, run.solve_time
-        remeshes, remesh_time, imbalances = run.remeshes, run.remesh_time, list(run.imbalances)
-        written_at = step  # the fields of the checkpoint's step are in the series
-        wall0 -= run.wall_time
-        setup_time = run.setup_time
-    message = ""
-    step_size_warnings: list[str] = []
+    driver = Driver(loaded, Path(out_dir), comm, resume)
+    stop = _StopRequest()
     finished = False  # the loop ended normally (or gave up): the final state is gathered
-    snapshot = None
-    checkpoint_at = step if checkpoint is not None else -1
-    run_state = None  # the driver's state at the last converged step (for a checkpoint)
+    try:
+        while not driver.stepping.done:
+            if stop.agreed(comm):  # a batch system's SIGTERM, or Ctrl-C: end cleanly
+                driver.stop_early("interrupted", EXIT_INTERRUPTED,
+                                  f"stopped by signal {stop.signal} at t = {driver.stepping.t:.6g}")
+                break
+            solved = driver.solve_step()
+            if solved is None:  # not converged: the step was cut
+                continue
+            angle, remeshed = driver.accept(solved)
+            if driver.record(solved, angle, remeshed):  # the mesh is too distorted to go on
+                break
+        finished = True
+    except GaveUp as err:
+        finished = True
+        driver.stop_early("gave_up", EXIT_GAVE_UP, str(err), gave_up=True)
+    finally:
+        stop.restore()
+        driver.close(finished)
+    return driver.finish()
 
-    def save_state() -> None:
-        """Checkpoint of the last converged step (collective)."""
-        from gpfem_fenicsx.epoch import checkpoint_cloud
-        from gpfem_fenicsx.output.checkpoint import save_checkpoint
 
-        with timing.timed("output"):
-            x = epoch.scene.solution.x.array
-            kept = x.copy()
-            x[:] = epoch.predictor.converged  # a failed solve leaves its last iterate in x
-            try:
-                cloud = checkpoint_cloud(epoch, total)
-            finally:
-                x[:] = kept
-            nodes = cloud.num_points if cloud is not None else None
-            state = dataclasses.replace(run_state, wall_time=time.perf_counter() - wall0,
-                                        nodes_in_cloud=nodes)  # fmt: skip
-            save_checkpoint(out_dir / "checkpoint", cloud, state, rank)
+@dataclass
+class _Solved:
+    """A converged step before it is accepted."""
 
-    def converged_state() -> RunState:
-        contact = epoch.contact
-        relaxation = epoch.relaxation
+    report: object
+    dt: float
+    elapsed: float
+    reactions: dict
+
+
+class Driver:
+    """One run: set-up, then step, accept, remesh and record; ``finish`` writes the summary.
+
+    Its counters and positions at the last converged step are ``converged_state()``, the
+    ``RunState`` a checkpoint stores and a resumed run starts from.
+    """
+
+    def __init__(self, loaded: LoadedCase, out_dir: Path, comm, resume: bool):
+        from gpfem_fenicsx.epoch import Epoch, initial_node_sizes, resume_epoch
+        from gpfem_fenicsx.output.checkpoint import CheckpointError, load_checkpoint
+
+        self.log = log = get_logger()
+        self.loaded, self.out_dir, self.comm = loaded, out_dir, comm
+        self.case = case = loaded.case
+        self.rank = comm.rank
+        self.wall0 = time.perf_counter()
+        timing.reset()
+        timing.begin("setup")
+        self.checkpoint = load_checkpoint(out_dir / "checkpoint", comm) if resume else None
+        run = self.checkpoint.run if self.checkpoint else None
+        if run is not None:
+            self.run_id = run.run_id
+            if self.run_id != read_run_id(out_dir / "case.toml"):
+                here = out_dir / "case.toml"
+                raise CheckpointError(f"{out_dir / 'checkpoint'} belongs to another run than "
+                                      f"the one in {here} (the run ids differ)")  # fmt: skip
+        else:
+            self.run_id = comm.bcast(uuid.uuid4().hex if self.rank == 0 else None, root=0)
+        if self.rank == 0:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            (out_dir / "plots").mkdir(exist_ok=True)
+        comm.barrier()
+        write_case(out_dir / "case.toml", case, loaded.script or loaded.source, self.rank,
+                   self.run_id)  # fmt: skip
+        material = bind(case.material)
+        if run is None:
+            self.fields = FieldWriter(out_dir / "fields", comm)
+            tagged = build_mesh(case.geometry, case.mesh, comm)
+            self.epoch = Epoch(case, material, tagged, self.fields)
+            self.epoch.start_from_initial_state()
+            self.boundary_ids = dict(tagged.boundary_ids)
+        else:
+            self.fields = FieldWriter(out_dir / "fields", comm, resume_until=run.time,
+                                      name=f"solution_r{run.step}")  # fmt: skip
+            self.epoch, self.total = resume_epoch(case, material, self.checkpoint, self.fields,
+                                                  comm)  # fmt: skip
+            self.boundary_ids = dict(run.boundary_ids)
+        self.manager = None
+        if case.remeshing.enabled:  # no particle manager (and no gmsh after set-up) otherwise
+            from gpfem_fenicsx.particles import ParticleManager
+
+            nodes = (run.initial_counts.get("initial_nodes") if run else None) or (
+                self.epoch.scene.num_nodes())  # fmt: skip
+            self.manager = ParticleManager(_remesh_settings(case, nodes))
+            if run is None:
+                initial_node_sizes(self.epoch)
+            elif run.particle_manager is not None:
+                run.particle_manager.apply(self.manager)
+        self.history = HistoryWriter(out_dir / "history.csv", self.rank)
+        if run is not None:
+            self.history.resume(_history_until(out_dir / "history.csv", run.step))
+        timing.end()
+        self.setup_time = time.perf_counter() - self.wall0
+        scene = self.epoch.scene
+        self.initial_counts = run.initial_counts if run else {
+            "initial_nodes": scene.num_nodes(),
+            "initial_cells": scene.num_global_cells(),
+        }
+        log.info(
+            f"{case.name}: {case.analysis}, formulation {case.formulation}, "
+            f"material {case.material.model}; "
+            f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, "
+            f"{scene.num_dofs()} dofs, {comm.size} rank(s); set-up {self.setup_time:.2f} s"
+            + (f"; remeshing ({case.remeshing.mapping} mapping)" if self.manager else "")
+            + (f"; resumed at step {run.step}, t = {run.time:.6g}" if run else "")
+        )
+        self.columns = _DerivedColumns(case)
+        self.stepping = StepController(case.loading.total_steps, case.loading.max_cuts,
+                                       case.loading.growth)  # fmt: skip
+        self.step, self.iterations, self.solve_time = 0, 0, 0.0
+        self.status, self.exit_code, self.message = "completed", EXIT_OK, ""
+        self.cuts_before, self.remeshes, self.remesh_time = 0, 0, 0.0
+        self.imbalances: list[float] = []
+        self.step_size_warnings: list[str] = []
+        self.written_at = 0
+        if run is None:
+            self.total = np.zeros_like(scene.field_values("displacement"))
+            self.epoch.recorder.write_fields(0.0, self.total)
+        else:
+            self.stepping.restore(dataclasses.asdict(run.stepping))
+            self.step, self.iterations, self.solve_time = (run.step, run.newton_iterations,
+                                                           run.solve_time)  # fmt: skip
+            self.remeshes, self.remesh_time = run.remeshes, run.remesh_time
+            self.imbalances = list(run.imbalances)
+            self.written_at = self.step  # the fields of the checkpoint's step are in the series
+            self.wall0 -= run.wall_time
+            self.setup_time = run.setup_time
+        self.snapshot = None
+        self.checkpoint_at = self.step if run is not None else -1
+        self.run_state = None  # the state at the last converged step (for a checkpoint)
+        self.progress = Progress(self.stepping.t, time.perf_counter())
+
+    def converged_state(self) -> RunState:
+        """The driver's state at the last converged step."""
+        epoch, manager = self.epoch, self.manager
+        contact, relaxation = epoch.contact, epoch.relaxation
         return RunState(
-            run_id=run_id, step=step, time=stepping.t,
-            stepping=StepperState(**stepping.state()),
-            newton_iterations=iterations, solve_time=solve_time, remeshes=remeshes,
-            remesh_time=remesh_time, imbalances=tuple(float(v) for v in imbalances),
+            run_id=self.run_id, step=self.step, time=self.stepping.t,
+            stepping=StepperState(**self.stepping.state()),
+            newton_iterations=self.iterations, solve_time=self.solve_time,
+            remeshes=self.remeshes, remesh_time=self.remesh_time,
+            imbalances=tuple(float(v) for v in self.imbalances),
             predictor_dt=epoch.predictor.dt,
             relaxation=None if relaxation is None else tuple(float(v) for v in relaxation),
             body_offsets=(tuple(tuple(float(c) for c in o) for o in contact.previous_offsets)
                           if contact is not None else ()),
             particle_manager=ManagerCounters.of(manager) if manager is not None else None,
-            boundary_ids=dict(boundary_ids), initial_counts=dict(initial_counts),
-            setup_time=setup_time,
+            boundary_ids=dict(self.boundary_ids), initial_counts=dict(self.initial_counts),
+            setup_time=self.setup_time,
         )  # fmt: skip
 
-    stop = _StopRequest()
-    progress = Progress(stepping.t, time.perf_counter())
-    try:
-        while not stepping.done:
-            if stop.agreed(comm):  # a batch system's SIGTERM, or Ctrl-C: end cleanly
-                status, exit_code = "interrupted", EXIT_INTERRUPTED
-                message = f"stopped by signal {stop.signal} at t = {stepping.t:.6g}"
-                log.info(f"{message}; results up to it are kept in {out_dir}")
-                if written_at != step or step == 0:
-                    epoch.recorder.write_fields(stepping.t, total)
-                break
-            scene, bridge, solver = epoch.scene, epoch.bridge, epoch.solver
-            contact, predictor, recorder = epoch.contact, epoch.predictor, epoch.recorder
-            dt = stepping.next_increment()
-            t_old, t_new = stepping.t, stepping.t + dt
-            epoch.set_load_step(t_old, t_new)
-            bridge.set_time_increment(dt)
-            if contact is not None:
-                contact.begin_step(t_new)
-            epoch.set_relaxation(t_new)
-            predictor.guess(dt)
-            tic = time.perf_counter()
+    def save_state(self) -> None:
+        """Checkpoint of the last converged step (collective)."""
+        from gpfem_fenicsx.epoch import checkpoint_cloud
+        from gpfem_fenicsx.output.checkpoint import save_checkpoint
+
+        with timing.timed("output"):
+            x = self.epoch.scene.solution.x.array
+            kept = x.copy()
+            x[:] = self.epoch.predictor.converged  # a failed solve leaves its last iterate in x
+            try:
+                cloud = checkpoint_cloud(self.epoch, self.total)
+            finally:
+                x[:] = kept
+            nodes = cloud.num_points if cloud is not None else None
+            state = dataclasses.replace(self.run_state, nodes_in_cloud=nodes,
+                                        wall_time=time.perf_counter() - self.wall0)  # fmt: skip
+            save_checkpoint(self.out_dir / "checkpoint", cloud, state, self.rank)
+
+    def solve_step(self) -> _Solved | None:
+        """Solve the next load step; None (the step cut) if Newton did not converge."""
+        case, epoch = self.case, self.epoch
+        scene, bridge, solver, contact = epoch.scene, epoch.bridge, epoch.solver, epoch.contact
+        predictor = epoch.predictor
+        dt = self.stepping.next_increment()
+        t_new = self.stepping.t + dt
+        epoch.set_load_step(self.stepping.t, t_new)
+        bridge.set_time_increment(dt)
+        if contact is not None:
+            contact.begin_step(t_new)
+        epoch.set_relaxation(t_new)
+        predictor.guess(dt)
+        tic = time.perf_counter()
+        report = _solve(solver, contact, case, scene)
+        if not report.converged and report.iterations == 0 and predictor.extrapolated:
+            # the extrapolated guess itself failed (kernel): retry from the converged state
+            predictor.guess(dt, extrapolate=False)
             report = _solve(solver, contact, case, scene)
-            if not report.converged and report.iterations == 0 and predictor.extrapolated:
-                # the extrapolated guess itself failed (kernel): retry from the converged state
-                predictor.guess(dt, extrapolate=False)
-                report = _solve(solver, contact, case, scene)
-            elapsed = time.perf_counter() - tic
-            solve_time += elapsed
-            iterations += report.iterations
-            if not report.converged:
-                log.info(
-                    f"  step {step + 1}: t = {t_new:.5g} not converged ({report.reason_name} after "
-                    f"{report.iterations} iterations{_failure_reason(epoch)}); "
-                    f"cutting the step to {dt / 2:.3g}"
-                )
-                cuts_before += 1
-                stepping.reject()
-                continue
-            reactions = recorder.reactions(solver)
-            if case.loading.max_plastic_increment > 0.0:
-                _check_step_size(case, comm, bridge, step + 1, t_new, step_size_warnings)
-            bridge.commit()
-            scene.commit_fields()
-            if contact is not None:
-                contact.commit()
-            increment = scene.field_values("displacement")
-            scene.move_mesh(increment)
-            total += increment
-            predictor.accept(dt)
-            stepping.accept(dt)
-            step += 1
-            angle = minimum_angle(scene.mesh)
-            remeshed = 0
-            reason = None
-            if manager is not None and not stepping.done:
-                quality = minimum_shape_quality(scene.mesh) if case.remeshing.min_quality else 1.0
-                reason = manager.due(step, angle, quality)
-            if reason is not None:
-                tic_r = time.perf_counter()
-                try:
-                    new_epoch, new_total, info = remesh_epoch(epoch, manager, total, fields,
-                                                              reason, step, stepping.t)  # fmt: skip
-                except RemeshError as err:
-                    log.info(f"  remesh after step {step} failed ({err}); keeping the mesh")
-                    manager.last_step = step
-                else:
-                    imbalance = new_epoch.start_relaxation(
-                        stepping.t, case.remeshing.relaxation_steps / case.loading.total_steps
-                    )
-                    imbalances.append(imbalance)
-                    epoch.destroy()
-                    epoch, total = new_epoch, new_total
-                    remeshed, remeshes = 1, remeshes + 1
-                    corrected = info.corrections[0]
-                    where = new_epoch.imbalance_location()
-                    log.info(
-                        f"  {info.line()}; imbalance {imbalance:.2e} E L, largest at "
-                        f"({where[0]:.3g}, {where[1]:.3g})"
-                        + (
-                            f", {corrected} state(s) returned to the yield surface"
-                            if corrected
-                            else ""
-                        )
-                    )
-                    angle = minimum_angle(epoch.scene.mesh)
-                remesh_time += time.perf_counter() - tic_r
-            scene = epoch.scene
-            row = {
-                "step": step,
-                "time": stepping.t,
-                **(
-                    {"physical_time": case.loading.physical_time(stepping.t)}
-                    if case.loading.schedule
-                    else {}
-                ),
-                "imposed_displacement": scene.imposed_displacement(stepping.t),
-                **reactions,
-                **epoch.recorder.probes(total),
-                "newton_iterations": report.iterations,
-                "residual_evaluations": report.residual_evaluations,
-                "cutbacks": cuts_before,
-                "step_wall_time": elapsed,
-                "nodes": scene.num_nodes(),
-                "cells": scene.num_global_cells(),
-                "remeshed": remeshed,
-                "remesh_imbalance": imbalances[-1] if remeshed else 0.0,
-                "min_angle": angle,
-            }
-            row.update(columns(row))
-            cuts_before = 0
-            with timing.timed("output"):
-                history.write(row)
-            if (every and step % every == 0) or stepping.done:
-                epoch.recorder.write_fields(stepping.t, total)
-                written_at = step
-            run_state = converged_state()
-            distorted = angle < case.output.stop_min_angle
-            if checkpoint_every and step % checkpoint_every == 0 and not distorted:
-                save_state()
-                checkpoint_at = step
-            left = progress.remaining(stepping.t, time.perf_counter())
-            log.info(
-                f"  step {step:4d}  t = {stepping.t:.4f}  dt = {dt:.3g}"
-                f"  newton {report.iterations:2d}"
-                f"  |R|/S = {report.relative_residual:.1e}  {elapsed:.2f} s"
-                + (f"  (about {format_duration(left)} left)" if not stepping.done else "")
+        elapsed = time.perf_counter() - tic
+        self.solve_time += elapsed
+        self.iterations += report.iterations
+        if not report.converged:
+            self.log.info(
+                f"  step {self.step + 1}: t = {t_new:.5g} not converged ({report.reason_name} "
+                f"after {report.iterations} iterations{_failure_reason(epoch)}); "
+                f"cutting the step to {dt / 2:.3g}"
             )
-            if distorted:
-                status = "distorted"
-                message = (f"smallest cell angle {angle:.2f} deg < "
-                           f"{case.output.stop_min_angle} at t = {stepping.t:.5g}")  # fmt: skip
-                log.info(f"mesh distorted: {message}; stopping"
-                         + ("" if manager else " (no remeshing)"))  # fmt: skip
-                if checkpoint_every and checkpoint_at > 0:
-                    log.info(f"  the checkpoint of step {checkpoint_at} is kept: a distorted "
-                             "mesh is no state to go on from")  # fmt: skip
-                if written_at != step:
-                    epoch.recorder.write_fields(stepping.t, total)
-                    written_at = step
-                break
-        finished = True
-    except GaveUp as err:
-        finished = True
-        status, exit_code, message = "gave_up", EXIT_GAVE_UP, str(err)
-        log.info(f"solver gave up: {err}; results up to t = {stepping.t:.5g} are kept in {out_dir}")
-        if written_at != step or step == 0:
-            epoch.recorder.write_fields(stepping.t, total)
-    finally:
-        stop.restore()
+            self.cuts_before += 1
+            self.stepping.reject()
+            return None
+        reactions = epoch.recorder.reactions(solver)
+        if case.loading.max_plastic_increment > 0.0:
+            _check_step_size(case, self.comm, bridge, self.step + 1, t_new,
+                             self.step_size_warnings)  # fmt: skip
+        return _Solved(report, dt, elapsed, reactions)
+
+    def accept(self, solved: _Solved) -> tuple[float, int]:
+        """Commit the converged step, move the particles, remesh if due: (min angle, remeshed)."""
+        epoch, dt = self.epoch, solved.dt
+        scene = epoch.scene
+        epoch.bridge.commit()
+        scene.commit_fields()
+        if epoch.contact is not None:
+            epoch.contact.commit()
+        increment = scene.field_values("displacement")
+        scene.move_mesh(increment)
+        self.total += increment
+        epoch.predictor.accept(dt)
+        self.stepping.accept(dt)
+        self.step += 1
+        angle = minimum_angle(scene.mesh)
+        reason = None
+        if self.manager is not None and not self.stepping.done:
+            quality = minimum_shape_quality(scene.mesh) if self.case.remeshing.min_quality else 1.0
+            reason = self.manager.due(self.step, angle, quality)
+        if reason is None:
+            return angle, 0
+        return self.remesh(reason, angle)
+
+    def remesh(self, reason: str, angle: float) -> tuple[float, int]:
+        """Remesh the particles into a new epoch: (its min angle, 1), or (angle, 0) if it fails."""
+        from gpfem_fenicsx.epoch import remesh_epoch
+        from gpfem_fenicsx.particles import RemeshError
+
+        tic = time.perf_counter()
+        try:
+            new_epoch, new_total, info = remesh_epoch(self.epoch, self.manager, self.total,
+                                                      self.fields, reason, self.step,
+                                                      self.stepping.t)  # fmt: skip
+        except RemeshError as err:
+            self.log.info(f"  remesh after step {self.step} failed ({err}); keeping the mesh")
+            self.manager.last_step = self.step
+            self.remesh_time += time.perf_counter() - tic
+            return angle, 0
+        case = self.case
+        imbalance = new_epoch.start_relaxation(
+            self.stepping.t, case.remeshing.relaxation_steps / case.loading.total_steps)
+        self.imbalances.append(imbalance)
+        self.epoch.destroy()
+        self.epoch, self.total = new_epoch, new_total
+        self.remeshes += 1
+        corrected = info.corrections[0]
+        where = new_epoch.imbalance_location()
+        self.log.info(
+            f"  {info.line()}; imbalance {imbalance:.2e} E L, largest at "
+            f"({where[0]:.3g}, {where[1]:.3g})"
+            + (f", {corrected} state(s) returned to the yield surface" if corrected else "")
+        )
+        self.remesh_time += time.perf_counter() - tic
+        return minimum_angle(new_epoch.scene.mesh), 1
+
+    def record(self, solved: _Solved, angle: float, remeshed: int) -> bool:
+        """History row, fields, checkpoint and log line of a step; True if it is distorted."""
+        case, epoch, stepping, step = self.case, self.epoch, self.stepping, self.step
+        scene, report = epoch.scene, solved.report
+        row = {
+            "step": step,
+            "time": stepping.t,
+            **({"physical_time": case.loading.physical_time(stepping.t)}
+               if case.loading.schedule else {}),
+            "imposed_displacement": scene.imposed_displacement(stepping.t),
+            **solved.reactions,
+            **epoch.recorder.probes(self.total),
+            "newton_iterations": report.iterations,
+            "residual_evaluations": report.residual_evaluations,
+            "cutbacks": self.cuts_before,
+            "step_wall_time": solved.elapsed,
+            "nodes": scene.num_nodes(),
+            "cells": scene.num_global_cells(),
+            "remeshed": remeshed,
+            "remesh_imbalance": self.imbalances[-1] if remeshed else 0.0,
+            "min_angle": angle,
+        }  # fmt: skip
+        row.update(self.columns(row))
+        self.cuts_before = 0
+        with timing.timed("output"):
+            self.history.write(row)
+        every, checkpoint_every = case.output.fields_every, case.output.checkpoint_every
+        if (every and step % every == 0) or stepping.done:
+            epoch.recorder.write_fields(stepping.t, self.total)
+            self.written_at = step
+        self.run_state = self.converged_state()
+        distorted = angle < case.output.stop_min_angle
+        if checkpoint_every and step % checkpoint_every == 0 and not distorted:
+            self.save_state()
+            self.checkpoint_at = step
+        left = self.progress.remaining(stepping.t, time.perf_counter())
+        self.log.info(
+            f"  step {step:4d}  t = {stepping.t:.4f}  dt = {solved.dt:.3g}"
+            f"  newton {report.iterations:2d}"
+            f"  |R|/S = {report.relative_residual:.1e}  {solved.elapsed:.2f} s"
+            + (f"  (about {format_duration(left)} left)" if not stepping.done else "")
+        )
+        if distorted:
+            self.status = "distorted"
+            self.message = (f"smallest cell angle {angle:.2f} deg < "
+                            f"{case.output.stop_min_angle} at t = {stepping.t:.5g}")  # fmt: skip
+            self.log.info(f"mesh distorted: {self.message}; stopping"
+                          + ("" if self.manager else " (no remeshing)"))  # fmt: skip
+            if checkpoint_every and self.checkpoint_at > 0:
+                self.log.info(f"  the checkpoint of step {self.checkpoint_at} is kept: a "
+                              "distorted mesh is no state to go on from")  # fmt: skip
+            self._write_last_fields()
+        return distorted
+
+    def _write_last_fields(self, also_at_start: bool = False) -> None:
+        """The fields of the last converged step, unless the series has them already."""
+        if self.written_at != self.step or (also_at_start and self.step == 0):
+            self.epoch.recorder.write_fields(self.stepping.t, self.total)
+            self.written_at = self.step
+
+    def stop_early(self, status: str, exit_code: int, message: str,
+                   gave_up: bool = False) -> None:  # fmt: skip
+        """End at the last converged step: interrupted by a signal, or the solver gave up."""
+        self.status, self.exit_code, self.message = status, exit_code, message
+        if gave_up:
+            self.log.info(f"solver gave up: {message}; results up to t = "
+                          f"{self.stepping.t:.5g} are kept in {self.out_dir}")  # fmt: skip
+        else:
+            self.log.info(f"{message}; results up to it are kept in {self.out_dir}")
+        self._write_last_fields(also_at_start=True)
+
+    def close(self, finished: bool) -> None:
+        """Checkpoint where an early stop left the run, close the files, gather the state."""
         # where an interrupted or given-up run stopped, it can go on from; a distorted mesh
         # cannot (it is never checkpointed: a resume starts from the last checkpoint before)
-        stopped_early = finished and not stepping.done and status != "distorted"
-        if stopped_early and checkpoint_every and run_state is not None and checkpoint_at != step:
-            save_state()
-        fields.close()
-        history.close()
-        if finished and step > 0:
-            snapshot = epoch.recorder.snapshot()
-        epoch.destroy()
-    if case.output.plots and step > 0:
-        epoch.recorder.plot_state(out_dir / "plots" / "deformed_mesh.png")
+        stopped_early = finished and not self.stepping.done and self.status != "distorted"
+        if (stopped_early and self.case.output.checkpoint_every and self.run_state is not None
+                and self.checkpoint_at != self.step):  # fmt: skip
+            self.save_state()
+        self.fields.close()
+        self.history.close()
+        if finished and self.step > 0:
+            self.snapshot = self.epoch.recorder.snapshot()
+        self.epoch.destroy()
 
-    scene = epoch.scene
-    wall = time.perf_counter() - wall0
-    summary = {
-        "case": case.name,
-        "status": status,
-        "exit_code": exit_code,
-        "message": message,
-        "analysis": case.analysis,
-        "formulation": case.formulation,
-        "material": case.material.model,
-        "final_time": stepping.t,
-        "steps": step,
-        "newton_iterations": iterations,
-        "newton_iterations_per_step": iterations / step if step else None,
-        "cutbacks": stepping.total_cuts,
-        "remeshes": remeshes,
-        "remesh_time": remesh_time,
-        "remesh_imbalance_max": max(imbalances, default=0.0),
-        "remesh_imbalance_mean": float(np.mean(imbalances)) if imbalances else 0.0,
-        "wall_time": wall,
-        "setup_time": setup_time,
-        "solve_time": solve_time,
-        "kernel_evaluations": epoch.bridge.evaluations,
-        # seconds per phase, the largest over the ranks (timing.breakdown)
-        "timings": _max_over_ranks(comm, timing.breakdown(wall)),
-        "dofs": scene.num_dofs(),
-        "cells": scene.num_global_cells(),
-        "nodes": scene.num_nodes(),
-        **initial_counts,
-        "ranks": comm.size,
-        "dolfinx": dolfinx.__version__,
-    }
-    if checkpoint is not None:
-        summary["resumed_from_step"] = checkpoint.run.step
-    if step_size_warnings:
-        summary["warnings"] = [
-            f"{len(step_size_warnings)} step(s) above loading.max_plastic_increment = "
-            f"{case.loading.max_plastic_increment:g} (first: {step_size_warnings[0]}): the "
-            "result depends on the step size; use more loading steps"
-        ]  # fmt: skip
-        log.info(f"warning: {summary['warnings'][0]}")
-    if history.rows:
-        summary["final"] = {k: v for k, v in history.rows[-1].items() if isinstance(v, float)}
-        summary["pressure_oscillation"] = epoch.recorder.pressure_oscillation()
-    if loaded.results is not None and history.rows:
-        summary.update(loaded.results(case, history.rows))
-    if loaded.reference is not None and exit_code == EXIT_OK:
-        summary["reference"] = loaded.reference(case, history.rows)
-        ref = summary["reference"]
+    def finish(self) -> RunResult:
+        """summary.json, the final state and the plots; the result."""
+        case, loaded, epoch, comm, log = self.case, self.loaded, self.epoch, self.comm, self.log
+        out_dir, rows, step = self.out_dir, self.history.rows, self.step
+        if case.output.plots and step > 0:
+            epoch.recorder.plot_state(out_dir / "plots" / "deformed_mesh.png")
+        summary = self._summary()
+        if self.snapshot is not None:  # rank 0
+            self.snapshot.save(out_dir / "final_state.npz")
+            if loaded.final is not None:
+                summary.update(loaded.final(case, self.snapshot, rows, out_dir / "plots"))
+        summary = comm.bcast(summary, root=0)
+        write_summary(out_dir / "summary.json", summary, self.rank)
+        if self.rank == 0 and case.output.plots and rows:
+            _plot(case, rows, out_dir)
+            if loaded.plots is not None:
+                loaded.plots(case, rows, out_dir / "plots")
         log.info(
-            f"{ref.get('quantity', 'result')}: computed {ref['computed']:.10g}, reference "
-            f"{ref['reference']:.10g}, relative error {ref['relative_error']:.3e}"
+            f"{self.status}: {step} steps, {self.iterations} Newton iterations, "
+            f"{self.stepping.total_cuts} cut-backs, {self.remeshes} remeshes, "
+            f"{summary['wall_time']:.2f} s; results in {out_dir}"
         )
-    if snapshot is not None:  # rank 0
-        snapshot.save(out_dir / "final_state.npz")
-        if loaded.final is not None:
-            summary.update(loaded.final(case, snapshot, history.rows, out_dir / "plots"))
-    summary = comm.bcast(summary, root=0)
-    write_summary(out_dir / "summary.json", summary, rank)
-    if rank == 0 and case.output.plots and history.rows:
-        _plot(case, history.rows, out_dir)
-        if loaded.plots is not None:
-            loaded.plots(case, history.rows, out_dir / "plots")
-    log.info(
-        f"{status}: {step} steps, {iterations} Newton iterations, {stepping.total_cuts} cut-backs, "
-        f"{remeshes} remeshes, {wall:.2f} s; results in {out_dir}"
-    )
-    return RunResult(exit_code, summary, history.rows)
+        return RunResult(self.exit_code, summary, rows)
+
+    def _summary(self) -> dict:
+        """The run's statistics, its warnings and the case's outputs and reference."""
+        case, loaded, epoch, rows, step = (self.case, self.loaded, self.epoch, self.history.rows,
+                                           self.step)  # fmt: skip
+        scene = epoch.scene
+        wall = time.perf_counter() - self.wall0
+        imbalances = self.imbalances
+        summary = {
+            "case": case.name,
+            "status": self.status,
+            "exit_code": self.exit_code,
+            "message": self.message,
+            "analysis": case.analysis,
+            "formulation": case.formulation,
+            "material": case.material.model,
+            "final_time": self.stepping.t,
+            "steps": step,
+            "newton_iterations": self.iterations,
+            "newton_iterations_per_step": self.iterations / step if step else None,
+            "cutbacks": self.stepping.total_cuts,
+            "remeshes": self.remeshes,
+            "remesh_time": self.remesh_time,
+            "remesh_imbalance_max": max(imbalances, default=0.0),
+            "remesh_imbalance_mean": float(np.mean(imbalances)) if imbalances else 0.0,
+            "wall_time": wall,
+            "setup_time": self.setup_time,
+            "solve_time": self.solve_time,
+            "kernel_evaluations": epoch.bridge.evaluations,
+            # seconds per phase, the largest over the ranks (timing.breakdown)
+            "timings": _max_over_ranks(self.comm, timing.breakdown(wall)),
+            "dofs": scene.num_dofs(),
+            "cells": scene.num_global_cells(),
+            "nodes": scene.num_nodes(),
+            **self.initial_counts,
+            "ranks": self.comm.size,
+            "dolfinx": dolfinx.__version__,
+        }
+        if self.checkpoint is not None:
+            summary["resumed_from_step"] = self.checkpoint.run.step
+        if self.step_size_warnings:
+            summary["warnings"] = [
+                f"{len(self.step_size_warnings)} step(s) above loading.max_plastic_increment = "
+                f"{case.loading.max_plastic_increment:g} (first: {self.step_size_warnings[0]}): "
+                "the result depends on the step size; use more loading steps"
+            ]  # fmt: skip
+            self.log.info(f"warning: {summary['warnings'][0]}")
+        if rows:
+            summary["final"] = {k: v for k, v in rows[-1].items() if isinstance(v, float)}
+            summary["pressure_oscillation"] = epoch.recorder.pressure_oscillation()
+        if loaded.results is not None and rows:
+            summary.update(loaded.results(case, rows))
+        if loaded.reference is not None and self.exit_code == EXIT_OK:
+            summary["reference"] = ref = loaded.reference(case, rows)
+            self.log.info(
+                f"{ref.get('quantity', 'result')}: computed {ref['computed']:.10g}, reference "
+                f"{ref['reference']:.10g}, relative error {ref['relative_error']:.3e}"
+            )
+        return summary
 
 
 def _check_step_size(case, comm, bridge, step: int, t: float, warnings: list[str]) -> None:
