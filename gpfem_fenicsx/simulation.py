@@ -210,8 +210,7 @@ class Driver:
     """
 
     def __init__(self, loaded: LoadedCase, out_dir: Path, comm, resume: bool):
-        from gpfem_fenicsx.epoch import Epoch, initial_node_sizes, resume_epoch
-        from gpfem_fenicsx.output.checkpoint import CheckpointError, load_checkpoint
+        from gpfem_fenicsx.output.checkpoint import load_checkpoint
 
         self.log = log = get_logger()
         self.loaded, self.out_dir, self.comm = loaded, out_dir, comm
@@ -222,6 +221,47 @@ class Driver:
         timing.begin("setup")
         self.checkpoint = load_checkpoint(out_dir / "checkpoint", comm) if resume else None
         run = self.checkpoint.run if self.checkpoint else None
+        self._open(run)
+        timing.end()
+        self.setup_time = time.perf_counter() - self.wall0
+        scene = self.epoch.scene
+        self.initial_counts = run.initial_counts if run else {
+            "initial_nodes": scene.num_nodes(),
+            "initial_cells": scene.num_global_cells(),
+        }
+        log.info(
+            f"{case.name}: {case.analysis}, formulation {case.formulation}, "
+            f"material {case.material.model}; "
+            f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, "
+            f"{scene.num_dofs()} dofs, {comm.size} rank(s); set-up {self.setup_time:.2f} s"
+            + (f"; remeshing ({case.remeshing.mapping} mapping)" if self.manager else "")
+            + (f"; resumed at step {run.step}, t = {run.time:.6g}" if run else "")
+        )
+        self.columns = _DerivedColumns(case)
+        self.stepping = StepController(case.loading.total_steps, case.loading.max_cuts,
+                                       case.loading.growth)  # fmt: skip
+        self.step, self.iterations, self.solve_time = 0, 0, 0.0
+        self.status, self.exit_code, self.message = "completed", EXIT_OK, ""
+        self.cuts_before, self.remeshes, self.remesh_time = 0, 0, 0.0
+        self.imbalances: list[float] = []
+        self.step_size_warnings: list[str] = []
+        self.written_at = 0
+        if run is None:
+            self.total = np.zeros_like(scene.field_values("displacement"))
+            self.epoch.recorder.write_fields(0.0, self.total)
+        else:
+            self._restore_counters(run)
+        self.snapshot = None
+        self.checkpoint_at = self.step if run is not None else -1
+        self.run_state = None  # the state at the last converged step (for a checkpoint)
+        self.progress = Progress(self.stepping.t, time.perf_counter())
+
+    def _open(self, run: RunState | None) -> None:
+        """Run id, case.toml, field series, first epoch, particle manager and history."""
+        from gpfem_fenicsx.epoch import Epoch, initial_node_sizes, resume_epoch
+        from gpfem_fenicsx.output.checkpoint import CheckpointError
+
+        case, comm, out_dir, loaded = self.case, self.comm, self.out_dir, self.loaded
         if run is not None:
             self.run_id = run.run_id
             if self.run_id != read_run_id(out_dir / "case.toml"):
@@ -263,46 +303,17 @@ class Driver:
         self.history = HistoryWriter(out_dir / "history.csv", self.rank)
         if run is not None:
             self.history.resume(_history_until(out_dir / "history.csv", run.step))
-        timing.end()
-        self.setup_time = time.perf_counter() - self.wall0
-        scene = self.epoch.scene
-        self.initial_counts = run.initial_counts if run else {
-            "initial_nodes": scene.num_nodes(),
-            "initial_cells": scene.num_global_cells(),
-        }
-        log.info(
-            f"{case.name}: {case.analysis}, formulation {case.formulation}, "
-            f"material {case.material.model}; "
-            f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, "
-            f"{scene.num_dofs()} dofs, {comm.size} rank(s); set-up {self.setup_time:.2f} s"
-            + (f"; remeshing ({case.remeshing.mapping} mapping)" if self.manager else "")
-            + (f"; resumed at step {run.step}, t = {run.time:.6g}" if run else "")
-        )
-        self.columns = _DerivedColumns(case)
-        self.stepping = StepController(case.loading.total_steps, case.loading.max_cuts,
-                                       case.loading.growth)  # fmt: skip
-        self.step, self.iterations, self.solve_time = 0, 0, 0.0
-        self.status, self.exit_code, self.message = "completed", EXIT_OK, ""
-        self.cuts_before, self.remeshes, self.remesh_time = 0, 0, 0.0
-        self.imbalances: list[float] = []
-        self.step_size_warnings: list[str] = []
-        self.written_at = 0
-        if run is None:
-            self.total = np.zeros_like(scene.field_values("displacement"))
-            self.epoch.recorder.write_fields(0.0, self.total)
-        else:
-            self.stepping.restore(dataclasses.asdict(run.stepping))
-            self.step, self.iterations, self.solve_time = (run.step, run.newton_iterations,
-                                                           run.solve_time)  # fmt: skip
-            self.remeshes, self.remesh_time = run.remeshes, run.remesh_time
-            self.imbalances = list(run.imbalances)
-            self.written_at = self.step  # the fields of the checkpoint's step are in the series
-            self.wall0 -= run.wall_time
-            self.setup_time = run.setup_time
-        self.snapshot = None
-        self.checkpoint_at = self.step if run is not None else -1
-        self.run_state = None  # the state at the last converged step (for a checkpoint)
-        self.progress = Progress(self.stepping.t, time.perf_counter())
+
+    def _restore_counters(self, run: RunState) -> None:
+        """The load stepping and counters of the checkpoint's step."""
+        self.stepping.restore(dataclasses.asdict(run.stepping))
+        self.step, self.iterations, self.solve_time = (run.step, run.newton_iterations,
+                                                       run.solve_time)  # fmt: skip
+        self.remeshes, self.remesh_time = run.remeshes, run.remesh_time
+        self.imbalances = list(run.imbalances)
+        self.written_at = self.step  # the fields of the checkpoint's step are in the series
+        self.wall0 -= run.wall_time
+        self.setup_time = run.setup_time
 
     def converged_state(self) -> RunState:
         """The driver's state at the last converged step."""
