@@ -58,6 +58,12 @@ def test_a_read_only_out_is_refused(tmp_path):
         locked.chmod(0o700)
 
 
+@pytest.mark.skipif(not os.path.isdir("/sys/kernel"), reason="needs Linux sysfs")
+def test_an_out_that_cannot_be_created_is_refused():
+    """sysfs refuses a new folder even to root (the read-only test needs a non-root user)."""
+    one_line_error(gpfem("run", CASE, "--out", "/sys/gpfem_results"), "--out", "cannot create")
+
+
 def test_a_folder_with_an_earlier_run_is_refused_and_force_replaces_it(finished_run, tmp_path):
     out = copy_of(finished_run, tmp_path)
     (out / "notes.txt").write_text("the user's own file")
