@@ -259,6 +259,7 @@ def load_case(spec: str, overrides: list[str] | None = None,
             script = _source_script(path)
         if script is not None:  # a run's case.toml: its script's hooks (outputs, plots)
             module = _import_script(script)
+            _refuse_fixed_keys(script, module, list(overrides or []))
             reference, results, plots, final = (
                 getattr(module, name, None) for name in ("reference", "results", "plots", "final")
             )

@@ -96,6 +96,15 @@ def test_a_declared_key_is_refused_with_one_line(name, key):
     assert "\n" not in str(err.value)
 
 
+def test_a_declared_key_is_refused_on_a_rerun_of_the_case_file(tmp_path):
+    """``gpfem run DIR/case.toml --set ...`` goes through the script's declaration too."""
+    result = run_case("verification/mandel", tmp_path, ["loading.schedule.1.steps=2",
+                                                        "loading.schedule.2.steps=2"])  # fmt: skip
+    assert result.exit_code == 0
+    with pytest.raises(CaseError, match="cannot change with --set"):
+        load_case(str(tmp_path / "case.toml"), ["material.nu=0.3"])
+
+
 @pytest.mark.parametrize(("name", "key", "value"), [
     ("verification/hencky_compression", "material.E", 1.25e7),
     ("verification/thick_cylinder_lame", "material.nu", 0.35),
