@@ -53,6 +53,14 @@ def save_checkpoint(directory: Path, cloud: NodeCloud | None, run: RunState, ran
         return
     directory = Path(directory)
     fresh, previous = _sibling(directory, "new"), _sibling(directory, "old")
+    if not directory.exists():  # a swap cut short: its complete checkpoint back in place first
+        for other in (fresh, previous):
+            try:
+                _read(other)
+            except CheckpointError:
+                continue
+            os.replace(other, directory)
+            break
     for stale in (fresh, previous):
         if stale.exists():
             shutil.rmtree(stale)

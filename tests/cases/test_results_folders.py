@@ -95,6 +95,29 @@ def test_a_checkpoint_swapped_in_while_killed_is_still_found(finished_run, tmp_p
         assert "completed" in res.stdout + res.stderr
 
 
+def test_a_write_killed_after_a_cut_swap_still_leaves_a_checkpoint(finished_run, tmp_path,
+                                                                  monkeypatch):  # fmt: skip
+    """Resumed from ``checkpoint.new`` (a swap cut short), the next write is killed too: the
+    complete checkpoint is put back in place before the stale folders are cleared."""
+    from gpfem_fenicsx.compat import MPI
+
+    import numpy as np
+
+    from gpfem_fenicsx.output.checkpoint import load_checkpoint, save_checkpoint
+
+    out = copy_of(finished_run, tmp_path)
+    (out / "checkpoint").rename(out / "checkpoint.new")
+    found = load_checkpoint(out / "checkpoint", MPI.COMM_SELF)
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "savez", killed)
+    with pytest.raises(KeyboardInterrupt):
+        save_checkpoint(out / "checkpoint", found.cloud, found.run, 0)
+    assert load_checkpoint(out / "checkpoint", MPI.COMM_SELF).run == found.run
+
+
 @pytest.mark.parametrize("spoil", ["state.npz", "run.json", "run.json keys"])
 def test_a_spoiled_checkpoint_is_refused_with_one_line(finished_run, tmp_path, spoil):
     out = copy_of(finished_run, tmp_path)
