@@ -1161,8 +1161,8 @@ class Case:
     """
 
     name: str
-    geometry: Rectangle | Quadrilateral
-    material: Hencky
+    geometry: Rectangle | Quadrilateral | Annulus
+    material: Hencky | VonMises | Tresca | CamClay
     loading: Loading
     description: str = ""
     analysis: str = "plane_strain"
