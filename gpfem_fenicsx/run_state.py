@@ -26,12 +26,12 @@ class StepperState:
 class ManagerCounters:
     """The particle manager's schedule and quality memory (``particles.ParticleManager``)."""
 
-    count: int = 0
-    last_step: int = 0
-    last_load_factor: float = 0.0
-    angle_after_last: float = 60.0
-    quality_after_last: float = 1.0
-    seconds: float = 0.0
+    count: int
+    last_step: int
+    last_load_factor: float
+    angle_after_last: float
+    quality_after_last: float
+    seconds: float
 
     @classmethod
     def of(cls, manager) -> ManagerCounters:

@@ -627,14 +627,19 @@ def _check_step_size(case, comm, bridge, step: int, t: float, warnings: list[str
 
 def _history_until(path: Path, step: int) -> list[dict]:
     """The rows of an earlier run's history.csv up to ``step`` (a resume)."""
+    rows = _read_history_file(Path(path)) if Path(path).is_file() else []
+    return [row for row in rows if row["step"] <= step]
+
+
+def _read_history_file(path: Path) -> list[dict]:
+    """A run's history.csv rows; a spoiled one is a one-line CaseError (no step number)."""
+    from gpfem_fenicsx.case import CaseError
     from gpfem_fenicsx.output.writers import read_history
 
-    rows = _read_results(Path(path), read_history) if Path(path).is_file() else []
+    rows = _read_results(path, read_history)
     if any(not isinstance(row.get("step"), int) for row in rows):
-        from gpfem_fenicsx.case import CaseError
-
         raise CaseError("DIR", f"{path} has a row without a step number")
-    return [row for row in rows if row["step"] <= step]
+    return rows
 
 
 def _max_over_ranks(comm, parts: dict[str, float]) -> dict[str, float]:
@@ -718,7 +723,6 @@ def replot(folder: Path, script: str | None = None) -> dict:
 
     from gpfem_fenicsx.case import CaseError, load_case
     from gpfem_fenicsx.output.snapshot import StateSnapshot
-    from gpfem_fenicsx.output.writers import read_history
 
     folder = Path(folder)
     for name in ("case.toml", "history.csv"):
@@ -726,11 +730,9 @@ def replot(folder: Path, script: str | None = None) -> dict:
             raise CaseError("DIR", f"{folder / name} does not exist (not a run's output folder?)")
     loaded = load_case(str(folder / "case.toml"), script=script)
     case = loaded.case
-    rows = _read_results(folder / "history.csv", read_history)
+    rows = _read_history_file(folder / "history.csv")
     if not rows:
         raise CaseError("DIR", f"{folder / 'history.csv'} has no converged step")
-    if any(not isinstance(row.get("step"), int) for row in rows):
-        raise CaseError("DIR", f"{folder / 'history.csv'} has a row without a step number")
     summary_file = folder / "summary.json"
     summary = None
     if summary_file.is_file():

@@ -42,8 +42,11 @@ def copy_of(run, tmp_path):
 def test_an_out_that_is_a_file_or_under_one_is_refused(tmp_path):
     a_file = tmp_path / "file"
     a_file.write_text("not a folder")
-    one_line_error(gpfem("run", CASE, "--out", str(a_file)), "--out", "is a file")
-    one_line_error(gpfem("run", CASE, "--out", str(a_file / "sub")), "lies under", "a file")
+    line = one_line_error(gpfem("run", CASE, "--out", str(a_file)), "is a file")
+    assert line.startswith(f"error: --out: {a_file} is a file")
+    line = one_line_error(gpfem("run", CASE, "--out", str(a_file / "sub")), "a file")
+    assert line.startswith(f"error: --out: {a_file / 'sub'} lies under {a_file}")
+    assert a_file.read_text() == "not a folder"
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
@@ -52,8 +55,10 @@ def test_a_read_only_out_is_refused(tmp_path):
     locked.mkdir()
     locked.chmod(0o500)
     try:
-        one_line_error(gpfem("run", CASE, "--out", str(locked / "run")), "--out", "cannot create")
-        one_line_error(gpfem("run", CASE, "--out", str(locked)), "--out", "not writable")
+        line = one_line_error(gpfem("run", CASE, "--out", str(locked / "run")))
+        assert line.startswith("error: --out: cannot create")
+        line = one_line_error(gpfem("run", CASE, "--out", str(locked)))
+        assert line == f"error: --out: {locked} is not writable"
     finally:
         locked.chmod(0o700)
 
@@ -61,7 +66,8 @@ def test_a_read_only_out_is_refused(tmp_path):
 @pytest.mark.skipif(not os.path.isdir("/sys/kernel"), reason="needs Linux sysfs")
 def test_an_out_that_cannot_be_created_is_refused():
     """sysfs refuses a new folder even to root (the read-only test needs a non-root user)."""
-    one_line_error(gpfem("run", CASE, "--out", "/sys/gpfem_results"), "--out", "cannot create")
+    line = one_line_error(gpfem("run", CASE, "--out", "/sys/gpfem_results"))
+    assert line.startswith("error: --out: cannot create /sys/gpfem_results")
 
 
 def test_a_folder_with_an_earlier_run_is_refused_and_force_replaces_it(finished_run, tmp_path):
@@ -147,7 +153,8 @@ def test_replot_of_a_spoiled_folder_is_refused_with_one_line(finished_run, tmp_p
     else:
         (out / "case.toml").write_bytes(b"\xff\xfe not utf-8")
         fragment = "not a UTF-8 text file"
-    one_line_error(gpfem("replot", str(out)), fragment)
+    line = one_line_error(gpfem("replot", str(out)))
+    assert line.startswith("error: ") and fragment in line
 
 
 def test_a_truncated_final_state_is_a_one_line_error(tmp_path):
@@ -231,4 +238,5 @@ def test_an_expression_is_checked_completely_at_validation(expression, fragment)
 
 def test_material_test_refuses_a_non_finite_target():
     res = gpfem("material-test", "--model", "tresca", "--path", "simple_shear", "--to", "nan")
-    one_line_error(res, "--to", "finite")
+    line = one_line_error(res)
+    assert line.startswith("error: --to: the targets must be finite numbers")
