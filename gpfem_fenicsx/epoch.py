@@ -12,6 +12,7 @@ imports this module.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from gpfem_fenicsx.compat import MPI, dolfinx  # noqa: F401  (import guard first)
@@ -27,13 +28,9 @@ from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.plots import plot_mesh_field
 from gpfem_fenicsx.output.snapshot import StateSnapshot
 from gpfem_fenicsx.output.strain import almansi_strain
-from gpfem_fenicsx.particles.cloud import (
-    INITIAL_SIZE,
-    distribute_cloud,
-    gather_cloud,
-    scatter_to_nodes,
-)
+from gpfem_fenicsx.particles.cloud import distribute_cloud, gather_cloud, scatter_to_nodes
 from gpfem_fenicsx.particles.geometry import mean_edge_length_at_nodes
+from gpfem_fenicsx.particles.state import GaussField, NodalField, ParticleState
 from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import NonlinearSolver, petsc_options
 from gpfem_fenicsx.solver.convergence import BlockConvergence, TermMagnitudes
@@ -559,33 +556,55 @@ class Epoch:
         base = 0.0 if self.plastic_baseline is None else self.plastic_baseline
         return (measure - base).mean(axis=1)
 
-    def nodal_state(self, total: np.ndarray) -> dict[str, np.ndarray]:
-        """Particle values per local geometry node."""
+    def particle_state(self, total: np.ndarray, checkpoint: bool = False) -> ParticleState:
+        """The values per local geometry node and cell that a remesh or checkpoint carries.
+
+        Nodal: reference position, total displacement, initial size, the non-incremental
+        unknowns, the predictor's last increment, per body the elastic slip and (a remesh
+        input) whether the particle touches a body.  Gauss points: the material and
+        kinematic history.  ``checkpoint`` adds what a remesh resets but a resumed run must
+        keep: the plastic measure at the last remesh (the refinement indicator's baseline)
+        and, within a relaxation window, the transfer imbalance still being released.
+        """
         scene = self.scene
-        blocks = scene.node_blocks("displacement")
-        out = {
-            "reference": scene.reference_nodes,
-            "total_displacement": total.reshape(-1, 2)[blocks],
-        }
-        if self.initial_size is not None:
-            out[INITIAL_SIZE] = self.initial_size
-        step = self.predictor.step
-        for name, incremental in scene.incremental.items():
-            if not incremental:
-                out[f"field:{name}"] = self._per_node(scene.solution.x.array, name)
-            if step is not None:
-                out[f"step:{name}"] = self._per_node(step, name)
+        ncell = scene.num_cells
+        x, step = scene.solution.x.array, self.predictor.step
+        unknowns = tuple(NodalField(name, self._per_node(x, name))
+                         for name, incremental in scene.incremental.items()
+                         if not incremental)  # fmt: skip
+        increments = () if step is None else tuple(
+            NodalField(name, self._per_node(step, name)) for name in scene.incremental)
+        slices = self.material.history_slices()
+        material = tuple(GaussField(var.name, scene.material_history[:, slices[var.name]]
+                                    .reshape(ncell, -1, var.size), var.kind)
+                         for var in self.material.history)  # fmt: skip
+        kinematic = tuple(GaussField(h.name, scene.history[h.name].reshape(ncell, -1, h.size),
+                                     h.kind)
+                          for h in scene.requirements.kinematic_history)  # fmt: skip
+        in_contact, slips = None, ()
         if self.contact is not None:
             n = scene.reference_nodes.shape[0]
-            node_of = self._node_of_blocks()
-            touching = np.zeros(n)
-            touching[node_of[self.contact.nodes]] = getattr(self.contact, "touching", False)
-            out["in_contact"] = touching
-            for k, slip in enumerate(self.contact.slip_elastic):
-                values = np.zeros(n)
-                values[node_of[self.contact.nodes]] = slip
-                out[f"slip:{k}"] = values
-        return out
+            nodes = self._node_of_blocks()[self.contact.nodes]
+            in_contact = np.zeros(n, dtype=bool)
+            in_contact[nodes] = getattr(self.contact, "touching", False)
+            slips = tuple(_scattered(n, nodes, slip) for slip in self.contact.slip_elastic)
+        state = ParticleState(
+            reference=scene.reference_nodes,
+            total_displacement=total.reshape(-1, 2)[scene.node_blocks("displacement")],
+            initial_size=self.initial_size, unknowns=unknowns, last_increment=increments,
+            contact_slip=slips, material=material, kinematic=kinematic, in_contact=in_contact,
+        )  # fmt: skip
+        if not checkpoint:
+            return state
+        baseline = self.plastic_baseline
+        imbalance = ()
+        if self.relaxation is not None:
+            work = fem.Function(scene.unknown_space)
+            work.x.array[: self._imbalance.size] = self._imbalance
+            work.x.scatter_forward()
+            imbalance = tuple(NodalField(name, self._per_node(work.x.array, name))
+                              for name in scene.incremental)  # fmt: skip
+        return replace(state, plastic_baseline=baseline, imbalance=imbalance, in_contact=None)
 
     def _per_node(self, array: np.ndarray, name: str) -> np.ndarray:
         """Values of field ``name`` per local geometry node, (n, bs), of a solution-layout array."""
@@ -609,76 +628,35 @@ class Epoch:
         node_of[blocks] = np.arange(blocks.size)
         return node_of
 
-    def cell_state(self) -> tuple[dict, dict]:
-        """(Gauss-point fields (local cells, q, c), their mapping kinds)."""
-        scene = self.scene
-        ncell = scene.num_cells
-        fields, kinds = {}, {}
-        for var in self.material.history:
-            sl = self.material.history_slices()[var.name]
-            fields[f"material:{var.name}"] = scene.material_history[:, sl].reshape(
-                ncell, -1, var.size
-            )
-            kinds[f"material:{var.name}"] = var.kind
-        for h in scene.requirements.kinematic_history:
-            fields[f"kinematic:{h.name}"] = scene.history[h.name].reshape(ncell, -1, h.size)
-            kinds[f"kinematic:{h.name}"] = h.kind
-        measure = self.material.plastic_measure(scene.material_history)
-        if measure is not None:
-            fields["plastic_measure"] = measure.reshape(ncell, -1, 1)
-        return fields, kinds
+    def restore(self, state: ParticleState, dt: float | None) -> tuple[int, int]:
+        """Fill a new epoch from a transferred state; returns the admissibility corrections.
 
-    def restore(self, nodal: dict, cells: dict, dt: float | None) -> tuple[int, int]:
-        """Fill a new epoch from transferred arrays; returns the admissibility corrections."""
+        The plastic measure of the restored history becomes the refinement baseline.
+        """
         scene = self.scene
-        ncell = scene.num_cells
+        slices = self.material.history_slices()
         for var in self.material.history:
-            sl = self.material.history_slices()[var.name]
-            scene.material_history[:, sl] = cells[f"material:{var.name}"].reshape(-1, var.size)
+            values = state.history("material", var.name)
+            scene.material_history[:, slices[var.name]] = values.reshape(-1, var.size)
         for h in scene.requirements.kinematic_history:
-            scene.history[h.name][:] = cells[f"kinematic:{h.name}"].reshape(-1, h.size)
+            scene.history[h.name][:] = state.history("kinematic", h.name).reshape(-1, h.size)
         corrections = self.material.restore_admissible(scene.material_history)
-        if "plastic_measure" in cells:
-            self.plastic_baseline = self.material.plastic_measure(scene.material_history)
-            self.plastic_baseline = self.plastic_baseline.reshape(ncell, -1)
+        measure = self.material.plastic_measure(scene.material_history)
+        self.plastic_baseline = None if measure is None else measure.reshape(scene.num_cells, -1)
         x = scene.solution.x.array
         step = np.zeros_like(x)
-        have_step = False
         for name in scene.incremental:
-            if f"field:{name}" in nodal:
-                self._set_per_node(x, name, nodal[f"field:{name}"])
-            if f"step:{name}" in nodal:
-                self._set_per_node(step, name, nodal[f"step:{name}"])
-                have_step = True
+            if state.unknown(name) is not None:
+                self._set_per_node(x, name, state.unknown(name))
+            if state.increment(name) is not None:
+                self._set_per_node(step, name, state.increment(name))
         self.bridge.sync_kinematic_history()  # theta_n from the nodal theta (u-J forms)
         scene.commit_fields()  # pw_n from the transferred pw
         self.predictor = Predictor(scene)
-        if have_step and dt is not None:
+        if state.last_increment and dt is not None:
             self.predictor.step, self.predictor.dt = step, dt
-        self.initial_size = nodal.get(INITIAL_SIZE)
+        self.initial_size = state.initial_size
         return corrections
-
-    def checkpoint_state(self, total: np.ndarray) -> tuple[dict, dict]:
-        """Particle and Gauss-point values a resumed run starts from (``output.checkpoint``).
-
-        ``nodal_state`` and the Gauss-point history of ``cell_state``, plus what a remesh
-        resets but a resumed run must keep: the plastic measure at the last remesh (the
-        refinement indicator's baseline) and, within a relaxation window, the transfer
-        imbalance still being released (``relax:<field>``).
-        """
-        nodal = self.nodal_state(total)
-        cells, _ = self.cell_state()
-        cells.pop("plastic_measure", None)  # recomputed from the history
-        if self.plastic_baseline is not None:
-            cells["plastic_baseline"] = self.plastic_baseline[..., None]
-        if self.relaxation is not None:
-            scene = self.scene
-            work = fem.Function(scene.unknown_space)
-            work.x.array[: self._imbalance.size] = self._imbalance
-            work.x.scatter_forward()
-            for name in scene.incremental:
-                nodal[f"relax:{name}"] = self._per_node(work.x.array, name)
-        return nodal, cells
 
     @property
     def relaxation(self) -> tuple[float, float] | None:
@@ -687,32 +665,30 @@ class Epoch:
             return None
         return self._relax_from, self._relax_duration
 
-    def resume(self, nodal: dict, cells: dict, run) -> None:
-        """Fill this epoch from a checkpoint (``checkpoint_state`` and its ``RunState``)."""
-        self.restore(nodal, cells, run.predictor_dt)
-        base = cells.get("plastic_baseline")
-        self.plastic_baseline = None if base is None else base[..., 0]
+    def resume(self, state: ParticleState, run) -> None:
+        """Fill this epoch from a checkpoint (``particle_state(checkpoint=True)``, ``RunState``)."""
+        self.restore(state, run.predictor_dt)
+        self.plastic_baseline = state.plastic_baseline
         if run.relaxation is not None:
             scene = self.scene
             full = np.zeros_like(scene.solution.x.array)
             for name in scene.incremental:
-                self._set_per_node(full, name, nodal[f"relax:{name}"])
+                self._set_per_node(full, name, state.imbalance_of(name))
             self._imbalance = full[: self.solver.b.getLocalSize()]
             self._relax_from, self._relax_duration = run.relaxation
         if self.contact is not None:
-            self.contact.restore_positions(run.body_offsets, self._contact_slips(nodal))
+            self.contact.restore_positions(run.body_offsets, self._contact_slips(state))
 
-    def continue_contact(self, previous: Epoch, nodal: dict) -> None:
+    def continue_contact(self, previous: Epoch, state: ParticleState) -> None:
         """Contact history from the previous epoch: body positions, nodal elastic slips."""
         if self.contact is None:
             return
-        self.contact.continue_from(previous.contact, self._contact_slips(nodal))
+        self.contact.continue_from(previous.contact, self._contact_slips(state))
 
-    def _contact_slips(self, nodal: dict) -> list[np.ndarray]:
+    def _contact_slips(self, state: ParticleState) -> list[np.ndarray]:
         """Per body, the transferred elastic slip of this epoch's contact nodes."""
-        node_of = self._node_of_blocks()
-        return [nodal[f"slip:{k}"][node_of[self.contact.nodes]]
-                for k in range(len(self.contact.bodies))]  # fmt: skip
+        nodes = self._node_of_blocks()[self.contact.nodes]
+        return [slip[nodes] for slip in state.contact_slip]
 
     def total_from_nodes(self, values: np.ndarray) -> np.ndarray:
         """Plain displacement-space array of per-node (n, 2) values."""
@@ -722,19 +698,26 @@ class Epoch:
         return out
 
 
+def _scattered(n: int, rows: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(n,) zeros holding ``values`` at ``rows``."""
+    out = np.zeros(n)
+    out[rows] = values
+    return out
+
+
 def checkpoint_cloud(epoch: Epoch, total: np.ndarray):
     """The epoch's particles with their checkpoint values, gathered on rank 0 (collective)."""
-    nodal, cells = epoch.checkpoint_state(total)
-    return gather_cloud(epoch.scene.mesh, epoch.scene.facet_tags, nodal, cells)
+    state = epoch.particle_state(total, checkpoint=True)
+    return gather_cloud(epoch.scene.mesh, epoch.scene.facet_tags, state)
 
 
 def resume_epoch(case, material, checkpoint, fields: FieldWriter, comm):
     """(The epoch of a checkpoint's cloud, its total displacement) on ``comm``."""
-    msh, tags, nodal, cells = distribute_cloud(checkpoint.cloud, comm)
+    msh, tags, state = distribute_cloud(checkpoint.cloud, comm)
     tagged = TaggedMesh(msh, tags, dict(checkpoint.run.boundary_ids))
-    epoch = Epoch(case, material, tagged, fields, nodal["reference"])
-    epoch.resume(nodal, cells, checkpoint.run)
-    return epoch, epoch.total_from_nodes(nodal["total_displacement"])
+    epoch = Epoch(case, material, tagged, fields, state.reference)
+    epoch.resume(state, checkpoint.run)
+    return epoch, epoch.total_from_nodes(state.total_displacement)
 
 
 def initial_node_sizes(epoch: Epoch) -> None:
@@ -742,7 +725,7 @@ def initial_node_sizes(epoch: Epoch) -> None:
     from gpfem_fenicsx.particles.manager import initial_sizes
 
     scene = epoch.scene
-    cloud = gather_cloud(scene.mesh, scene.facet_tags, {}, {})
+    cloud = gather_cloud(scene.mesh, scene.facet_tags)
     sizes = initial_sizes(cloud) if cloud is not None else None
     epoch.initial_size = scatter_to_nodes(scene.mesh, cloud, sizes)
 
@@ -760,48 +743,21 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
     """
     scene = epoch.scene
     comm = scene.comm
-    nodal = epoch.nodal_state(total)
-    cells, kinds = epoch.cell_state()
     indicator = manager.refinement_indicator(epoch.plastic_indicator(), load_factor)
-    cells["indicator"] = indicator[:, None, None]
-    cloud = gather_cloud(scene.mesh, scene.facet_tags, nodal, cells)
+    state = replace(epoch.particle_state(total), refinement_indicator=indicator)
+    cloud = gather_cloud(scene.mesh, scene.facet_tags, state)
     outcome = None
     if comm.rank == 0:
         from gpfem_fenicsx.particles import RemeshError
 
-        indicator = cloud.cell_data.pop("indicator")[:, 0, 0]
-        in_contact = cloud.nodal.pop("in_contact", np.zeros(cloud.num_points)) > 0.5
+        gathered = cloud.state
+        in_contact = gathered.in_contact
+        if in_contact is None:
+            in_contact = np.zeros(cloud.num_points, dtype=bool)
         try:
-            forbidden = project = deep = wrap = None
-            if epoch.contact is not None:  # no new particle inside a body, beyond twice the
-                contact = epoch.contact  # penetration the penalty leaves at the particles
-                # (measured at the particles in contact: once a tool has passed between two
-                # boundary particles the ones it swallowed would inflate it)
-                reach = contact.typical_penetration(cloud.points[in_contact])
-
-                def forbidden(points, contact=contact, reach=reach):
-                    return contact.inside_bodies(points, 2.0 * reach)
-
-                # boundary particles far deeper than the penalty leaves them (a quarter of
-                # the smallest particle spacing) are removed: their force stalls Newton;
-                # interior ones inside a body (the contact never sees them) go whatever
-                # their depth
-                settings = manager.settings.adapt
-                spacing = settings.contact_size or settings.min_size
-                if spacing > 0:
-                    deep = contact.inside_bodies(cloud.points, max(0.25 * spacing, 4 * reach))
-                    interior = np.ones(cloud.num_points, dtype=bool)
-                    interior[cloud.boundary.ravel()] = False
-                    deep |= interior & contact.inside_bodies(cloud.points, 0.0)
-
-                if epoch.case.remeshing.wrap_bodies:
-                    project = contact.project_outside
-                    wrap = contact.wrap_paths
-
-            cloud, report = manager.remesh(cloud, scene.quadrature_points, kinds, indicator,
-                                           in_contact, reason, step, forbidden,
-                                           project, deep, wrap)  # fmt: skip
-            outcome = report
+            cloud, outcome = manager.remesh(cloud, scene.quadrature_points,
+                                            gathered.refinement_indicator, in_contact, reason,
+                                            step, epoch.contact)  # fmt: skip
         except RemeshError as err:
             outcome = err
     outcome = comm.bcast(outcome, root=0)
@@ -813,9 +769,9 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
         manager.last_step = step
         manager.angle_after_last = outcome.min_angle_after
         manager.quality_after_last = outcome.min_quality_after
-    msh, tags, nodal, cells = distribute_cloud(cloud if comm.rank == 0 else None, comm)
+    msh, tags, state = distribute_cloud(cloud if comm.rank == 0 else None, comm)
     tagged = TaggedMesh(msh, tags, epoch.tagged_mesh.boundary_ids)
-    new = Epoch(epoch.case, epoch.material, tagged, fields, nodal["reference"])
-    outcome.corrections = new.restore(nodal, cells, epoch.predictor.dt)
-    new.continue_contact(epoch, nodal)
-    return new, new.total_from_nodes(nodal["total_displacement"]), outcome
+    new = Epoch(epoch.case, epoch.material, tagged, fields, state.reference)
+    outcome.corrections = new.restore(state, epoch.predictor.dt)
+    new.continue_contact(epoch, state)
+    return new, new.total_from_nodes(state.total_displacement), outcome

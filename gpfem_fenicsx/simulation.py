@@ -108,6 +108,7 @@ def _remesh_settings(case, initial_nodes: int):
             contact_size=r.contact_size,
             sliver_angle=r.sliver_angle,
             wrap_tolerance=r.wrap_tolerance,
+            wrap_bodies=r.wrap_bodies,
         ),
     )
 

@@ -122,17 +122,16 @@ class NodalContact:
         self.planes = [body.entry_planes(self.positions, offset)
                        for body, offset in zip(self.bodies, self.previous_offsets)]  # fmt: skip
 
-    def inside_bodies(self, points: np.ndarray, allowance: float = 0.0) -> np.ndarray:
-        """True for points deeper than ``allowance`` inside any body (last converged position).
+    def penetration_depths(self, points: np.ndarray) -> np.ndarray:
+        """(bodies, k) depth of each point inside each body (<= 0 outside).
 
-        The allowance lets a new particle sit on the soil surface under a body, which the
-        penalty leaves slightly inside it, while a chord across a body's corner is refused.
+        At the last converged position: the remesher's view (``particles.bodies.Bodies``).
         """
-        inside = np.zeros(points.shape[0], dtype=bool)
-        for body, offset in zip(self.bodies, self.previous_offsets):
-            depth, _ = body.penetration(points, offset)
-            inside |= depth > allowance
-        return inside
+        points = np.asarray(points, dtype=float).reshape(-1, 2)
+        depths = np.zeros((len(self.bodies), points.shape[0]))
+        for k, (body, offset) in enumerate(zip(self.bodies, self.previous_offsets)):
+            depths[k] = body.penetration(points, offset)[0]
+        return depths
 
     def project_outside(self, points: np.ndarray) -> np.ndarray:
         """Points inside a body moved onto its surface along the closest face's normal."""
@@ -182,19 +181,6 @@ class NodalContact:
         current = self._all_positions + x_local[self._all_rows]
         return {body.name: float(body.penetration(current, offset)[0].max(initial=0.0))
                 for body, offset in zip(self.bodies, self.offsets)}  # fmt: skip
-
-    def typical_penetration(self, points: np.ndarray, quantile: float = 0.9) -> float:
-        """The ``quantile`` of the depths of the points inside a body (0 if none is inside).
-
-        The penetration the penalty leaves under a body; a quantile, not the maximum, so one
-        particle driven deep into a tool does not licence new particles inside it.
-        """
-        depths = []
-        for body, offset in zip(self.bodies, self.previous_offsets):
-            depth, _ = body.penetration(points, offset)
-            depths.append(depth[depth > 0.0])
-        inside = np.concatenate(depths) if depths else np.zeros(0)
-        return float(np.quantile(inside, quantile)) if inside.size else 0.0
 
     def continue_from(self, previous: NodalContact, slips: list[np.ndarray] | None) -> None:
         """Take over the body positions of the last converged step (after a remesh).

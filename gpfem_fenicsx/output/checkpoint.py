@@ -8,10 +8,10 @@ only then is the old one removed, so a run killed at any moment leaves one compl
 checkpoint (``load_checkpoint`` takes ``checkpoint/``, else ``.new``, else ``.old``):
 
 - ``state.npz``: the particle cloud gathered in its rank-independent order (positions,
-  triangles, tagged boundary edges) with every particle value (``nodal/<name>``: reference
-  position, total displacement, the mixed fields, the last step's increments, contact slips)
-  and every Gauss-point value (``cell/<name>``: b^e and the hardening variables, the
-  kinematic history), as the remesher hands them to a new mesh;
+  triangles, tagged boundary edges) with its ``particles.state.ParticleState`` under
+  ``state/`` (reference positions, total displacement, the mixed fields, the last step's
+  increments, contact slips; b^e, the hardening variables and the kinematic history), as the
+  remesher hands them to a new mesh;
 - ``run.json``: the driver's state at that step (load factor, step size and cut-back
   counters, step count, the bodies' positions, the particle manager's counters, wall time)
   and the run's identity (``run_id``, also in the folder's ``case.toml``: a resume refuses a
@@ -32,11 +32,12 @@ from pathlib import Path
 import numpy as np
 
 from gpfem_fenicsx.particles.cloud import NodeCloud
+from gpfem_fenicsx.particles.state import ParticleState
 from gpfem_fenicsx.run_state import RunState
 
 STATE, RUN = "state.npz", "run.json"
 #: run.json ``format``: bumped when the contents change incompatibly
-FORMAT = 2
+FORMAT = 3
 
 
 @dataclass
@@ -71,8 +72,7 @@ def save_checkpoint(directory: Path, cloud: NodeCloud | None, run: RunState, ran
         "boundary": cloud.boundary,
         "boundary_tags": cloud.boundary_tags,
         "step": np.array(run.step),
-        **{f"nodal/{k}": np.asarray(v) for k, v in cloud.nodal.items()},
-        **{f"cell/{k}": np.asarray(v) for k, v in cloud.cell_data.items()},
+        **{f"state/{k}": np.asarray(v) for k, v in cloud.state.to_npz().items()},
     }
     with open(fresh / STATE, "wb") as fh:  # a file object: numpy adds no second suffix
         np.savez(fh, **arrays)
@@ -149,8 +149,8 @@ def _read(directory: Path) -> tuple[NodeCloud, RunState]:
         cloud = NodeCloud(
             arrays.pop("points"), arrays.pop("cells"), arrays.pop("boundary"),
             arrays.pop("boundary_tags"),
-            {k[6:]: v for k, v in arrays.items() if k.startswith("nodal/")},
-            {k[5:]: v for k, v in arrays.items() if k.startswith("cell/")},
+            ParticleState.from_npz({k[6:]: v for k, v in arrays.items()
+                                    if k.startswith("state/")}),
         )  # fmt: skip
     except Exception as err:  # truncated or foreign: BadZipFile, a missing array, ...
         raise CheckpointError(f"{directory / STATE} cannot be read "

@@ -10,9 +10,11 @@ import importlib
 _PUBLIC = {
     "AdaptSettings": "adapt",
     "NodeCloud": "cloud", "distribute_cloud": "cloud", "gather_cloud": "cloud",
-    "INITIAL_SIZE": "cloud", "ParticleManager": "manager", "RemeshError": "manager",
+    "ParticleManager": "manager", "RemeshError": "manager",
     "RemeshReport": "manager", "RemeshSettings": "manager",
     "KINDS": "transfer", "MAPPINGS": "transfer", "transfer_cell_data": "transfer",
+    "GaussField": "state", "NodalField": "state", "ParticleState": "state",
+    "Bodies": "bodies",
 }  # fmt: skip
 
 
@@ -23,12 +25,15 @@ def __getattr__(name: str):
 
 
 __all__ = [
-    "INITIAL_SIZE",
     "KINDS",
     "MAPPINGS",
     "AdaptSettings",
+    "Bodies",
+    "GaussField",
+    "NodalField",
     "NodeCloud",
     "ParticleManager",
+    "ParticleState",
     "RemeshError",
     "RemeshReport",
     "RemeshSettings",

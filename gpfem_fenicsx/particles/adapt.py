@@ -56,6 +56,8 @@ class AdaptSettings:
     #: a tool corner protruding through a boundary chord by more than this fraction of the
     #: target size is wrapped (``adapt``'s ``wrap``; ``remeshing.wrap_tolerance``)
     wrap_tolerance: float = 0.3
+    #: a long boundary edge whose chord crosses a body is split, its particles on the body
+    wrap_bodies: bool = True
 
 
 @dataclass

@@ -11,7 +11,7 @@ search.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
 
@@ -23,9 +23,7 @@ from dolfinx.graph import adjacencylist
 from dolfinx.io.utils import distribute_entity_data
 
 from .geometry import boundary_edges, orient_counter_clockwise
-
-#: nodal field holding each particle's initial mesh size (the coarsening target)
-INITIAL_SIZE = "initial_size"
+from .state import ParticleState
 
 
 @dataclass
@@ -37,16 +35,14 @@ class NodeCloud:
         cells: (m, 3) counter-clockwise triangles.
         boundary: (k, 2) boundary edges, oriented with the domain on the left.
         boundary_tags: (k,) facet tag of each boundary edge (0: untagged).
-        nodal: name -> (n, ...) particle values.
-        cell_data: name -> (m, q, c) Gauss-point values.
+        state: the particles' and Gauss points' values (None: geometry only).
     """
 
     points: np.ndarray
     cells: np.ndarray
     boundary: np.ndarray
     boundary_tags: np.ndarray
-    nodal: dict = field(default_factory=dict)
-    cell_data: dict = field(default_factory=dict)
+    state: ParticleState | None = None
     #: sorted input indices of the particles of a gathered cloud (``scatter_to_nodes``)
     node_ids: np.ndarray | None = None
 
@@ -69,14 +65,14 @@ def _owned_cells(msh) -> int:
     return msh.topology.index_map(msh.topology.dim).size_local
 
 
-def gather_cloud(msh, facet_tags, nodal: dict, cell_data: dict) -> NodeCloud | None:
-    """Collect the mesh, its facet tags and the given data on rank 0 (None elsewhere).
+def gather_cloud(msh, facet_tags, state: ParticleState | None = None) -> NodeCloud | None:
+    """Collect the mesh, its facet tags and the given state on rank 0 (None elsewhere).
 
     Args:
         msh: the current (distributed) mesh.
         facet_tags: its boundary facet tags.
-        nodal: name -> (local geometry nodes, ...) values (owned first, as geometry.x).
-        cell_data: name -> (local cells, q, c) values (owned first).
+        state: values per local geometry node and local cell (owned first, as geometry.x
+            and the topology), or None.
     """
     comm = msh.comm
     owned_n, owned_c = _owned_nodes(msh), _owned_cells(msh)
@@ -99,8 +95,8 @@ def gather_cloud(msh, facet_tags, nodal: dict, cell_data: dict) -> NodeCloud | N
         "cells": inputs[cells_local],
         "facets": inputs[facet_nodes],
         "facet_tags": tag_of,
-        "nodal": {k: np.asarray(v)[:owned_n] for k, v in nodal.items()},
-        "cell_data": {k: np.asarray(v)[:owned_c] for k, v in cell_data.items()},
+        "state": None if state is None else state.map_nodes(lambda v: v[:owned_n]).map_cells(
+            lambda v: v[:owned_c]),
     }
     parts = comm.gather(local, root=0)
     if comm.rank != 0:
@@ -125,10 +121,10 @@ def gather_cloud(msh, facet_tags, nodal: dict, cell_data: dict) -> NodeCloud | N
     )
     pos = np.clip(np.searchsorted(fkeys[forder], bkeys), 0, max(fkeys.size - 1, 0))
     tags = np.where(fkeys[forder][pos] == bkeys, ftag[forder][pos], 0).astype(np.int32)
-    nodal_all = {k: np.concatenate([p["nodal"][k] for p in parts])[order] for k in nodal}
-    cells_all = {k: np.concatenate([p["cell_data"][k] for p in parts])[corder]
-                 for k in cell_data}  # fmt: skip
-    return NodeCloud(points, cells, boundary, tags, nodal_all, cells_all, sorted_ids)
+    gathered = None
+    if state is not None:
+        gathered = ParticleState.concatenate([p["state"] for p in parts], order, corder)
+    return NodeCloud(points, cells, boundary, tags, gathered, sorted_ids)
 
 
 def scatter_to_nodes(msh, cloud: NodeCloud | None, values: np.ndarray | None) -> np.ndarray:
@@ -141,7 +137,7 @@ def scatter_to_nodes(msh, cloud: NodeCloud | None, values: np.ndarray | None) ->
 def distribute_cloud(cloud: NodeCloud | None, comm):
     """Build the distributed mesh of rank 0's cloud.
 
-    Returns (mesh, facet_tags, nodal, cell_data) with the cloud's values in each rank's local
+    Returns (mesh, facet_tags, state) with the cloud's state in each rank's local
     geometry-node and cell order (owned and ghost).
     """
     cmap = ufl.Mesh(basix.ufl.element("Lagrange", "triangle", 1, shape=(2,)))
@@ -161,9 +157,9 @@ def distribute_cloud(cloud: NodeCloud | None, comm):
     tags = dmesh.meshtags_from_entities(
         msh, fdim, adjacencylist(entities), np.asarray(tag_values, dtype=np.int32)
     )
-    payload = comm.bcast((cloud.nodal, cloud.cell_data) if root else None, root=0)
+    state = comm.bcast(cloud.state if root else None, root=0)
     node_ids = np.asarray(msh.geometry.input_global_indices, dtype=np.int64)
     cell_ids = np.asarray(msh.topology.original_cell_index, dtype=np.int64)
-    nodal = {k: v[node_ids] for k, v in payload[0].items()}
-    cell_data = {k: v[cell_ids] for k, v in payload[1].items()}
-    return msh, tags, nodal, cell_data
+    if state is not None:
+        state = state.map_nodes(lambda v: v[node_ids]).map_cells(lambda v: v[cell_ids])
+    return msh, tags, state

@@ -12,13 +12,14 @@ DelaunayMeshing's remesh process.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..timing import timed
 from .adapt import AdaptSettings, adapt, target_sizes
-from .cloud import INITIAL_SIZE, NodeCloud
+from .bodies import Bodies, BodyRules, body_rules
+from .cloud import NodeCloud
 from .geometry import (
     cell_angles,
     mean_edge_length_at_nodes,
@@ -143,55 +144,59 @@ class ParticleManager:
         return None
 
     @timed("particle_manager")
-    def remesh(self, cloud: NodeCloud, reference_points: np.ndarray, kinds: dict,
-               indicator: np.ndarray, in_contact: np.ndarray, reason: str = "",
-               step: int = 0, forbidden=None, project=None, deep=None,
-               wrap=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
+    def remesh(self, cloud: NodeCloud, reference_points: np.ndarray, indicator: np.ndarray,
+               in_contact: np.ndarray, reason: str = "", step: int = 0,
+               bodies: Bodies | None = None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
         """One remesh of ``cloud`` (rank 0).
 
         Args:
-            cloud: the gathered cloud; ``cloud.nodal[INITIAL_SIZE]`` must be present.
+            cloud: the gathered cloud; its state must hold the particles' ``initial_size``.
             reference_points: (q, 2) Gauss points of the reference triangle.
-            kinds: cell field name -> mapping kind (``transfer.KINDS``).
             indicator: (m,) plastic indicator per cell.
             in_contact: (n,) bool per particle.
             reason: for the report.
             step: the converged step after which it happens (schedule counter).
-            forbidden: optional ``points -> bool``, where no particle may be inserted.
-            project: optional ``points -> points`` onto the bodies' surface (``adapt``).
-            deep: optional (n,) bool, particles driven deep into a body (removed).
-            wrap: optional, the bodies' outlines that boundary chords cut off (``adapt``).
+            bodies: the rigid bodies (``bodies.Bodies``), or None.
+
+        Returns the new cloud, whose state carries every nodal and Gauss-point field of the
+        old one (``state`` module: the transfer rules) but no remesh inputs (contact flags,
+        indicator) and no plastic baseline (the new epoch's measure is its baseline).
 
         Raises:
             RemeshError: the boundary folded or the triangulation lost area.
         """
+        in_contact = np.asarray(in_contact, dtype=bool)
+        settings = self.settings.adapt
+        rules = body_rules(bodies, cloud.points, cloud.boundary, in_contact,
+                           settings.contact_size or settings.min_size,
+                           settings.wrap_bodies)  # fmt: skip
         try:
-            return self._remesh(cloud, reference_points, kinds, indicator, in_contact, reason,
-                                step, forbidden, project, deep, wrap)  # fmt: skip
+            return self._remesh(cloud, reference_points, indicator, in_contact, reason, step,
+                                rules)  # fmt: skip
         except WorseMeshError:
             raise
         except RemeshError:
-            if project is None and wrap is None:
+            if not rules.wraps:
                 raise
             # particles projected onto a body's face can sit on a boundary edge lying along
             # that face, which the constrained triangulation then cannot recover: retry
             # without splitting the edges that cross a body
-            return self._remesh(cloud, reference_points, kinds, indicator, in_contact,
-                                reason + ", unwrapped", step, forbidden, None,
-                                deep, None)  # fmt: skip
+            return self._remesh(cloud, reference_points, indicator, in_contact,
+                                reason + ", unwrapped", step, rules.unwrapped())  # fmt: skip
 
-    def _remesh(self, cloud, reference_points, kinds, indicator, in_contact, reason, step,
-                forbidden, project, deep=None,
-                wrap=None) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
+    def _remesh(self, cloud, reference_points, indicator, in_contact, reason, step,
+                rules: BodyRules) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
         tic = time.perf_counter()
         s = self.settings
         points, cells = cloud.points, cloud.cells
         n = points.shape[0]
+        carried = replace(cloud.state, in_contact=None, refinement_indicator=None,
+                          plastic_baseline=None, imbalance=())  # fmt: skip
         target = target_sizes(cells, n, indicator > s.adapt.refine_threshold,
-                              cloud.nodal[INITIAL_SIZE], s.adapt.min_size)  # fmt: skip
+                              carried.initial_size, s.adapt.min_size)  # fmt: skip
         plan = adapt(points, cells, cloud.boundary, cloud.boundary_tags, target, indicator,
-                     np.asarray(in_contact, dtype=bool), s.adapt, forbidden, project,
-                     deep, wrap)  # fmt: skip
+                     in_contact, s.adapt, rules.forbidden, rules.project, rules.deep,
+                     rules.wrap)  # fmt: skip
         quality = minimum_angles(points, cells)
         for attempt in range(4):
             kept_nodes = np.flatnonzero(plan.keep)
@@ -222,18 +227,16 @@ class ParticleManager:
                 # an interior particle (almost) on a boundary edge: drop it and retry
                 _drop_from_plan(plan, cells, n, kept_nodes, blocker)
         # nodal rows of the new points: kept particles, then the plan's interpolated ones
-        nodal = {}
-        for name, values in cloud.nodal.items():
-            values = np.asarray(values)
-            flat = values.reshape(n, -1)
-            added = plan.interpolation @ flat
-            nodal[name] = (np.vstack([flat[kept_nodes], added]), values.shape[1:])
+        shapes = [values.shape[1:] for values in carried.node_arrays()]
+        nodal = [np.vstack([flat[kept_nodes], plan.interpolation @ flat])
+                 for flat in (values.reshape(n, -1) for values in carried.node_arrays())]
         new_points, kept_cells, kept, cavity, boundary, nodal, cleaned, boundary_tags = (
             _remove_slivers(new_points, kept_cells, kept, cavity, boundary, nodal,
                             s.adapt.sliver_angle, plan.boundary_tags,
                             clearance=s.adapt.boundary_clearance)
         )  # fmt: skip
-        nodal = {name: rows.reshape((-1, *shape)) for name, (rows, shape) in nodal.items()}
+        rows = iter([values.reshape((-1, *shape)) for values, shape in zip(nodal, shapes)])
+        carried = carried.map_nodes(lambda _: next(rows))
         new_cells = np.vstack([kept, cavity]).astype(np.int64)
         old_area = float(np.sum(signed_areas(points, cells)))
         new_area = float(np.sum(signed_areas(new_points, new_cells)))
@@ -256,11 +259,17 @@ class ParticleManager:
             raise WorseMeshError(f"it made a {angles_after[worst]:.2g} degree cell at "
                                  f"({where[0]:.4g}, {where[1]:.4g}), the old mesh's smallest "
                                  f"angle is {quality.min():.3g}")  # fmt: skip
-        mapped, outside = transfer_cell_data(points, cells, new_points, cavity, reference_points,
-                                             cloud.cell_data, kinds, s.mapping)  # fmt: skip
-        cell_data = {name: np.concatenate([np.asarray(v)[kept_cells], mapped[name]])
-                     for name, v in cloud.cell_data.items()}  # fmt: skip
-        new = NodeCloud(new_points, new_cells, boundary, boundary_tags, nodal, cell_data)
+        gauss = carried.material + carried.kinematic
+        mapped, outside = transfer_cell_data(
+            points, cells, new_points, cavity, reference_points,
+            {k: f.values for k, f in enumerate(gauss)}, {k: f.kind for k, f in enumerate(gauss)},
+            s.mapping,
+        )  # fmt: skip
+        gauss = [replace(f, values=np.concatenate([f.values[kept_cells], mapped[k]]))
+                 for k, f in enumerate(gauss)]  # fmt: skip
+        split = len(carried.material)
+        carried = replace(carried, material=tuple(gauss[:split]), kinematic=tuple(gauss[split:]))
+        new = NodeCloud(new_points, new_cells, boundary, boundary_tags, carried)
         seconds = time.perf_counter() - tic
         report = RemeshReport(
             reason=reason,
@@ -526,7 +535,7 @@ def _drop_particles(points, kept_cells, kept, boundary, nodal, drop):
     stay = np.all(alive[kept], axis=1)
     kept_cells, kept = kept_cells[stay], renumber[kept[stay]]
     points, boundary = points[alive], renumber[boundary]
-    nodal = {name: (rows[alive], shape) for name, (rows, shape) in nodal.items()}
+    nodal = [rows[alive] for rows in nodal]
     try:
         cavity = cavity_triangulation(points, kept, boundary)
     except TriangulationError as err:

@@ -21,11 +21,11 @@ from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
 
 from ..timing import timed
+from .state import GAUSS_KINDS as KINDS
 
 MAPPINGS = ("centroid", "least-squares")
-#: how a cell field is mapped: "plain" (linearly), "positive" (its log), "tensor" (the log of
-#: a symmetric positive definite (11, 22, 12, 33) tensor)
-KINDS = ("plain", "positive", "tensor")
+#: KINDS, how a cell field is mapped: "plain" (linearly), "positive" (its log), "tensor" (the
+#: log of a symmetric positive definite (11, 22, 12, 33) tensor)
 
 
 def gauss_points(points: np.ndarray, cells: np.ndarray, reference: np.ndarray) -> np.ndarray:

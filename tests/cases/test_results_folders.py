@@ -8,6 +8,7 @@ import shutil
 
 import pytest
 
+from gpfem_fenicsx.output.checkpoint import FORMAT
 from tests.conftest import ROOT, gpfem
 
 CASE = "verification/hencky_compression"
@@ -132,10 +133,10 @@ def test_a_spoiled_checkpoint_is_refused_with_one_line(finished_run, tmp_path, s
         (out / "checkpoint" / "state.npz").write_bytes(data[: len(data) // 2])
         fragment = "state.npz cannot be read"
     elif spoil == "run.json":
-        (out / "checkpoint" / "run.json").write_text('{"format": 2, "step"')
+        (out / "checkpoint" / "run.json").write_text(f'{{"format": {FORMAT}, "step"')
         fragment = "not valid JSON"
     else:
-        (out / "checkpoint" / "run.json").write_text('{"format": 2, "step": 2}')
+        (out / "checkpoint" / "run.json").write_text(f'{{"format": {FORMAT}, "step": 2}}')
         fragment = "lacks run_id"
     one_line_error(gpfem("resume", str(out)), fragment)
 

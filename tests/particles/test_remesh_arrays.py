@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from gpfem_fenicsx.particles import (
-    INITIAL_SIZE,
     AdaptSettings,
+    GaussField,
+    NodalField,
     NodeCloud,
     ParticleManager,
+    ParticleState,
     RemeshError,
     RemeshSettings,
     transfer_cell_data,
@@ -49,11 +53,16 @@ def deform(pts):
     return np.stack([x + 0.2 * x * y**2, y - 0.15 * np.sin(np.pi * x) * y], 1)
 
 
-def cloud_of(pts, cells, **cell_data):
+def cloud_of(pts, cells, initial_size=None, **cell_data):
+    """A cloud whose state holds the nodal field "value" = x^2 + y and ``cell_data``."""
     boundary = boundary_edges(cells)
-    cloud = NodeCloud(pts, cells, boundary, np.ones(boundary.shape[0], np.int32),
-                      {"value": pts[:, 0] ** 2 + pts[:, 1]}, cell_data)  # fmt: skip
-    cloud.nodal[INITIAL_SIZE] = initial_sizes(cloud)
+    cloud = NodeCloud(pts, cells, boundary, np.ones(boundary.shape[0], np.int32))
+    sizes = initial_sizes(cloud) if initial_size is None else np.full(pts.shape[0], initial_size)
+    cloud.state = ParticleState(
+        reference=pts.copy(), total_displacement=np.zeros_like(pts), initial_size=sizes,
+        unknowns=(NodalField("value", pts[:, 0] ** 2 + pts[:, 1]),),
+        material=tuple(GaussField(name, values) for name, values in cell_data.items()),
+    )  # fmt: skip
     return cloud
 
 
@@ -82,11 +91,11 @@ def test_remesh_of_a_deformed_mesh_keeps_area_and_nodal_fields():
     settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0,
                                                   sliver_angle=0.0))  # fmt: skip
     new, report = ParticleManager(settings).remesh(
-        cloud, CENTROID, {}, np.zeros(cells.shape[0]), np.zeros(pts.shape[0], bool)
+        cloud, CENTROID, np.zeros(cells.shape[0]), np.zeros(pts.shape[0], bool)
     )
     assert new.num_points == cloud.num_points
     np.testing.assert_array_equal(new.points, cloud.points)
-    np.testing.assert_array_equal(new.nodal["value"], cloud.nodal["value"])
+    np.testing.assert_array_equal(new.state.unknown("value"), cloud.state.unknown("value"))
     assert abs(report.area_change) < 1e-14
     # Delaunay on the same particles improves the smallest angle
     assert report.min_angle_after >= report.min_angle_before - 1e-12
@@ -100,14 +109,14 @@ def test_adaptation_inserts_in_yielding_cells_and_interpolates_nodal_values():
     settings = RemeshSettings(adapt=AdaptSettings(min_size=0.125 / 3.0, refine_threshold=0.5,
                                                   max_nodes=100))  # fmt: skip
     new, report = ParticleManager(settings).remesh(
-        cloud, CENTROID, {}, indicator, np.zeros(pts.shape[0], bool)
+        cloud, CENTROID, indicator, np.zeros(pts.shape[0], bool)
     )
     assert report.inserted == 100 - 81
     assert new.num_points == 100  # the node budget
     assert abs(report.area_change) < 1e-14
     # new particles carry the linear interpolation of x^2 + y: within its curvature error
     x, y = new.points[:, 0], new.points[:, 1]
-    err = np.abs(new.nodal["value"] - (x**2 + y))
+    err = np.abs(new.state.unknown("value") - (x**2 + y))
     assert err[:81].max() == 0.0 and err.max() < 0.125**2 / 3
 
 
@@ -127,7 +136,7 @@ def test_an_early_remesh_refines_the_zone_a_regular_one_would():
         manager = ParticleManager(settings)
         manager.last_load_factor = 0.2
         indicator = manager.refinement_indicator(rate * steps, 0.2 + 0.01 * steps)
-        _, report = manager.remesh(cloud_of(pts, cells), CENTROID, {}, indicator,
+        _, report = manager.remesh(cloud_of(pts, cells), CENTROID, indicator,
                                    np.zeros(pts.shape[0], bool))  # fmt: skip
         inserted.append(report.inserted)
     assert inserted[0] > 0
@@ -137,12 +146,11 @@ def test_an_early_remesh_refines_the_zone_a_regular_one_would():
 def test_adaptation_removes_crowded_particles_and_merges_straight_boundaries():
     """A cloud twice as fine as its target size loses particles, keeps its corners and area."""
     pts, cells = structured(16, 16)
-    cloud = cloud_of(pts, cells)
-    cloud.nodal[INITIAL_SIZE][:] = 0.25  # coarsen: the target is 4x the spacing
+    cloud = cloud_of(pts, cells, initial_size=0.25)  # coarsen: the target is 4x the spacing
     settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.5, boundary_angle=1.0))
     manager, new, counts = ParticleManager(settings), cloud, [cloud.num_points]
     for _ in range(4):  # one pass never removes two neighbours: coarsening takes a few
-        new, report = manager.remesh(new, CENTROID, {}, np.zeros(new.num_cells),
+        new, report = manager.remesh(new, CENTROID, np.zeros(new.num_cells),
                                      np.zeros(new.num_points, bool))  # fmt: skip
         assert abs(report.area_change) < 1e-14  # straight sides: merging keeps the area
         counts.append(new.num_points)
@@ -268,14 +276,14 @@ def test_sliver_left_by_the_triangulation_loses_its_obtuse_interior_particle():
     empty = np.zeros((0, 3), dtype=np.int64)
     new_pts, _, kept, cavity, new_boundary, nodal, removed, _ = _remove_slivers(
         pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary,
-        {"v": (values[:, None], ())}, sliver_angle=10.0,
+        [values[:, None]], sliver_angle=10.0,
     )  # fmt: skip
     cells = np.vstack([kept, cavity])
     assert removed == 1 and new_pts.shape[0] == 9
     assert not np.any(np.all(new_pts == [0.25, 0.01], axis=1))
     assert cell_angles(new_pts, cells).min() >= 10.0
     assert abs(signed_areas(new_pts, cells).sum() - 1.0) < 1e-14
-    np.testing.assert_array_equal(nodal["v"][0][:, 0], values[:9])
+    np.testing.assert_array_equal(nodal[0][:, 0], values[:9])
     np.testing.assert_array_equal(new_pts[new_boundary], pts[boundary])
 
 
@@ -292,7 +300,7 @@ def test_flat_ear_at_a_tag_change_releases_the_kept_cell_across_it():
     assert cell_angles(pts, cavity).min() < 1e-3  # the ear
     tags = np.array([1, 2, 2, 2, 2])  # the side changes at particle 4
     new_pts, kept_cells, kept, cavity, _, _, removed, _ = _remove_slivers(
-        pts, np.array([7, 8]), kept, cavity, boundary, {"v": (pts[:, :1], ())}, sliver_angle=5.0,
+        pts, np.array([7, 8]), kept, cavity, boundary, [pts[:, :1]], sliver_angle=5.0,
         tags=tags,
     )  # fmt: skip
     cells = np.vstack([kept, cavity])
@@ -313,7 +321,7 @@ def test_flat_ear_at_a_tag_change_is_flipped():
     cavity = np.array([[2, 1, 0], [3, 0, 1]])  # the ear and the cell across its long edge
     empty = np.zeros((0, 3), dtype=np.int64)
     new_pts, _, _, cavity, _, _, removed, _ = _remove_slivers(
-        pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary, {"v": (pts[:, :1], ())},
+        pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary, [pts[:, :1]],
         sliver_angle=10.0, tags=np.array([1, 2, 2, 2]),
     )  # fmt: skip
     assert removed == 0 and new_pts.shape[0] == 4
@@ -335,13 +343,13 @@ def test_flat_ear_on_a_straight_side_is_merged():
     values = pts[:, 0] + 3 * pts[:, 1]
     empty = np.zeros((0, 3), dtype=np.int64)
     new_pts, _, _, cavity, new_boundary, nodal, removed, new_tags = _remove_slivers(
-        pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary, {"v": (values[:, None], ())},
+        pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary, [values[:, None]],
         sliver_angle=10.0, tags=tags,
     )  # fmt: skip
     assert removed == 1 and new_pts.shape[0] == 3
     np.testing.assert_array_equal(new_boundary, [[0, 1], [1, 2], [2, 0]])
     np.testing.assert_array_equal(new_tags, [5, 6, 7])
-    np.testing.assert_array_equal(nodal["v"][0][:, 0], values[[0, 1, 3]])
+    np.testing.assert_array_equal(nodal[0][:, 0], values[[0, 1, 3]])
     assert cavity.shape[0] == 1 and cell_angles(new_pts, cavity).min() > 53.0
 
 
@@ -361,7 +369,7 @@ def test_fan_of_slivers_under_a_finely_split_surface_is_coarsened_once():
     assert cell_angles(pts, cavity).min() < 3.0
     new_pts, _, _, cavity, new_boundary, _, removed, new_tags = _remove_slivers(
         pts, np.zeros(0, dtype=np.int64), np.zeros((0, 3), dtype=np.int64), cavity, boundary,
-        {"v": (pts[:, :1], ())}, sliver_angle=10.0, tags=tags,
+        [pts[:, :1]], sliver_angle=10.0, tags=tags,
     )  # fmt: skip
     assert removed == 10 and new_pts.shape[0] == 13
     assert cell_angles(new_pts, cavity).min() > 6.0
@@ -383,12 +391,12 @@ def test_coincident_boundary_particles_are_merged():
     cavity = np.array([[0, 1, 5], [1, 2, 5], [2, 3, 5], [3, 4, 5], [4, 0, 5]])
     new_pts, _, _, cavity, new_boundary, nodal, removed, new_tags = _remove_slivers(
         pts, np.zeros(0, dtype=np.int64), np.zeros((0, 3), dtype=np.int64), cavity, boundary,
-        {"v": (pts[:, :1], ())}, sliver_angle=10.0, tags=tags,
+        [pts[:, :1]], sliver_angle=10.0, tags=tags,
     )  # fmt: skip
     assert removed == 1 and new_pts.shape[0] == 5
     np.testing.assert_array_equal(new_boundary, [[0, 1], [1, 2], [2, 3], [3, 0]])
     np.testing.assert_array_equal(new_tags, [1, 2, 3, 4])
-    np.testing.assert_array_equal(nodal["v"][0][:, 0], pts[[0, 1, 2, 4, 5], 0])
+    np.testing.assert_array_equal(nodal[0][:, 0], pts[[0, 1, 2, 4, 5], 0])
     assert cell_angles(new_pts, cavity).min() > 40.0
     assert abs(signed_areas(new_pts, cavity).sum() - 1.0) < 1e-12
 
@@ -500,7 +508,6 @@ def test_a_particle_left_in_no_cell_is_refused():
         ParticleManager(settings).remesh(
             cloud_of(pts, cells),
             CENTROID,
-            {},
             np.zeros(cells.shape[0]),
             np.zeros(pts.shape[0], bool),
         )
@@ -508,16 +515,21 @@ def test_a_particle_left_in_no_cell_is_refused():
 
 def _tip_contact():
     """A tool whose corner pokes 0.15 (0.6 of the spacing) down through the top side of the
-    unit square between the particles at x = 0.25 and 0.5 (its wrap_paths, as NodalContact
-    computes them)."""
-    from types import SimpleNamespace
-
+    unit square between the particles at x = 0.25 and 0.5: (the corner, the tool as the
+    remesher sees it (``particles.bodies.Bodies``, NodalContact's geometry queries))."""
     from gpfem_fenicsx.contact.nodal import NodalContact
     from gpfem_fenicsx.contact.rigid_body import ConvexPart, RigidBody
 
     tip = ConvexPart(np.array([[0.375, 0.85], [0.45, 1.2], [0.3, 1.2]]))
-    stub = SimpleNamespace(bodies=[RigidBody("tool", (tip,))], previous_offsets=[np.zeros(2)])
-    return tip, lambda starts, ends: NodalContact.wrap_paths(stub, starts, ends)
+
+    class Tool:
+        bodies = (RigidBody("tool", (tip,)),)
+        previous_offsets = (np.zeros(2),)
+        penetration_depths = NodalContact.penetration_depths
+        project_outside = NodalContact.project_outside
+        wrap_paths = NodalContact.wrap_paths
+
+    return tip, Tool()
 
 
 def test_a_tool_corner_between_two_boundary_particles_is_wrapped():
@@ -526,19 +538,21 @@ def test_a_tool_corner_between_two_boundary_particles_is_wrapped():
     round it.  Its area falls by exactly the triangle (0.25, 1), (0.375, 0.85), (0.5, 1),
     0.01875, and no cell overlaps the tool."""
     pts, cells = structured(4, 4)
-    tip, wrap = _tip_contact()
+    tip, tool = _tip_contact()
     settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0,
                                                   sliver_angle=0.0))  # fmt: skip
-    args = (cloud_of(pts, cells), CENTROID, {}, np.zeros(cells.shape[0]),
+    unwrapped = RemeshSettings(adapt=replace(settings.adapt, wrap_bodies=False))
+    args = (cloud_of(pts, cells), CENTROID, np.zeros(cells.shape[0]),
             np.zeros(pts.shape[0], bool))  # fmt: skip
-    new, _ = ParticleManager(settings).remesh(*args, wrap=wrap)
+    new, _ = ParticleManager(settings).remesh(*args, bodies=tool)
     assert np.any(np.all(np.isclose(new.points, [0.375, 0.85]), axis=1))
     area = polygon_area(new.points, new.boundary)
     assert abs(area - (1.0 - 0.01875)) < 1e-12
     centroids = new.points[new.cells].mean(axis=1)
     assert np.all(tip.penetration(centroids, (0.0, 0.0))[0] == 0.0)
-    # without the wrap the chord stays and the tool's corner lies inside a cell
-    old, _ = ParticleManager(settings).remesh(*args)
+    # without the wrap (remeshing.wrap_bodies = false) the chord stays and the tool's corner
+    # lies inside a cell
+    old, _ = ParticleManager(unwrapped).remesh(*args, bodies=tool)
     assert abs(polygon_area(old.points, old.boundary) - 1.0) < 1e-12
 
 
@@ -548,7 +562,8 @@ def test_only_chords_a_tool_protrudes_through_are_wrapped():
     ``wrap_tolerance`` of the target size is left to the nodal contact."""
     from gpfem_fenicsx.particles.adapt import _wrapped_chords
 
-    _, wrap = _tip_contact()
+    _, tool = _tip_contact()
+    wrap = tool.wrap_paths
     starts = np.array([[0.5, 1.0], [0.75, 1.0], [0.45, 1.2]])
     ends = np.array([[0.25, 1.0], [0.5, 1.0], [0.3, 1.2]])
     found = wrap(starts, ends)
@@ -675,7 +690,7 @@ def test_interior_particle_next_to_a_long_surface_edge_is_dropped():
         pts = np.vstack([ring, [[0.28, 0.6 - depth]]])
         cavity = constrained_triangulation(pts, boundary)
         out = _remove_slivers(pts, np.zeros(0, dtype=np.int64), np.zeros((0, 3), np.int64),
-                              cavity, boundary, {"v": (pts[:, :1], ())}, sliver_angle=10.0,
+                              cavity, boundary, [pts[:, :1]], sliver_angle=10.0,
                               clearance=0.3)  # fmt: skip
         new_pts, cavity = out[0], out[3]
         assert (new_pts.shape[0] == 6) == dropped
@@ -711,7 +726,7 @@ def test_a_remesh_that_makes_a_flatter_cell_than_the_old_mesh_is_refused(monkeyp
     monkeypatch.setattr(manager_module, "_remove_slivers", no_cleanup)
     settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0))
     with pytest.raises(WorseMeshError, match="degree cell at"):
-        ParticleManager(settings).remesh(cloud, CENTROID, {}, np.zeros(cells.shape[0]),
+        ParticleManager(settings).remesh(cloud, CENTROID, np.zeros(cells.shape[0]),
                                          np.zeros(pts.shape[0], bool))  # fmt: skip
 
 
@@ -740,12 +755,12 @@ def test_needle_at_the_surface_loses_its_interior_end():
     values = pts[:, 0] + 2 * pts[:, 1]
     new_pts, _, kept, cavity, new_boundary, nodal, removed, _ = _remove_slivers(
         pts, np.zeros(0, dtype=np.int64), empty, cavity, boundary,
-        {"v": (values[:, None], ())}, sliver_angle=10.0,
+        [values[:, None]], sliver_angle=10.0,
     )  # fmt: skip
     cells = np.vstack([kept, cavity])
     assert removed == 1
     np.testing.assert_array_equal(new_pts, np.delete(pts, 6, axis=0))
-    np.testing.assert_array_equal(nodal["v"][0][:, 0], np.delete(values, 6))
+    np.testing.assert_array_equal(nodal[0][:, 0], np.delete(values, 6))
     assert cell_angles(new_pts, cells).min() > 11.0
     assert abs(signed_areas(new_pts, cells).sum() - 1.0) < 1e-14
     np.testing.assert_array_equal(new_pts[new_boundary], pts[boundary])
@@ -766,10 +781,10 @@ def test_needles_at_a_refinement_front_are_cleaned_to_the_end():
     area = signed_areas(pts, np.vstack([kept, cavity])).sum()
     assert cell_angles(pts, cavity).min() < 10.0
     short = _remove_slivers(pts, np.arange(kept.shape[0]), kept, cavity, boundary,
-                            {"v": (pts[:, :1], ())}, sliver_angle=10.0, passes=8)  # fmt: skip
+                            [pts[:, :1]], sliver_angle=10.0, passes=8)  # fmt: skip
     assert cell_angles(short[0], np.vstack([short[2], short[3]])).min() < 5.0
     new_pts, _, kept, cavity, new_boundary, _, removed, _ = _remove_slivers(
-        pts, np.arange(kept.shape[0]), kept, cavity, boundary, {"v": (pts[:, :1], ())},
+        pts, np.arange(kept.shape[0]), kept, cavity, boundary, [pts[:, :1]],
         sliver_angle=10.0,
     )  # fmt: skip
     cells = np.vstack([kept, cavity])
@@ -796,7 +811,7 @@ def test_needle_fan_under_a_finely_split_surface_merges_a_surface_particle():
     area = signed_areas(pts, np.vstack([kept, cavity])).sum()
     surface = tags[tags >= 0][0]
     new_pts, _, kept, cavity, _, _, removed, new_tags = _remove_slivers(
-        pts, np.arange(kept.shape[0]), kept, cavity, boundary, {"v": (pts[:, :1], ())},
+        pts, np.arange(kept.shape[0]), kept, cavity, boundary, [pts[:, :1]],
         sliver_angle=10.0, tags=tags,
     )  # fmt: skip
     cells = np.vstack([kept, cavity])
