@@ -176,7 +176,7 @@ def case(penetration: float = 10 * R, steps: int = 200, velocity: float = 0.02) 
             fields_every=10,
             tool_probes=probes,
             columns={
-                "depth": "penetration * time",
+                "depth": "penetration * load_factor",
                 "qc": f"-2 * pi * reaction_cone_tip_z / {area}",
                 "qt": f"-2 * pi * reaction_cone_tip_z / {area} + {1 - NET_AREA_RATIO} * pw_u2",
                 "fs": f"-2 * pi * reaction_cone_sleeve_z / {2 * math.pi * R * SLEEVE}",

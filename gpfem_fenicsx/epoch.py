@@ -124,18 +124,26 @@ class Recorder:
             }
         self.fields = fields
 
+    def contact_report(self):
+        """The contact report of the last converged step (at the current state if none)."""
+        if self.contact.last_report is not None:
+            return self.contact.last_report
+        return self.contact.report(self.scene.solution.x.array)
+
     @timed("output")
-    def reactions(self, solver: NonlinearSolver) -> dict[str, float]:
-        """Reaction force on each listed boundary and each rigid body (N/m or N/rad)."""
+    def reactions(self, solver: NonlinearSolver, contact=None) -> dict[str, float]:
+        """Reaction force on each listed boundary and each rigid body (N/m or N/rad).
+
+        ``contact``: the step's ``contact.ContactReport`` (the bodies' forces).
+        """
         out = {}
-        if self.contact is not None:  # force of each rigid body on the soil
-            x = self.scene.solution.x.array
-            for name, force in self.contact.body_forces(x).items():
+        if contact is not None:  # force of each rigid body on the soil
+            for name, force in contact.body_forces().items():
                 for label, value in zip(self.labels, force):
                     out[f"reaction_{name}_{label}"] = self.scene.comm.allreduce(float(value))
-            touching = int(np.count_nonzero(self.contact.touching))
+            touching = int(np.count_nonzero(contact.touching))
             out["contact_nodes"] = self.scene.comm.allreduce(touching)
-            for name, depth in self.contact.deepest_particles(x).items():
+            for name, depth in contact.deepest.items():
                 out[f"deepest_in_{name}"] = self.scene.comm.allreduce(depth, op=MPI.MAX)
         if not (self.reaction_dofs or self.radial_dofs):
             return out
@@ -181,16 +189,16 @@ class Recorder:
             comm.Allreduce(MPI.IN_PLACE, reduced, op=MPI.SUM)
             for key, (value, count) in zip(keys, reduced.reshape(-1, 2), strict=True):
                 out[key] = float(value / max(count, 1.0)) if count >= 0.0 else float(value)
-        x = self.scene.solution.x.array
+        contact = self.contact_report() if self.tool_probes else None
         for name, body, point, radius in self.tool_probes:
             count = 0
             if radius > 0:  # the average over the touching particles within the radius
-                sums = self.contact.tool_probe_sums(x, body, point, radius)
+                sums = contact.tool_probe_sums(body, point, radius)
                 count, pw_sum, normal_sum = (comm.allreduce(v) for v in sums)
                 if count:
                     pw, normal = pw_sum / count, normal_sum / count
             if count == 0:  # the nearest particle (none touches within the radius)
-                distance, pw, normal = self.contact.tool_probe(x, body, point)
+                distance, pw, normal = contact.tool_probe(body, point)
                 winner = comm.allreduce((distance, comm.rank), op=MPI.MIN)[1]
                 pw, normal = comm.bcast((pw, normal), root=winner)
             if self.scene.flow is not None:
@@ -264,9 +272,9 @@ class Recorder:
             nodal["pore_pressure"] = pw
         interfaces = {}
         if self.contact is not None:
-            x = scene.solution.x.array
+            contact = self.contact_report()
             for k, body in enumerate(scene.case.contact.bodies):
-                interfaces[body.name] = self.contact.interface(x, k)
+                interfaces[body.name] = contact.interface(k)
         piece = (scene.mesh.geometry.x[:, :2].copy(), scene.reference_nodes.copy(),
                  scene.mesh.geometry.dofmaps[0][:ncells].copy(), cell, nodal,
                  interfaces)  # fmt: skip
@@ -307,22 +315,26 @@ class Recorder:
         self.fields.write(scene.mesh, t, nodal=nodal, cell=cell)
 
 
+def compose(case, material, tagged_mesh: TaggedMesh, reference_nodes: np.ndarray | None = None):
+    """(Scene, formulation, constitutive bridge) of a validated case on one mesh; no solver."""
+    formulation_cls = get_formulation(case.formulation)
+    scene = Scene(tagged_mesh, case, formulation_cls.requirements, material, reference_nodes)
+    formulation = formulation_cls(scene)
+    bridge = ConstitutiveBridge(scene, material, formulation.kinematic_input,
+                                formulation.history_update, formulation.cauchy_divisor)  # fmt: skip
+    return scene, formulation, bridge
+
+
 class Epoch:
     """Scene, forms, bridge, contact, solver, predictor and recorder of one mesh."""
 
     def __init__(self, case, material, tagged_mesh: TaggedMesh, fields: FieldWriter,
                  reference_nodes: np.ndarray | None = None):  # fmt: skip
-        formulation_cls = get_formulation(case.formulation)
         self.case = case
         self.material = material
         self.tagged_mesh = tagged_mesh
-        self.scene = scene = Scene(tagged_mesh, case, formulation_cls.requirements, material,
-                                   reference_nodes)  # fmt: skip
-        self.formulation = formulation = formulation_cls(scene)
-        self.bridge = bridge = ConstitutiveBridge(
-            scene, material, formulation.kinematic_input, formulation.history_update,
-            formulation.cauchy_divisor,
-        )  # fmt: skip
+        scene, formulation, bridge = compose(case, material, tagged_mesh, reference_nodes)
+        self.scene, self.formulation, self.bridge = scene, formulation, bridge
         residual = fem.form(formulation.residual)
         jacobian = fem.form(formulation.jacobian)
         options = petsc_options(case.solver, atol=case.solver.atol)
@@ -584,9 +596,10 @@ class Epoch:
         in_contact, slips = None, ()
         if self.contact is not None:
             n = scene.reference_nodes.shape[0]
-            nodes = self._node_of_blocks()[self.contact.nodes]
+            nodes = self.scene.dof_nodes("displacement")[self.contact.nodes]
             in_contact = np.zeros(n, dtype=bool)
-            in_contact[nodes] = getattr(self.contact, "touching", False)
+            if self.contact.last_report is not None:
+                in_contact[nodes] = self.contact.last_report.touching
             slips = tuple(_scattered(n, nodes, slip) for slip in self.contact.slip_elastic)
         state = ParticleState(
             reference=scene.reference_nodes,
@@ -618,15 +631,6 @@ class Epoch:
         bs = scene.spaces[name].dofmap.bs
         dofs = scene.dof_maps[name].reshape(-1, bs)
         array[dofs[scene.node_blocks(name)]] = np.asarray(values).reshape(-1, bs)
-
-    def _node_of_blocks(self) -> np.ndarray:
-        """Local geometry node of each displacement dof block (contact nodes are blocks)."""
-        scene = self.scene
-        blocks = scene.node_blocks("displacement")
-        im = scene.spaces["displacement"].dofmap.index_map
-        node_of = np.empty(im.size_local + im.num_ghosts, dtype=np.int64)
-        node_of[blocks] = np.arange(blocks.size)
-        return node_of
 
     def restore(self, state: ParticleState, dt: float | None) -> tuple[int, int]:
         """Fill a new epoch from a transferred state; returns the admissibility corrections.
@@ -687,7 +691,7 @@ class Epoch:
 
     def _contact_slips(self, state: ParticleState) -> list[np.ndarray]:
         """Per body, the transferred elastic slip of this epoch's contact nodes."""
-        nodes = self._node_of_blocks()[self.contact.nodes]
+        nodes = self.scene.dof_nodes("displacement")[self.contact.nodes]
         return [slip[nodes] for slip in state.contact_slip]
 
     def total_from_nodes(self, values: np.ndarray) -> np.ndarray:
@@ -751,24 +755,20 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
         from gpfem_fenicsx.particles import RemeshError
 
         gathered = cloud.state
+        bodies = None if epoch.contact is None else epoch.contact.bodies
         in_contact = gathered.in_contact
         if in_contact is None:
             in_contact = np.zeros(cloud.num_points, dtype=bool)
         try:
             cloud, outcome = manager.remesh(cloud, scene.quadrature_points,
                                             gathered.refinement_indicator, in_contact, reason,
-                                            step, epoch.contact)  # fmt: skip
+                                            step, bodies)  # fmt: skip
         except RemeshError as err:
             outcome = err
     outcome = comm.bcast(outcome, root=0)
     if isinstance(outcome, Exception):
         raise outcome
-    manager.last_load_factor = load_factor
-    if comm.rank != 0:
-        manager.count += 1
-        manager.last_step = step
-        manager.angle_after_last = outcome.min_angle_after
-        manager.quality_after_last = outcome.min_quality_after
+    manager.record(outcome, step, load_factor)
     msh, tags, state = distribute_cloud(cloud if comm.rank == 0 else None, comm)
     tagged = TaggedMesh(msh, tags, epoch.tagged_mesh.boundary_ids)
     new = Epoch(epoch.case, epoch.material, tagged, fields, state.reference)

@@ -50,7 +50,7 @@ class RunState:
 
     run_id: str
     step: int
-    time: float  # the load factor
+    load_factor: float
     stepping: StepperState
     newton_iterations: int
     solve_time: float
@@ -97,7 +97,7 @@ class RunState:
         state = cls(
             run_id=_text(data, "run_id"),
             step=_integer(data, "step"),
-            time=_number(data, "time"),
+            load_factor=_number(data, "load_factor"),
             stepping=StepperState(
                 t=_number(stepping, "t"), dt=_number(stepping, "dt"),
                 consecutive_cuts=_integer(stepping, "consecutive_cuts"),

@@ -78,7 +78,8 @@ class Scene:
         if reference_nodes is None:
             reference_nodes = self.mesh.geometry.x[:, :2].copy()
         self.reference_nodes = np.asarray(reference_nodes, dtype=np.float64)
-        self._node_blocks: dict[str, np.ndarray] = {}
+        #: node_blocks and dof_nodes per field (inverse maps: P1 on the geometry's nodes)
+        self._node_blocks: dict = {}
         self.facet_tags = tagged_mesh.facet_tags
         self.boundary_ids = tagged_mesh.boundary_ids
         self.comm = self.mesh.comm
@@ -428,7 +429,10 @@ class Scene:
     # ------------------------------------------------------------------ helpers
     def dof_nodes(self, name: str = "displacement") -> np.ndarray:
         """Geometry node of each dof block of field ``name`` (its plain P1 space)."""
-        return self._nodes_of_dofs(self.spaces[name])
+        key = ("dof_nodes", name)
+        if key not in self._node_blocks:
+            self._node_blocks[key] = self._nodes_of_dofs(self.spaces[name])
+        return self._node_blocks[key]
 
     def _nodes_of_dofs(self, V) -> np.ndarray:
         """Geometry node of each dof block of a P1 space V."""
@@ -468,7 +472,7 @@ class Scene:
         """
         V = self.spaces["displacement"]
         owned = V.dofmap.index_map.size_local
-        coords = self.reference_nodes[self._nodes_of_dofs(V)][:owned]
+        coords = self.reference_nodes[self.dof_nodes("displacement")][:owned]
         dist = np.hypot(coords[:, 0] - x, coords[:, 1] - y) if owned else np.array([np.inf])
         k = int(np.argmin(dist))
         best = (float(dist[k]), self.comm.rank)
@@ -477,8 +481,7 @@ class Scene:
             return None
         if field == "displacement":
             return 2 * k, 2 * k + 1
-        node = int(np.flatnonzero(self.node_blocks("displacement") == k)[0])
-        return int(self.node_blocks(field)[node])
+        return int(self.node_blocks(field)[self.dof_nodes("displacement")[k]])
 
     @property
     def force_scale(self) -> float:

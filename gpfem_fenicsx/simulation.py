@@ -21,9 +21,7 @@ import numpy as np
 
 from gpfem_fenicsx import timing
 from gpfem_fenicsx.case.loader import LoadedCase
-from gpfem_fenicsx.constitutive import ConstitutiveBridge
 from gpfem_fenicsx.diagnostics import minimum_angle, minimum_shape_quality
-from gpfem_fenicsx.formulations import get_formulation
 from gpfem_fenicsx.geometry import build_mesh
 from gpfem_fenicsx.materials import bind
 from gpfem_fenicsx.output.fields import FieldWriter
@@ -31,7 +29,6 @@ from gpfem_fenicsx.output.log import Progress, format_duration, get_logger
 from gpfem_fenicsx.output.plots import plot_history
 from gpfem_fenicsx.output.writers import HistoryWriter, read_run_id, write_case, write_summary
 from gpfem_fenicsx.run_state import ManagerCounters, RunState, StepperState
-from gpfem_fenicsx.scene import Scene
 from gpfem_fenicsx.solver import GaveUp, StepController
 
 EXIT_OK, EXIT_INVALID, EXIT_GAVE_UP = 0, 2, 3
@@ -50,17 +47,9 @@ class RunResult:
 
 def build_problem(case, comm=MPI.COMM_WORLD):
     """Scene, formulation and constitutive bridge for a validated case (no solver)."""
-    material = bind(case.material)
-    formulation_cls = get_formulation(case.formulation)
-    scene = Scene(
-        build_mesh(case.geometry, case.mesh, comm), case, formulation_cls.requirements, material
-    )
-    formulation = formulation_cls(scene)
-    bridge = ConstitutiveBridge(
-        scene, material, formulation.kinematic_input, formulation.history_update,
-        formulation.cauchy_divisor,
-    )  # fmt: skip
-    return scene, formulation, bridge
+    from gpfem_fenicsx.epoch import compose
+
+    return compose(case, bind(case.material), build_mesh(case.geometry, case.mesh, comm))
 
 
 class _DerivedColumns:
@@ -201,6 +190,7 @@ class _Solved:
     dt: float
     elapsed: float
     reactions: dict
+    contact: object = None  # the step's contact.ContactReport (None without bodies)
 
 
 class Driver:
@@ -236,7 +226,7 @@ class Driver:
             f"{scene.num_global_cells()} cells, {scene.num_nodes()} nodes, "
             f"{scene.num_dofs()} dofs, {comm.size} rank(s); set-up {self.setup_time:.2f} s"
             + (f"; remeshing ({case.remeshing.mapping} mapping)" if self.manager else "")
-            + (f"; resumed at step {run.step}, t = {run.time:.6g}" if run else "")
+            + (f"; resumed at step {run.step}, t = {run.load_factor:.6g}" if run else "")
         )
         self.columns = _DerivedColumns(case)
         self.stepping = StepController(case.loading.total_steps, case.loading.max_cuts,
@@ -285,7 +275,7 @@ class Driver:
             self.epoch.start_from_initial_state()
             self.boundary_ids = dict(tagged.boundary_ids)
         else:
-            self.fields = FieldWriter(out_dir / "fields", comm, resume_until=run.time,
+            self.fields = FieldWriter(out_dir / "fields", comm, resume_until=run.load_factor,
                                       name=f"solution_r{run.step}")  # fmt: skip
             self.epoch, self.total = resume_epoch(case, material, self.checkpoint, self.fields,
                                                   comm)  # fmt: skip
@@ -321,14 +311,14 @@ class Driver:
         epoch, manager = self.epoch, self.manager
         contact, relaxation = epoch.contact, epoch.relaxation
         return RunState(
-            run_id=self.run_id, step=self.step, time=self.stepping.t,
+            run_id=self.run_id, step=self.step, load_factor=self.stepping.t,
             stepping=StepperState(**self.stepping.state()),
             newton_iterations=self.iterations, solve_time=self.solve_time,
             remeshes=self.remeshes, remesh_time=self.remesh_time,
             imbalances=tuple(float(v) for v in self.imbalances),
             predictor_dt=epoch.predictor.dt,
             relaxation=None if relaxation is None else tuple(float(v) for v in relaxation),
-            body_offsets=(tuple(tuple(float(c) for c in o) for o in contact.previous_offsets)
+            body_offsets=(tuple(tuple(float(c) for c in o) for o in contact.bodies.previous_offsets)
                           if contact is not None else ()),
             particle_manager=ManagerCounters.of(manager) if manager is not None else None,
             boundary_ids=dict(self.boundary_ids), initial_counts=dict(self.initial_counts),
@@ -384,11 +374,12 @@ class Driver:
             self.cuts_before += 1
             self.stepping.reject()
             return None
-        reactions = epoch.recorder.reactions(solver)
+        contact_report = None if contact is None else contact.report(scene.solution.x.array)
+        reactions = epoch.recorder.reactions(solver, contact_report)
         if case.loading.max_plastic_increment > 0.0:
             _check_step_size(case, self.comm, bridge, self.step + 1, t_new,
                              self.step_size_warnings)  # fmt: skip
-        return _Solved(report, dt, elapsed, reactions)
+        return _Solved(report, dt, elapsed, reactions, contact_report)
 
     def accept(self, solved: _Solved) -> tuple[float, int]:
         """Commit the converged step, move the particles, remesh if due: (min angle, remeshed)."""
@@ -397,7 +388,7 @@ class Driver:
         epoch.bridge.commit()
         scene.commit_fields()
         if epoch.contact is not None:
-            epoch.contact.commit()
+            epoch.contact.commit(solved.contact)
         increment = scene.field_values("displacement")
         scene.move_mesh(increment)
         self.total += increment
@@ -425,7 +416,7 @@ class Driver:
                                                       self.stepping.t)  # fmt: skip
         except RemeshError as err:
             self.log.info(f"  remesh after step {self.step} failed ({err}); keeping the mesh")
-            self.manager.last_step = self.step
+            self.manager.record(None, self.step, self.stepping.t)
             self.remesh_time += time.perf_counter() - tic
             return angle, 0
         case = self.case
@@ -451,7 +442,7 @@ class Driver:
         scene, report = epoch.scene, solved.report
         row = {
             "step": step,
-            "time": stepping.t,
+            "load_factor": stepping.t,
             **({"physical_time": case.loading.physical_time(stepping.t)}
                if case.loading.schedule else {}),
             "imposed_displacement": scene.imposed_displacement(stepping.t),
@@ -569,7 +560,7 @@ class Driver:
             "analysis": case.analysis,
             "formulation": case.formulation,
             "material": case.material.model,
-            "final_time": self.stepping.t,
+            "final_load_factor": self.stepping.t,
             "steps": step,
             "newton_iterations": self.iterations,
             "newton_iterations_per_step": self.iterations / step if step else None,
@@ -800,7 +791,7 @@ def _summary_from_checkpoint(loaded, folder: Path, rows: list[dict]) -> tuple[di
         "analysis": case.analysis,
         "formulation": case.formulation,
         "material": case.material.model,
-        "final_time": checkpoint.run.time,
+        "final_load_factor": checkpoint.run.load_factor,
         "steps": step,
         "cutbacks": checkpoint.run.stepping.total_cuts,
         "remeshes": checkpoint.run.remeshes,

@@ -18,12 +18,12 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..formulations.catalogue import HYDRO_NAMES, NAMES
 from .errors import CaseError
 
-#: Formulations implemented by :mod:`gpfem_fenicsx.formulations` (checked by a unit test).
-FORMULATION_NAMES: tuple[str, ...] = ("u", "u-p", "u-J", "u-J-p", "u-pw", "u-J-pw", "u-p'-pw")
-#: formulations with a pore-pressure unknown (they use ``hydraulics``)
-HYDRO_FORMULATIONS: tuple[str, ...] = ("u-pw", "u-J-pw", "u-p'-pw")
+#: Formulations implemented by :mod:`gpfem_fenicsx.formulations`, and those with a
+#: pore-pressure unknown (they use ``hydraulics``)
+FORMULATION_NAMES, HYDRO_FORMULATIONS = NAMES, HYDRO_NAMES
 #: Analysis types.
 ANALYSES: tuple[str, ...] = ("plane_strain", "axisymmetric")
 
@@ -798,7 +798,7 @@ class OutputSpec:
         probes: boundaries whose mean displacement is written to history.csv.
         point_probes: particles whose displacement is written to history.csv.
         columns: extra history.csv columns, name -> expression of the row's other columns
-            (``time``, ``reaction_footing_y``, ...) and the case parameters.
+            (``load_factor``, ``reaction_footing_y``, ...) and the case parameters.
         plots: write PNG plots of the history at the end.
         stop_min_angle: end the run (status ``distorted``, exit 0) once the smallest angle of
             any cell falls below this many degrees; 0 never stops.  history.csv has

@@ -1,34 +1,28 @@
-"""Weak formulations, registered by the names of their unknowns."""
+"""Weak formulations, registered by the names of their unknowns (``catalogue``).
+
+The classes are loaded on first use: ``catalogue`` alone is enough to validate a case.
+"""
 
 from __future__ import annotations
 
-from .hydro import (
-    DisplacementEffectivePressurePorePressureFormulation,
-    DisplacementPorePressureFormulation,
-    DisplacementVolumePorePressureFormulation,
-)
-from .u import DisplacementFormulation
-from .u_j import DisplacementVolumeFormulation
-from .u_j_p import DisplacementVolumePressureFormulation
-from .u_p import DisplacementPressureFormulation
+import importlib
 
-FORMULATIONS = {
-    cls.name: cls
-    for cls in (
-        DisplacementFormulation,
-        DisplacementPressureFormulation,
-        DisplacementVolumeFormulation,
-        DisplacementVolumePressureFormulation,
-        DisplacementPorePressureFormulation,
-        DisplacementVolumePorePressureFormulation,
-        DisplacementEffectivePressurePorePressureFormulation,
-    )
-}
+from .catalogue import CATALOGUE
 
 
 def get_formulation(name: str):
     """The formulation class ``name``; KeyError lists the valid names."""
     try:
-        return FORMULATIONS[name]
+        entry = CATALOGUE[name]
     except KeyError:
-        raise KeyError(f"unknown formulation {name!r}; valid: {', '.join(FORMULATIONS)}") from None
+        raise KeyError(f"unknown formulation {name!r}; valid: {', '.join(CATALOGUE)}") from None
+    return getattr(importlib.import_module(f".{entry.module}", __name__), entry.cls)
+
+
+def __getattr__(attr: str):
+    if attr == "FORMULATIONS":  # name -> class, every one loaded
+        return {name: get_formulation(name) for name in CATALOGUE}
+    raise AttributeError(f"module {__name__!r} has no attribute {attr!r}")
+
+
+__all__ = ["CATALOGUE", "get_formulation"]

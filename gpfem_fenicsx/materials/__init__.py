@@ -144,8 +144,8 @@ def parameter_vector(spec) -> np.ndarray:
             1.0 if spec.lode == "sheng" else 0.0,
         )  # fmt: skip
     else:
-        G = spec.E / (2.0 * (1.0 + spec.nu))
-        p[P_ELASTIC : P_ELASTIC + 2] = (spec.E * spec.nu / ((1 + spec.nu) * (1 - 2 * spec.nu)), G)
+        lame = spec.E * spec.nu / ((1 + spec.nu) * (1 - 2 * spec.nu))
+        p[P_ELASTIC : P_ELASTIC + 2] = (lame, spec.shear_modulus)
         if spec.model != "hencky":
             p[P_YIELD : P_YIELD + 3] = (spec.Su, spec.H, getattr(spec, "lode_rounding", 0.0))
     if spec.model != "hencky":

@@ -143,6 +143,21 @@ class ParticleManager:
             return "quality"
         return None
 
+    def record(self, report: RemeshReport | None, step: int, load_factor: float) -> None:
+        """Count a remesh after converged step ``step`` (every rank, the same report).
+
+        A failed remesh (``report`` None) only restarts the schedule, so the run goes on
+        with its mesh for ``every`` steps.
+        """
+        self.last_step = step
+        if report is None:
+            return
+        self.count += 1
+        self.last_load_factor = load_factor
+        self.angle_after_last = report.min_angle_after
+        self.quality_after_last = report.min_quality_after
+        self.seconds += report.seconds
+
     @timed("particle_manager")
     def remesh(self, cloud: NodeCloud, reference_points: np.ndarray, indicator: np.ndarray,
                in_contact: np.ndarray, reason: str = "", step: int = 0,
@@ -160,7 +175,8 @@ class ParticleManager:
 
         Returns the new cloud, whose state carries every nodal and Gauss-point field of the
         old one (``state`` module: the transfer rules) but no remesh inputs (contact flags,
-        indicator) and no plastic baseline (the new epoch's measure is its baseline).
+        indicator) and no plastic baseline (the new epoch's measure is its baseline), and the
+        report; the manager's counters change only through :meth:`record`.
 
         Raises:
             RemeshError: the boundary folded or the triangulation lost area.
@@ -287,11 +303,6 @@ class ParticleManager:
             area_change=(new_area - old_area) / old_area,
             seconds=seconds,
         )
-        self.count += 1
-        self.last_step = step
-        self.angle_after_last = report.min_angle_after
-        self.quality_after_last = report.min_quality_after
-        self.seconds += seconds
         return new, report
 
 

@@ -13,8 +13,8 @@ from tests.conftest import gpfem, run_case
 # window of 4 steps (the transfer imbalance released over the load), rigid contact
 FOOTING = ["parameters.penetration=0.12", "loading.steps=12", "output.fields_every=1",
            "output.plots=false", "remeshing.relaxation_steps=4"]  # fmt: skip
-COLUMNS = ("time", "imposed_displacement", "reaction_footing_y", "newton_iterations", "nodes",
-           "cells", "remeshed")  # fmt: skip
+COLUMNS = ("load_factor", "imposed_displacement", "reaction_footing_y", "newton_iterations",
+           "nodes", "cells", "remeshed")  # fmt: skip
 
 
 def _stop_after(monkeypatch, steps: int) -> None:
@@ -66,7 +66,7 @@ def test_a_run_stopped_and_resumed_ends_as_the_uninterrupted_run(tmp_path, monke
     assert [r["step"] for r in rows] == list(range(1, 13))
     _same_rows(rows, straight.history, 1e-9)
     series = read_series(tmp_path / "b" / "fields" / "solution.pvd")
-    assert [t for t, _ in series] == pytest.approx([0.0] + [r["time"] for r in rows])
+    assert [t for t, _ in series] == pytest.approx([0.0] + [r["load_factor"] for r in rows])
     assert all((tmp_path / "b" / "fields" / f).is_file() for _, f in series)
     assert resumed.summary["bearing_factor"] == pytest.approx(
         straight.summary["bearing_factor"], rel=1e-9
@@ -171,7 +171,7 @@ def test_the_rough_sampler_resumes_on_the_same_path(tmp_path, monkeypatch):
     rows = read_history(tmp_path / "b" / "history.csv")
     assert len(rows) == len(straight.history)
     for a, b in zip(rows, straight.history, strict=True):
-        for key in ("time", "tube_force", "sample_length", "nodes", "cutbacks"):
+        for key in ("load_factor", "tube_force", "sample_length", "nodes", "cutbacks"):
             assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-12), (a["step"], key)
 
 

@@ -159,9 +159,9 @@ def test_two_ranks_match_serial(name, rtol, tmp_path):
     assert parallel.returncode == 0, parallel.stderr
     assert parallel.stdout.count("completed:") == 1  # rank 0 logs only
     h1, h2 = _history(tmp_path / "np1" / "history.csv"), _history(tmp_path / "np2" / "history.csv")
-    by_time = {round(float(r["time"]), 12): r for r in h2}
-    common = [(r1, by_time[round(float(r1["time"]), 12)]) for r1 in h1
-              if round(float(r1["time"]), 12) in by_time]  # fmt: skip
+    by_time = {round(float(r["load_factor"]), 12): r for r in h2}
+    common = [(r1, by_time[round(float(r1["load_factor"]), 12)]) for r1 in h1
+              if round(float(r1["load_factor"]), 12) in by_time]  # fmt: skip
     assert common and float(common[-1][0]["time"]) == pytest.approx(1.0)
     for r1, r2 in common:
         for family in ("reaction_", "u_"):

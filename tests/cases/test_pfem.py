@@ -109,7 +109,7 @@ def test_remesh_of_the_deep_footing_at_a_held_load_keeps_its_reaction(tmp_path):
     ])  # fmt: skip
     assert result.exit_code == 0, result.summary["message"]
     rows = result.history
-    held = [k for k, row in enumerate(rows) if row["time"] > 0.75 + 1e-9]
+    held = [k for k, row in enumerate(rows) if row["load_factor"] > 0.75 + 1e-9]
     remeshed = [k for k in held[:-1] if rows[k]["remeshed"]]
     assert len(remeshed) >= 2
     for k in remeshed:

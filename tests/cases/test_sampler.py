@@ -195,8 +195,8 @@ def test_two_ranks_follow_the_serial_sampler(tmp_path):
     serial, parallel = (np.genfromtxt(tmp_path / str(k) / "history.csv", delimiter=",",
                                       names=True) for k in (1, 2))  # fmt: skip
     for run in (serial, parallel):
-        assert run["time"][-1] == pytest.approx(1.0, abs=1e-12)
-    keys = ("time", "newton_iterations", "cutbacks", "nodes", "cells")
+        assert run["load_factor"][-1] == pytest.approx(1.0, abs=1e-12)
+    keys = ("load_factor", "newton_iterations", "cutbacks", "nodes", "cells")
     n = min(serial.size, parallel.size)
     same = np.ones(n, dtype=bool)
     for name in keys:

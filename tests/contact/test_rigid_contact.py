@@ -129,6 +129,32 @@ def test_sliding_block_adhesion_limit(tmp_path):
     assert result.summary["reference"]["computed"] > 1e4  # longer, not shorter, contact
 
 
+def test_interface_tractions_balance_the_body_force_while_the_block_sticks(tmp_path):
+    """Below the slip limit (slide 1e-8 m in one step: the nodes stick, t = -eps_T s) the
+    final interface output's tangential stresses, times each particle's tributary length on
+    the flat plane (exact for P1), sum to the plane's horizontal force in history.csv.  The
+    output is read from the step's contact report: evaluating the contact again after the
+    step's commit counted the step's slip twice (2253 against 1483 N/m)."""
+    from gpfem_fenicsx.output.snapshot import StateSnapshot
+
+    result = run_case("verification/sliding_block", tmp_path,
+                      ["parameters.slide=1e-8", "loading.steps=1"])  # fmt: skip
+    assert result.exit_code == 0
+    snapshot = StateSnapshot.load(tmp_path / "final_state.npz")
+    plane = snapshot.interfaces["plane"]
+    order = np.argsort(plane["x"])
+    x, t, normal = (plane[k][order] for k in ("x", "tangential_stress", "normal_stress"))
+    limit = math.tan(math.radians(20.0)) * normal
+    assert x.size == 9 and np.all(np.abs(t[:-1]) < 0.9 * limit[:-1])  # all but the far corner
+    edges = np.diff(x)
+    tributary = 0.5 * (np.r_[edges, 0.0] + np.r_[0.0, edges])
+    force = result.history[-1]["reaction_plane_x"]
+    # the soil's tangential stress is along tau = (-n_y, n_x) = (-1, 0) (n = (0, 1), the
+    # plane's normal): the force on the soil is -sum L t.  Tolerance: the tributary lengths of
+    # the current positions against the step-start areas (one step's strain, 3e-5 here)
+    assert float(np.sum(-tributary * t)) == pytest.approx(force, rel=2e-4)
+
+
 def test_adhesion_needs_a_strength():
     from gpfem_fenicsx.case import load_case
 

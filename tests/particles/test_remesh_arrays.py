@@ -516,8 +516,8 @@ def test_a_particle_left_in_no_cell_is_refused():
 def _tip_contact():
     """A tool whose corner pokes 0.15 (0.6 of the spacing) down through the top side of the
     unit square between the particles at x = 0.25 and 0.5: (the corner, the tool as the
-    remesher sees it (``particles.bodies.Bodies``, NodalContact's geometry queries))."""
-    from gpfem_fenicsx.contact.nodal import NodalContact
+    remesher sees it (``particles.bodies.Bodies``: BodySet's geometry queries))."""
+    from gpfem_fenicsx.contact.bodies import BodySet
     from gpfem_fenicsx.contact.rigid_body import ConvexPart, RigidBody
 
     tip = ConvexPart(np.array([[0.375, 0.85], [0.45, 1.2], [0.3, 1.2]]))
@@ -525,9 +525,9 @@ def _tip_contact():
     class Tool:
         bodies = (RigidBody("tool", (tip,)),)
         previous_offsets = (np.zeros(2),)
-        penetration_depths = NodalContact.penetration_depths
-        project_outside = NodalContact.project_outside
-        wrap_paths = NodalContact.wrap_paths
+        penetration_depths = BodySet.penetration_depths
+        project_outside = BodySet.project_outside
+        wrap_paths = BodySet.wrap_paths
 
     return tip, Tool()
 

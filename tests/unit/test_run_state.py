@@ -9,7 +9,7 @@ from gpfem_fenicsx.run_state import ManagerCounters, RunState, StepperState
 
 def a_state(manager=True) -> RunState:
     return RunState(
-        run_id="abc", step=12, time=0.12, stepping=StepperState(0.12, 0.01, 0, 3, 2),
+        run_id="abc", step=12, load_factor=0.12, stepping=StepperState(0.12, 0.01, 0, 3, 2),
         newton_iterations=40, solve_time=1.5, remeshes=3, remesh_time=0.2,
         imbalances=(1e-4, 2e-4, 3e-4), predictor_dt=0.01, relaxation=(0.1, 0.04),
         body_offsets=((0.0, -0.12),),
@@ -29,7 +29,7 @@ def test_the_json_reads_back_as_the_same_state(manager):
 @pytest.mark.parametrize(("edit", "named"), [
     (lambda d: d.pop("step"), "lacks step"),
     (lambda d: d.update(step="12"), "step: expected an integer"),
-    (lambda d: d.update(time=float("nan")), "time: expected a finite number"),
+    (lambda d: d.update(load_factor=float("nan")), "load_factor: expected a finite number"),
     (lambda d: d["stepping"].pop("dt"), "stepping"),
     (lambda d: d.update(relaxation=[0.1]), "relaxation: expected 2 numbers"),
     (lambda d: d["particle_manager"].update(count=1.5), "count: expected an integer"),

@@ -87,10 +87,16 @@ def test_bad_input_names_key_and_reason(override, key, reason):
 
 
 def test_registries_match_schema():
+    """Each catalogued formulation loads a class of that name, with a pore pressure exactly
+    when the schema lets it take ``hydraulics``."""
+    from gpfem_fenicsx.case.schema import HYDRO_FORMULATIONS
     from gpfem_fenicsx.formulations import FORMULATIONS
     from gpfem_fenicsx.materials import MODELS
 
-    assert set(FORMULATIONS) == set(FORMULATION_NAMES)
+    assert tuple(FORMULATIONS) == FORMULATION_NAMES
+    for name, cls in FORMULATIONS.items():
+        unknowns = {u.name for u in cls.requirements.unknowns}
+        assert cls.name == name and ("pore_pressure" in unknowns) == (name in HYDRO_FORMULATIONS)
     assert set(MODELS) == set(MATERIALS)
 
 

@@ -101,7 +101,7 @@ def test_gives_up_with_exit_3_and_keeps_results(tmp_path):
     )
     assert result.exit_code == 3
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["status"] == "gave_up" and 0 < summary["final_time"] < 2 / 3
+    assert summary["status"] == "gave_up" and 0 < summary["final_load_factor"] < 2 / 3
     rows = (tmp_path / "history.csv").read_text().strip().splitlines()
     assert len(rows) - 1 == summary["steps"] >= 1
 
@@ -212,7 +212,7 @@ def test_dirichlet_region_releases_the_platen(tmp_path):
     sets = ["loading.dirichlet.2.region=0.55 - t"]
     case = load_case("verification/hencky_compression", sets).case
     result = run_case("verification/hencky_compression", tmp_path, sets)
-    rows = {round(r["time"], 9): r for r in result.history}
+    rows = {round(r["load_factor"], 9): r for r in result.history}
     held = rows[0.6]
     width = case.geometry.width + held["u_right_x"]
     exact = hencky_plane_strain_compression(case.material.E, case.material.nu, 0.7)
@@ -254,8 +254,8 @@ def test_cavity_remesh_at_a_held_expansion_keeps_its_pressure(tmp_path):
     0.5 % of its value before it (without remeshing it stays within 0.1 %).  Measured: -5.2 %
     on the first held step with the local re-triangulation, -1.5 % with ``local=false``."""
     rows = run_case("verification/cavity_remesh", tmp_path, HOLD_CAVITY).history
-    held = [r for r in rows if r["time"] > 0.75 + 1e-9]
-    start = next(r for r in rows if abs(r["time"] - 0.75) < 1e-9)
+    held = [r for r in rows if r["load_factor"] > 0.75 + 1e-9]
+    start = next(r for r in rows if abs(r["load_factor"] - 0.75) < 1e-9)
     for row in held:
         assert row["reaction_inner_radial"] == pytest.approx(start["reaction_inner_radial"],
                                                             rel=5e-3)  # fmt: skip
