@@ -162,7 +162,7 @@ def test_two_ranks_match_serial(name, rtol, tmp_path):
     by_time = {round(float(r["load_factor"]), 12): r for r in h2}
     common = [(r1, by_time[round(float(r1["load_factor"]), 12)]) for r1 in h1
               if round(float(r1["load_factor"]), 12) in by_time]  # fmt: skip
-    assert common and float(common[-1][0]["time"]) == pytest.approx(1.0)
+    assert common and float(common[-1][0]["load_factor"]) == pytest.approx(1.0)
     for r1, r2 in common:
         for family in ("reaction_", "u_"):
             keys = [k for k in r1 if k.startswith(family)]
