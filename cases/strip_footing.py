@@ -127,7 +127,8 @@ def case(footing: str = "contact") -> Case:
         remeshing=RemeshingSpec(enabled=True, every=4, min_angle=15.0, min_size=B / 8),
         output=OutputSpec(
             fields_every=10,
-            columns={"displacement": "penetration * load_factor", "force": "-2 * reaction_footing_y"},
+            columns={"displacement": "penetration * load_factor",
+                     "force": "-2 * reaction_footing_y"},
             stop_min_angle=5.0,
             reactions=("footing",) if prescribed else (),
         ),

@@ -75,31 +75,9 @@ class _DerivedColumns:
 
 def _remesh_settings(case, initial_nodes: int):
     """The particle manager's settings; ``max_nodes`` 0 means 4x the initial particles."""
-    from gpfem_fenicsx.particles import AdaptSettings, RemeshSettings
+    from gpfem_fenicsx.particles import RemeshSettings
 
-    r = case.remeshing
-    return RemeshSettings(
-        every=r.every,
-        min_angle=r.min_angle,
-        min_quality=r.min_quality,
-        mapping=r.mapping,
-        local=r.local,
-        quality_angle=r.quality_angle,
-        nominal_step=1.0 / case.loading.total_steps,
-        adapt=AdaptSettings(
-            min_size=r.min_size,
-            refine_threshold=r.refine_threshold,
-            remove_fraction=r.remove_fraction,
-            boundary_clearance=r.boundary_clearance,
-            boundary_angle=r.boundary_angle,
-            max_nodes=r.max_nodes or 4 * initial_nodes,
-            refine_contact=r.refine_contact,
-            contact_size=r.contact_size,
-            sliver_angle=r.sliver_angle,
-            wrap_tolerance=r.wrap_tolerance,
-            wrap_bodies=r.wrap_bodies,
-        ),
-    )
+    return RemeshSettings.of(case.remeshing, initial_nodes, 1.0 / case.loading.total_steps)
 
 
 def _solve(solver, contact, case, scene, max_corrections: int = 10):

@@ -31,7 +31,7 @@ edge's nodes), so nodal data never need a search.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -42,22 +42,40 @@ from .geometry import cell_angles, cell_sizes, directed_side_lookup, unique_edge
 
 @dataclass(frozen=True)
 class AdaptSettings:
-    """Thresholds of the node insertion and removal rules (see the module docstring)."""
+    """Thresholds of the removal, merge, split and insertion passes.
 
-    min_size: float = 0.0  # m; 0 switches insertion off
-    refine_threshold: float = 1e-3  # plastic indicator above which a cell refines
-    remove_fraction: float = 0.5
-    boundary_clearance: float = 0.3
-    boundary_angle: float = 3.0  # degrees
-    max_nodes: int = 0  # 0: no limit
-    refine_contact: bool = True
-    sliver_angle: float = 10.0  # degrees: the obtuse vertex of a flatter cell is removed
-    contact_size: float = 0.0  # target size of particles touching a body (0: min_size)
-    #: a tool corner protruding through a boundary chord by more than this fraction of the
-    #: target size is wrapped (``adapt``'s ``wrap``; ``remeshing.wrap_tolerance``)
-    wrap_tolerance: float = 0.3
-    #: a long boundary edge whose chord crosses a body is split, its particles on the body
-    wrap_bodies: bool = True
+    The first group are the case's ``remeshing.*`` keys of the same names, documented once in
+    ``case.schema.RemeshingSpec`` (``max_nodes`` there 0 means 4x the initial particles; here
+    0 means no limit); the rest are fixed rules, documented here.
+    """
+
+    min_size: float
+    refine_threshold: float
+    remove_fraction: float
+    boundary_clearance: float
+    boundary_angle: float
+    max_nodes: int
+    refine_contact: bool
+    contact_size: float
+    sliver_angle: float
+    wrap_tolerance: float
+    wrap_bodies: bool
+    #: degrees: a boundary particle where the contour turns by more is a corner, never merged
+    #: as a sliver's vertex or one of a squeezed pair (``merge_boundary``)
+    corner_turn: float = 45.0
+    #: boundary particles closer than this times remove_fraction h_t are a squeezed pair
+    squeeze_fraction: float = 0.5
+    #: boundary edges longer than this times their ends' smaller target are split
+    split_factor: float = 2.0
+    #: yielding cells larger than this times min_size get a particle at their centroid
+    insert_size_factor: float = 1.5
+
+    @classmethod
+    def of(cls, spec, **changes) -> AdaptSettings:
+        """The settings of a ``remeshing`` spec (the fields it names), with ``changes``."""
+        names = {f.name for f in fields(cls)}
+        values = {name: getattr(spec, name) for name in names if hasattr(spec, name)}
+        return cls(**{**values, **changes})
 
 
 @dataclass
@@ -231,125 +249,161 @@ def _wrapped_chords(points, boundary, h_edge, on_boundary, removed, wrap, tolera
     return out
 
 
-def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
-          settings: AdaptSettings, forbidden=None, project=None,
-          deep=None, wrap=None) -> Adaptation:  # fmt: skip
-    """Decide the removals and insertions for one remesh (see the module docstring).
+class _Work:
+    """The state one adaptation's passes share (``adapt``).
 
-    Args:
-        points: (n, 2) particle positions.
-        cells: (m, 3) counter-clockwise triangles.
-        boundary: (k, 2) oriented boundary edges.
-        boundary_tags: (k,) their tags.
-        target: (n,) target size h_t of each particle.
-        indicator: (m,) plastic indicator of each cell (refinement where > threshold).
-        in_contact: (n,) bool, particles in contact with a rigid body.
-        settings: the thresholds.
-        project: optional ``points (k, 2) -> points (k, 2)`` moving points out of the rigid
-            bodies onto their surface: boundary edges are then split even where their chord
-            crosses a body, the new particles lying on the body (the soil wraps the tool
-            instead of bridging across it).
-        forbidden: optional ``points (k, 2) -> bool (k,)``, True where no particle may be
-            inserted (inside a rigid body: a chord across a footing corner).
-        deep: optional (n,) bool, particles driven deep into a rigid body (far beyond the
-            penetration the penalty leaves): they are removed, a boundary one by merging its
-            two edges (the merged edge, across the body, is then split onto its surface when
-            ``project`` is given).  Their penalty force would otherwise stall Newton.
-        wrap: optional ``(starts (k, 2), ends (k, 2)) -> [(i, path, protrusion), ...]``, the
-            bodies' outlines that boundary chords cut off on the soil side (``NodalContact.
-            wrap_paths``): a chord that a tool's corner protrudes through by more than
-            ``wrap_tolerance`` of its target size gets particles on that outline, spaced at
-            the target size, so the soil boundary goes round the corner instead of bridging
-            it (the nodal contact only sees particles).
+    The old cloud, the removals so far, the new particles and the boundary being rebuilt.
     """
-    n = points.shape[0]
-    contact_size = settings.contact_size or settings.min_size
-    if settings.refine_contact and contact_size > 0:  # particles touching a body
-        target = np.array(target, dtype=float, copy=True)
-        touching = np.asarray(in_contact, dtype=bool)
-        target[touching] = np.minimum(target[touching], contact_size)
-    on_boundary = np.zeros(n, dtype=bool)
-    on_boundary[boundary.ravel()] = True
+
+    def __init__(self, points, cells, boundary, boundary_tags, target, in_contact, settings):
+        self.points, self.cells, self.settings = points, cells, settings
+        self.n = n = points.shape[0]
+        self.target = target
+        self.in_contact = in_contact
+        self.on_boundary = np.zeros(n, dtype=bool)
+        self.on_boundary[boundary.ravel()] = True
+        self.removed = np.zeros(n, dtype=bool)
+        #: neighbours of a removed particle: not removed in the same remesh
+        self.protected = np.zeros(n, dtype=bool)
+        self.boundary, self.boundary_tags = boundary, boundary_tags
+        #: the cell on each boundary edge: its opposite vertex, that vertex's depth, the length
+        self.apex, self.apex_depth, self.chord_length = side_apex_depth(points, cells, boundary)
+        self.removed_boundary = 0
+        #: new particles and the (row, old particle, weight) entries of their interpolation
+        self.new_points: list = []
+        self.rows: list = []
+        self.cols: list = []
+        self.weights: list = []
+        self.inserted_interior = self.inserted_boundary = 0
+        self.budget = np.inf
+        #: boundary edges (a, b) that were split (their old cells are rebuilt)
+        self.split_sides: list = []
+
+    def set_budget(self) -> None:
+        """The particle budget left for insertions (``max_nodes``), after the removals."""
+        if self.settings.max_nodes > 0:
+            self.budget = max(self.settings.max_nodes - (self.n - int(self.removed.sum())), 0)
+
+    def insert(self, point, parents, weights) -> int | None:
+        """Add a particle interpolating ``parents`` with ``weights``; None over the budget."""
+        if len(self.new_points) >= self.budget:
+            return None
+        j = self.n + len(self.new_points)
+        self.new_points.append(point)
+        self.rows.extend([j - self.n] * len(parents))
+        self.cols.extend(parents)
+        self.weights.extend(weights)
+        return j
+
+
+def contact_targets(work: _Work) -> None:
+    """Particles touching a rigid body take the target ``contact_size`` (default min_size)."""
+    s = work.settings
+    contact_size = s.contact_size or s.min_size
+    if s.refine_contact and contact_size > 0:
+        work.target = np.array(work.target, dtype=float, copy=True)
+        touching = np.asarray(work.in_contact, dtype=bool)
+        work.target[touching] = np.minimum(work.target[touching], contact_size)
+
+
+def remove_crowded(work: _Work) -> None:
+    """Interior particles closer than ``remove_fraction`` h_t to another go.
+
+    Shortest edge first; the neighbours of a removed particle stay.
+    """
+    points, cells, target = work.points, work.cells, work.target
     edges, _ = unique_edges(cells)
     length = np.linalg.norm(points[edges[:, 1]] - points[edges[:, 0]], axis=1)
     adjacency = csr_matrix((np.ones(2 * edges.shape[0]),
-                            (edges.ravel(), edges[:, ::-1].ravel())), shape=(n, n))  # fmt: skip
-    removed = np.zeros(n, dtype=bool)
-    protected = np.zeros(n, dtype=bool)
-
-    def remove(node):
-        removed[node] = True
-        row = slice(adjacency.indptr[node], adjacency.indptr[node + 1])
-        protected[adjacency.indices[row]] = True
-
-    # interior particles crowding another particle
+                            (edges.ravel(), edges[:, ::-1].ravel())),
+                           shape=(work.n, work.n))  # fmt: skip
     ratio = length / np.minimum(target[edges[:, 0]], target[edges[:, 1]])
     for e in np.argsort(ratio, kind="stable"):
-        if ratio[e] >= settings.remove_fraction:
+        if ratio[e] >= work.settings.remove_fraction:
             break
         a, b = edges[e]
-        if removed[a] or removed[b]:
+        if work.removed[a] or work.removed[b]:
             continue
-        choices = [v for v in (b, a) if not on_boundary[v] and not protected[v]]
+        choices = [v for v in (b, a) if not work.on_boundary[v] and not work.protected[v]]
         if choices:
-            remove(choices[0])
-    removed_interior = int(removed.sum())
+            node = choices[0]
+            work.removed[node] = True
+            neighbours = slice(adjacency.indptr[node], adjacency.indptr[node + 1])
+            work.protected[adjacency.indices[neighbours]] = True
 
-    # interior particles too close to a boundary edge: the vertex opposite the edge, closer
-    # than the clearance times the contour's spacing, which is the edge's length or, for an
-    # edge longer than the particle's target (a stretched contour, split below), the target
-    apex, depth, chord_length = side_apex_depth(points, cells, boundary)
-    for i in np.flatnonzero(apex >= 0):
-        opposite = int(apex[i])
-        if on_boundary[opposite] or removed[opposite]:
+
+def remove_near_boundary(work: _Work) -> None:
+    """Interior particles too close to a boundary edge go.
+
+    The particle opposite an edge goes when closer than ``boundary_clearance`` times the
+    contour's spacing: the edge's length or, for an edge longer than the particle's target (a
+    stretched contour, split below), the target.
+    """
+    for i in np.flatnonzero(work.apex >= 0):
+        opposite = int(work.apex[i])
+        if work.on_boundary[opposite] or work.removed[opposite]:
             continue
-        spacing = min(chord_length[i], target[opposite])
-        if depth[i] < settings.boundary_clearance * spacing:
-            removed[opposite] = True
-            removed_interior += 1
+        spacing = min(work.chord_length[i], work.target[opposite])
+        if work.apex_depth[i] < work.settings.boundary_clearance * spacing:
+            work.removed[opposite] = True
 
-    # slivers: the vertex at the obtuse angle of a flat cell goes (interior ones here, the
-    # boundary ones with the merges below)
-    angles = cell_angles(points, cells)
-    slivers = np.flatnonzero(angles.min(axis=1) < settings.sliver_angle)
-    obtuse = cells[slivers, np.argmax(angles[slivers], axis=1)]
+
+def remove_sliver_vertices(work: _Work) -> np.ndarray:
+    """The obtuse vertex of every cell flatter than ``sliver_angle``.
+
+    Interior ones go here; returns the (n,) mask of the boundary ones (``merge_boundary``).
+    """
+    angles = cell_angles(work.points, work.cells)
+    slivers = np.flatnonzero(angles.min(axis=1) < work.settings.sliver_angle)
+    obtuse = work.cells[slivers, np.argmax(angles[slivers], axis=1)]
     for v in obtuse:
-        if not on_boundary[v] and not removed[v]:
-            removed[v] = True
-            removed_interior += 1
-    sliver_boundary = np.zeros(n, dtype=bool)
-    sliver_boundary[obtuse[on_boundary[obtuse]]] = True
+        if not work.on_boundary[v] and not work.removed[v]:
+            work.removed[v] = True
+    sliver_boundary = np.zeros(work.n, dtype=bool)
+    sliver_boundary[obtuse[work.on_boundary[obtuse]]] = True
+    return sliver_boundary
 
-    deep = np.zeros(n, dtype=bool) if deep is None else np.asarray(deep, dtype=bool)
-    for v in np.flatnonzero(deep & ~on_boundary & ~removed):  # interior ones simply go
-        removed[v] = True
-        removed_interior += 1
 
-    # crowded boundary particles on straight stretches of one tag: merge their two edges
-    # (and boundary particles deep inside a body, wherever they are)
-    incoming, outgoing = _boundary_neighbours(boundary, n)
-    candidates = np.flatnonzero(on_boundary & (incoming >= 0) & (outgoing >= 0))
+def remove_deep_interior(work: _Work, deep: np.ndarray) -> None:
+    """Interior particles driven into a rigid body (``deep``) go."""
+    work.removed[deep & ~work.on_boundary] = True
+
+
+def merge_boundary(work: _Work, sliver_boundary: np.ndarray, deep: np.ndarray) -> None:
+    """Boundary particles removed by merging their two edges, most crowded first.
+
+    Eligible: between two edges of one tag where the contour turns by less than
+    ``boundary_angle`` (straight walls, the axis); the obtuse vertex of a sliver where it turns
+    by less than ``corner_turn`` and the particle touches no body (the footing base stays);
+    two particles squeezed closer than ``squeeze_fraction`` ``remove_fraction`` h_t where it
+    turns by less than ``corner_turn`` (soil flowing round a tool's tip pushed two contact
+    particles to 0.05 mm apart: a 0.7 degree needle under the piston sampler's tip that no
+    remesh repaired); and a particle deep inside a body whatever its tags (first, whatever
+    the remove fraction).  The neighbours of a merged particle stay.
+    """
+    points, target, s = work.points, work.target, work.settings
+    boundary, boundary_tags, chord_length = work.boundary, work.boundary_tags, work.chord_length
+    incoming, outgoing = _boundary_neighbours(boundary, work.n)
+    candidates = np.flatnonzero(work.on_boundary & (incoming >= 0) & (outgoing >= 0))
     same_tag = boundary_tags[incoming[candidates]] == boundary_tags[outgoing[candidates]]
     candidates = candidates[same_tag | deep[candidates]]
     turn = _turn_angle(points, boundary, incoming, outgoing, candidates)
-    # a particle touching a rigid body is merged only on a straight stretch (the footing base)
-    flat_sliver = sliver_boundary[candidates] & (turn < 45.0) & ~in_contact[candidates]
+    flat_sliver = (sliver_boundary[candidates] & (turn < s.corner_turn)
+                   & ~work.in_contact[candidates])  # fmt: skip
     flat_sliver |= deep[candidates]
     shortest = np.minimum(chord_length[incoming[candidates]], chord_length[outgoing[candidates]])
-    # two particles squeezed together on a curved stretch (soil flowing round a tool's tip
-    # pushed two contact particles to 0.05 mm apart: a 0.7 degree needle under the piston
-    # sampler's tip that no remesh repaired); a turn below 45 degrees keeps corners
-    squeezed = (shortest < 0.5 * settings.remove_fraction * target[candidates]) & (turn < 45.0)
-    eligible = (turn < settings.boundary_angle) | flat_sliver | squeezed
+    squeezed = ((shortest < s.squeeze_fraction * s.remove_fraction * target[candidates])
+                & (turn < s.corner_turn))  # fmt: skip
+    eligible = (turn < s.boundary_angle) | flat_sliver | squeezed
     candidates, flat_sliver = candidates[eligible], flat_sliver[eligible]
     shortest = shortest[eligible]
     crowd = np.where(flat_sliver, 0.0, shortest / target[candidates])
-    crowd = np.where(deep[candidates], -1.0, crowd)  # first, whatever the remove fraction
+    crowd = np.where(deep[candidates], -1.0, crowd)
     keep_edge = np.ones(boundary.shape[0], dtype=bool)
     new_boundary = boundary.copy()
-    removed_boundary = 0
+    removed, protected = work.removed, work.protected
     for j in np.argsort(crowd, kind="stable"):
-        if crowd[j] >= settings.remove_fraction:
+        if crowd[j] >= s.remove_fraction:
             break
         node = candidates[j]
         e_in, e_out = incoming[node], outgoing[node]
@@ -358,63 +412,57 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
             continue
         removed[node] = True
         protected[[prev, nxt]] = True
-        removed_boundary += 1
+        work.removed_boundary += 1
         new_boundary[e_in, 1] = nxt  # the incoming edge now ends at the next node
         keep_edge[e_out] = False
         outgoing[prev] = e_in
         incoming[nxt] = e_in
-    new_boundary = new_boundary[keep_edge]
-    new_tags = boundary_tags[keep_edge]
+    work.boundary = new_boundary[keep_edge]
+    work.boundary_tags = boundary_tags[keep_edge]
 
-    # insertion at the centroids of yielding cells, largest indicator first
-    rows, cols, weights, new_points = [], [], [], []
-    inserted_interior = inserted_boundary = 0
-    budget = np.inf
-    if settings.max_nodes > 0:
-        budget = max(settings.max_nodes - (n - int(removed.sum())), 0)
-    # long boundary edges first (a stretched contour, the soil beside a footing): split where
-    # longer than twice the smaller target of the two ends (contact_size where a particle
-    # touches a rigid body), into pieces graded from one end's target to the other's
-    edge_target = target
+
+def split_boundary(work: _Work, forbidden=None, project=None, wrap=None) -> None:
+    """Long boundary edges split, and chords a tool's corner protrudes through wrapped.
+
+    An edge longer than ``split_factor`` times the smaller target of its two ends is split
+    into pieces graded from one end's target to the other's (``graded_piece_count``), at most
+    ``interior_piece_limit`` of them.  With ``wrap``, a chord a tool's corner protrudes through
+    by more than ``wrap_tolerance`` of its target goes round the corner first
+    (``_wrapped_chords``).  With ``project`` the new particles are moved onto the bodies (a
+    split whose particles would fold the contour is skipped); else, with ``forbidden``, a
+    split with a particle inside a body is skipped.
+    """
+    points, s = work.points, work.settings
+    new_boundary, new_tags = work.boundary, work.boundary_tags
     edge_length = np.linalg.norm(points[new_boundary[:, 1]] - points[new_boundary[:, 0]], axis=1)
-    h_start, h_end = edge_target[new_boundary[:, 0]], edge_target[new_boundary[:, 1]]
+    h_start, h_end = work.target[new_boundary[:, 0]], work.target[new_boundary[:, 1]]
     h_edge = np.minimum(h_start, h_end)
-    pieces = np.where(edge_length > 2.0 * h_edge,
+    pieces = np.where(edge_length > s.split_factor * h_edge,
                       np.maximum(np.rint(graded_piece_count(edge_length, h_start, h_end)), 2),
                       1).astype(int)  # fmt: skip
-    pieces = np.minimum(pieces, interior_piece_limit(points, cells, new_boundary))
-    split_edges, split_tags, split_sides = [], [], []
+    pieces = np.minimum(pieces, interior_piece_limit(points, work.cells, new_boundary))
+    split_edges, split_tags = [], []
 
     def split_edge(e, chain_points, fractions):
-        """Replace boundary edge e = (a, b) by the chain a, chain_points..., b.
-
-        The new particles' nodal values are interpolated from a and b at ``fractions``
-        along the chord; insertion stops at the particle budget.
-        """
-        nonlocal inserted_boundary
+        """Replace edge e = (a, b) by a, chain_points..., b, interpolated along the chord."""
         a, b = new_boundary[e]
-        split_sides.append((a, b))
+        work.split_sides.append((a, b))
         chain = [a]
         for point, w in zip(chain_points, fractions):
-            if len(new_points) >= budget:
+            j = work.insert(point, [a, b], [1.0 - w, w])
+            if j is None:
                 break
-            j = n + len(new_points)
-            new_points.append(point)
-            rows.extend([j - n, j - n])
-            cols.extend([a, b])
-            weights.extend([1.0 - w, w])
             chain.append(j)
-            inserted_boundary += 1
+            work.inserted_boundary += 1
         chain.append(b)
         new_boundary[e] = chain[:2]
         for k in range(1, len(chain) - 1):
             split_edges.append(chain[k : k + 2])
             split_tags.append(new_tags[e])
 
-    if wrap is not None:  # chords a tool's corner protrudes through: go round the corner
-        for e, chain_points in _wrapped_chords(
-            points, new_boundary, h_edge, on_boundary, removed, wrap, settings.wrap_tolerance
-        ):
+    if wrap is not None:
+        for e, chain_points in _wrapped_chords(points, new_boundary, h_edge, work.on_boundary,
+                                               work.removed, wrap, s.wrap_tolerance):  # fmt: skip
             a, b = new_boundary[e]
             pieces[e] = 1  # not split again below
             chord = points[b] - points[a]
@@ -433,42 +481,88 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
             continue
         split_edge(e, candidates, fractions)
     if split_edges:
-        new_boundary = np.vstack([new_boundary, np.array(split_edges, dtype=np.int64)])
-        new_tags = np.concatenate([new_tags, np.array(split_tags, dtype=new_tags.dtype)])
-    touched = np.any(removed[cells], axis=1)
-    if settings.min_size > 0:
-        sizes = cell_sizes(points, cells)
-        live = ~np.any(removed[cells], axis=1)
-        chosen = np.flatnonzero(
-            (indicator > settings.refine_threshold) & (sizes > 1.5 * settings.min_size) & live
-        )
-        chosen = chosen[np.argsort(-indicator[chosen], kind="stable")]
-        if forbidden is not None and chosen.size:
-            chosen = chosen[~forbidden(points[cells[chosen]].mean(axis=1))]
-        for c in chosen:
-            if len(new_points) >= budget:
-                break
-            touched[c] = True
-            j = n + len(new_points)
-            new_points.append(points[cells[c]].mean(axis=0))
-            rows += [j - n] * 3
-            cols += list(cells[c])
-            weights += [1.0 / 3.0] * 3
-            inserted_interior += 1
-    if split_sides:  # the old cells on a split boundary edge (merged edges: removed node)
-        side_cell, _ = directed_side_lookup(cells, np.array(split_sides, dtype=np.int64), n)
+        work.boundary = np.vstack([new_boundary, np.array(split_edges, dtype=np.int64)])
+        work.boundary_tags = np.concatenate([new_tags, np.array(split_tags, dtype=new_tags.dtype)])
+
+
+def insert_in_yielded_cells(work: _Work, indicator: np.ndarray, forbidden=None) -> np.ndarray:
+    """A particle at the centroid of each yielding cell; returns the (m,) cells changed.
+
+    Cells with the indicator above ``refine_threshold``, larger than ``insert_size_factor``
+    ``min_size``, largest indicator first, none inside a body (``forbidden``).  The cells
+    changed are those with a removed particle and these.
+    """
+    points, cells, s = work.points, work.cells, work.settings
+    touched = np.any(work.removed[cells], axis=1)
+    if s.min_size <= 0:
+        return touched
+    sizes = cell_sizes(points, cells)
+    chosen = np.flatnonzero((indicator > s.refine_threshold)
+                            & (sizes > s.insert_size_factor * s.min_size) & ~touched)  # fmt: skip
+    chosen = chosen[np.argsort(-indicator[chosen], kind="stable")]
+    if forbidden is not None and chosen.size:
+        chosen = chosen[~forbidden(points[cells[chosen]].mean(axis=1))]
+    for c in chosen:
+        if work.insert(points[cells[c]].mean(axis=0), list(cells[c]), [1.0 / 3.0] * 3) is None:
+            break
+        touched[c] = True
+        work.inserted_interior += 1
+    return touched
+
+
+def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
+          settings: AdaptSettings, forbidden=None, project=None,
+          deep=None, wrap=None) -> Adaptation:  # fmt: skip
+    """Decide the removals and insertions for one remesh: the passes in their order.
+
+    Args:
+        points: (n, 2) particle positions.
+        cells: (m, 3) counter-clockwise triangles.
+        boundary: (k, 2) oriented boundary edges.
+        boundary_tags: (k,) their tags.
+        target: (n,) target size h_t of each particle.
+        indicator: (m,) plastic indicator of each cell (refinement where > threshold).
+        in_contact: (n,) bool, particles in contact with a rigid body.
+        settings: the thresholds.
+        forbidden: optional ``points (k, 2) -> bool (k,)``, True where no particle may be
+            inserted (inside a rigid body: a chord across a footing corner).
+        project: optional ``points (k, 2) -> points (k, 2)`` moving points out of the rigid
+            bodies onto their surface: boundary edges are then split even where their chord
+            crosses a body, the new particles lying on the body (the soil wraps the tool
+            instead of bridging across it).
+        deep: optional (n,) bool, particles driven deep into a rigid body (far beyond the
+            penetration the penalty leaves): they are removed, a boundary one by merging its
+            two edges (the merged edge, across the body, is then split onto its surface when
+            ``project`` is given).  Their penalty force would otherwise stall Newton.
+        wrap: optional ``(starts (k, 2), ends (k, 2)) -> [(i, path, protrusion), ...]``, the
+            bodies' outlines that boundary chords cut off on the soil side
+            (``particles.bodies.Bodies.wrap_paths``).
+    """
+    n = points.shape[0]
+    work = _Work(points, cells, boundary, boundary_tags, target, in_contact, settings)
+    deep = np.zeros(n, dtype=bool) if deep is None else np.asarray(deep, dtype=bool)
+    contact_targets(work)
+    remove_crowded(work)
+    remove_near_boundary(work)
+    sliver_boundary = remove_sliver_vertices(work)
+    remove_deep_interior(work, deep)
+    merge_boundary(work, sliver_boundary, deep)
+    work.set_budget()
+    split_boundary(work, forbidden, project, wrap)
+    touched = insert_in_yielded_cells(work, indicator, forbidden)
+    if work.split_sides:  # the old cells on a split boundary edge (merged edges: removed node)
+        side_cell, _ = directed_side_lookup(cells, np.array(work.split_sides, dtype=np.int64), n)
         touched[side_cell[side_cell >= 0]] = True
-    n_new = len(new_points)
-    interpolation = csr_matrix((weights, (rows, cols)), shape=(n_new, n))
+    n_new = len(work.new_points)
     return Adaptation(
-        keep=~removed,
-        new_points=np.array(new_points, dtype=float).reshape(n_new, 2),
-        interpolation=interpolation,
-        boundary=new_boundary,
-        boundary_tags=new_tags,
+        keep=~work.removed,
+        new_points=np.array(work.new_points, dtype=float).reshape(n_new, 2),
+        interpolation=csr_matrix((work.weights, (work.rows, work.cols)), shape=(n_new, n)),
+        boundary=work.boundary,
+        boundary_tags=work.boundary_tags,
         touched=touched,
-        removed_interior=int(removed.sum()) - removed_boundary,
-        removed_boundary=removed_boundary,
-        inserted_interior=inserted_interior,
-        inserted_boundary=inserted_boundary,
+        removed_interior=int(work.removed.sum()) - work.removed_boundary,
+        removed_boundary=work.removed_boundary,
+        inserted_interior=work.inserted_interior,
+        inserted_boundary=work.inserted_boundary,
     )

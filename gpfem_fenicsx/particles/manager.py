@@ -12,7 +12,7 @@ DelaunayMeshing's remesh process.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -21,13 +21,13 @@ from .adapt import AdaptSettings, adapt, target_sizes
 from .bodies import Bodies, BodyRules, body_rules
 from .cloud import NodeCloud
 from .geometry import (
-    cell_angles,
     mean_edge_length_at_nodes,
     minimum_angles,
     polygon_area,
     shape_quality,
     signed_areas,
 )
+from .slivers import Cavity, SliverError, clean_slivers
 from .transfer import transfer_cell_data, vertex_patches
 from .triangulate import TriangulationError, cavity_triangulation
 
@@ -47,19 +47,29 @@ class WorseMeshError(RemeshError):
 
 @dataclass(frozen=True)
 class RemeshSettings:
-    """When and how to remesh (``case.remeshing``)."""
+    """When and how to remesh.
 
-    every: int = 0  # remesh every N converged steps (0: never on a schedule)
-    min_angle: float = 0.0  # degrees: remesh when the smallest cell angle falls below
-    min_quality: float = 0.0  # remesh when the smallest 4 sqrt(3) A / sum(l^2) falls below
-    mapping: str = "centroid"
-    adapt: AdaptSettings = field(default_factory=AdaptSettings)
-    #: re-triangulate only the changed and poorly shaped cells (and a layer around them)
-    local: bool = True
-    #: cells with a smaller angle (degrees) are rebuilt by every remesh
-    quality_angle: float = 20.0
+    The case's ``remeshing.*`` keys (``case.schema.RemeshingSpec`` documents them), the
+    adaptation's thresholds and the load factor of a nominal step.
+    """
+
+    every: int
+    min_angle: float
+    min_quality: float
+    mapping: str
+    local: bool
+    quality_angle: float
+    adapt: AdaptSettings
     #: load factor of one nominal step (``refinement_indicator``; 0: no scaling)
     nominal_step: float = 0.0
+
+    @classmethod
+    def of(cls, spec, initial_nodes: int = 0, nominal_step: float = 0.0) -> RemeshSettings:
+        """The settings of a ``remeshing`` spec; its ``max_nodes`` 0 is 4x ``initial_nodes``."""
+        names = {f.name for f in fields(cls)} - {"adapt", "nominal_step"}
+        adapt = AdaptSettings.of(spec, max_nodes=spec.max_nodes or 4 * initial_nodes)
+        return cls(**{name: getattr(spec, name) for name in names}, adapt=adapt,
+                   nominal_step=nominal_step)  # fmt: skip
 
 
 @dataclass
@@ -202,6 +212,7 @@ class ParticleManager:
 
     def _remesh(self, cloud, reference_points, indicator, in_contact, reason, step,
                 rules: BodyRules) -> tuple[NodeCloud, RemeshReport]:  # fmt: skip
+        """Adapt, re-triangulate, clean, check, carry the state: one remesh attempt."""
         tic = time.perf_counter()
         s = self.settings
         points, cells = cloud.points, cloud.cells
@@ -214,6 +225,49 @@ class ParticleManager:
                      in_contact, s.adapt, rules.forbidden, rules.project, rules.deep,
                      rules.wrap)  # fmt: skip
         quality = minimum_angles(points, cells)
+        cav, kept_nodes, touched = self._triangulate(plan, points, cells, quality)
+        # nodal rows of the new points: kept particles, then the plan's interpolated ones
+        shapes = [values.shape[1:] for values in carried.node_arrays()]
+        cav.nodal = [np.vstack([flat[kept_nodes], plan.interpolation @ flat])
+                     for flat in (values.reshape(n, -1) for values in carried.node_arrays())]
+        try:
+            cav = clean_slivers(cav, s.adapt.sliver_angle, clearance=s.adapt.boundary_clearance)
+        except SliverError as err:
+            raise RemeshError(str(err)) from None
+        rows = iter([values.reshape((-1, *shape)) for values, shape in zip(cav.nodal, shapes)])
+        carried = carried.map_nodes(lambda _: next(rows))
+        new_cells = cav.cells.astype(np.int64)
+        angles_after = _check(cav, new_cells, quality, s.adapt.sliver_angle)
+        carried, outside = _map_history(carried, points, cells, cav, reference_points,
+                                        s.mapping)  # fmt: skip
+        new = NodeCloud(cav.points, new_cells, cav.boundary, cav.tags, carried)
+        report = RemeshReport(
+            reason=reason,
+            nodes_before=n,
+            nodes_after=new.num_points,
+            cells_before=cells.shape[0],
+            cells_after=new_cells.shape[0],
+            remeshed_cells=int(touched.sum()),
+            min_angle_before=float(quality.min()),
+            min_angle_after=float(angles_after.min()),
+            min_quality_after=float(shape_quality(cav.points, new_cells).min()),
+            removed=plan.removed_interior + plan.removed_boundary + cav.removed,
+            inserted=plan.inserted_interior + plan.inserted_boundary,
+            outside_points=outside,
+            area_change=_area_change(points, cells, cav.points, new_cells),
+            seconds=time.perf_counter() - tic,
+        )  # fmt: skip
+        return new, report
+
+    def _triangulate(self, plan, points, cells, quality):
+        """The plan's particles triangulated: (cavity, kept old particles, old cells rebuilt).
+
+        Local remeshing: the cells the plan changes, the poorly shaped ones and one layer of
+        neighbours are re-triangulated; every other cell (and its history) is kept.  An
+        interior particle (almost) on a boundary edge that the triangulation cannot recover is
+        dropped from the plan and the triangulation retried (at most 3 times).
+        """
+        s, n = self.settings, points.shape[0]
         for attempt in range(4):
             kept_nodes = np.flatnonzero(plan.keep)
             renumber = np.full(n + plan.new_points.shape[0], -1, dtype=np.int64)
@@ -223,8 +277,6 @@ class ParticleManager:
             boundary = renumber[plan.boundary]
             if np.any(boundary < 0):
                 raise RemeshError("a boundary edge lost a particle")
-            # local remeshing: the cells the plan changes, the poorly shaped ones and one layer
-            # of neighbours are re-triangulated; every other cell (and its history) is kept
             touched = plan.touched | (quality < s.quality_angle)
             if s.local:
                 patches = vertex_patches(cells, n)
@@ -235,75 +287,70 @@ class ParticleManager:
             kept = renumber[cells[kept_cells]]
             try:
                 cavity = cavity_triangulation(new_points, kept, boundary)
-                break
             except TriangulationError as err:
                 blocker = _edge_blocker(new_points, boundary, err)
                 if blocker is None or attempt == 3:
                     raise RemeshError(str(err)) from None
-                # an interior particle (almost) on a boundary edge: drop it and retry
                 _drop_from_plan(plan, cells, n, kept_nodes, blocker)
-        # nodal rows of the new points: kept particles, then the plan's interpolated ones
-        shapes = [values.shape[1:] for values in carried.node_arrays()]
-        nodal = [np.vstack([flat[kept_nodes], plan.interpolation @ flat])
-                 for flat in (values.reshape(n, -1) for values in carried.node_arrays())]
-        new_points, kept_cells, kept, cavity, boundary, nodal, cleaned, boundary_tags = (
-            _remove_slivers(new_points, kept_cells, kept, cavity, boundary, nodal,
-                            s.adapt.sliver_angle, plan.boundary_tags,
-                            clearance=s.adapt.boundary_clearance)
-        )  # fmt: skip
-        rows = iter([values.reshape((-1, *shape)) for values, shape in zip(nodal, shapes)])
-        carried = carried.map_nodes(lambda _: next(rows))
-        new_cells = np.vstack([kept, cavity]).astype(np.int64)
-        old_area = float(np.sum(signed_areas(points, cells)))
-        new_area = float(np.sum(signed_areas(new_points, new_cells)))
-        enclosed = polygon_area(new_points, boundary)
-        if abs(new_area - enclosed) > 1e-9 * abs(enclosed) or np.any(
-            signed_areas(new_points, new_cells) <= 0
-        ):
-            raise RemeshError(f"triangulated area {new_area:.6g} != enclosed {enclosed:.6g}")
-        used = np.zeros(new_points.shape[0], dtype=bool)
-        used[new_cells.ravel()] = True
-        if not used.all():  # a particle in no cell would break the mesh distribution
-            raise RemeshError(f"{int((~used).sum())} particle(s) in no cell, e.g. at "
-                              f"{new_points[np.flatnonzero(~used)[0]]}")  # fmt: skip
-        if np.any(np.sort(new_cells, axis=1)[:, 1:] == np.sort(new_cells, axis=1)[:, :-1]):
-            raise RemeshError("a cell repeats a particle")
-        angles_after = minimum_angles(new_points, new_cells)
-        worst = int(np.argmin(angles_after))
-        if angles_after[worst] < min(0.5 * s.adapt.sliver_angle, float(quality.min())):
-            where = new_points[new_cells[worst]].mean(axis=0)
-            raise WorseMeshError(f"it made a {angles_after[worst]:.2g} degree cell at "
-                                 f"({where[0]:.4g}, {where[1]:.4g}), the old mesh's smallest "
-                                 f"angle is {quality.min():.3g}")  # fmt: skip
-        gauss = carried.material + carried.kinematic
-        mapped, outside = transfer_cell_data(
-            points, cells, new_points, cavity, reference_points,
-            {k: f.values for k, f in enumerate(gauss)}, {k: f.kind for k, f in enumerate(gauss)},
-            s.mapping,
-        )  # fmt: skip
-        gauss = [replace(f, values=np.concatenate([f.values[kept_cells], mapped[k]]))
-                 for k, f in enumerate(gauss)]  # fmt: skip
-        split = len(carried.material)
-        carried = replace(carried, material=tuple(gauss[:split]), kinematic=tuple(gauss[split:]))
-        new = NodeCloud(new_points, new_cells, boundary, boundary_tags, carried)
-        seconds = time.perf_counter() - tic
-        report = RemeshReport(
-            reason=reason,
-            nodes_before=n,
-            nodes_after=new.num_points,
-            cells_before=cells.shape[0],
-            cells_after=new_cells.shape[0],
-            remeshed_cells=int(touched.sum()),
-            min_angle_before=float(quality.min()),
-            min_angle_after=float(angles_after.min()),
-            min_quality_after=float(shape_quality(new_points, new_cells).min()),
-            removed=plan.removed_interior + plan.removed_boundary + cleaned,
-            inserted=plan.inserted_interior + plan.inserted_boundary,
-            outside_points=outside,
-            area_change=(new_area - old_area) / old_area,
-            seconds=seconds,
-        )
-        return new, report
+                continue
+            cav = Cavity(new_points, kept_cells, kept, cavity, boundary, plan.boundary_tags, [])
+            return cav, kept_nodes, touched
+        raise AssertionError("unreachable")
+
+
+def _check(cav: Cavity, new_cells: np.ndarray, quality: np.ndarray,
+           sliver_angle: float) -> np.ndarray:  # fmt: skip
+    """The new mesh's smallest angle per cell, after checking that it is a valid mesh.
+
+    Raises RemeshError if it does not fill its boundary with positive cells, leaves a
+    particle in no cell or repeats one in a cell; WorseMeshError if it made a cell flatter
+    than half ``sliver_angle`` and than the old mesh's worst.
+    """
+    points = cav.points
+    areas = signed_areas(points, new_cells)
+    new_area, enclosed = float(np.sum(areas)), polygon_area(points, cav.boundary)
+    if abs(new_area - enclosed) > 1e-9 * abs(enclosed) or np.any(areas <= 0):
+        raise RemeshError(f"triangulated area {new_area:.6g} != enclosed {enclosed:.6g}")
+    used = np.zeros(points.shape[0], dtype=bool)
+    used[new_cells.ravel()] = True
+    if not used.all():  # a particle in no cell would break the mesh distribution
+        raise RemeshError(f"{int((~used).sum())} particle(s) in no cell, e.g. at "
+                          f"{points[np.flatnonzero(~used)[0]]}")  # fmt: skip
+    if np.any(np.sort(new_cells, axis=1)[:, 1:] == np.sort(new_cells, axis=1)[:, :-1]):
+        raise RemeshError("a cell repeats a particle")
+    angles = minimum_angles(points, new_cells)
+    worst = int(np.argmin(angles))
+    if angles[worst] < min(0.5 * sliver_angle, float(quality.min())):
+        where = points[new_cells[worst]].mean(axis=0)
+        raise WorseMeshError(f"it made a {angles[worst]:.2g} degree cell at "
+                             f"({where[0]:.4g}, {where[1]:.4g}), the old mesh's smallest "
+                             f"angle is {quality.min():.3g}")  # fmt: skip
+    return angles
+
+
+def _area_change(points, cells, new_points, new_cells) -> float:
+    """Relative change of the triangulated area."""
+    old_area = float(np.sum(signed_areas(points, cells)))
+    return (float(np.sum(signed_areas(new_points, new_cells))) - old_area) / old_area
+
+
+def _map_history(carried, points, cells, cav: Cavity, reference_points, mapping: str):
+    """(The state with its Gauss-point fields on the new cells, points mapped from outside).
+
+    Kept cells keep theirs, cavity cells are mapped (``transfer``); the count is of the new
+    Gauss points that lay outside the old mesh.
+    """
+    gauss = carried.material + carried.kinematic
+    mapped, outside = transfer_cell_data(
+        points, cells, cav.points, cav.cavity, reference_points,
+        {k: f.values for k, f in enumerate(gauss)}, {k: f.kind for k, f in enumerate(gauss)},
+        mapping,
+    )  # fmt: skip
+    gauss = [replace(f, values=np.concatenate([f.values[cav.kept_cells], mapped[k]]))
+             for k, f in enumerate(gauss)]  # fmt: skip
+    split = len(carried.material)
+    return replace(carried, material=tuple(gauss[:split]),
+                   kinematic=tuple(gauss[split:])), outside  # fmt: skip
 
 
 def _edge_blocker(points: np.ndarray, boundary: np.ndarray, err) -> int | None:
@@ -341,295 +388,3 @@ def _drop_from_plan(plan, cells: np.ndarray, n: int, kept_nodes: np.ndarray, k: 
     plan.interpolation = plan.interpolation[rows]
     plan.boundary = np.where(plan.boundary > n + j, plan.boundary - 1, plan.boundary)
     plan.inserted_interior -= 1
-
-
-def _kept_across(kept: np.ndarray, flat_cells: np.ndarray, obtuse: np.ndarray) -> np.ndarray:
-    """Mask of the kept cells sharing the edge opposite each flat cell's obtuse vertex."""
-    local = np.arange(3)
-    edges = np.array([np.sort(cell[local != k]) for cell, k in zip(flat_cells, obtuse)])
-    release = np.zeros(kept.shape[0], dtype=bool)
-    for a, b in edges:
-        release |= np.any(kept == a, axis=1) & np.any(kept == b, axis=1)
-    return release
-
-
-def _flip_ears(points: np.ndarray, cavity: np.ndarray, ears: np.ndarray,
-               corners: np.ndarray) -> np.ndarray | None:  # fmt: skip
-    """Flip the long edge of each flat ear (v on segment a-b) with the cavity cell across it.
-
-    The ear (v, a, b) and its neighbour (p, q, w) (p-q = a-b, counter-clockwise) become
-    (p, v, w) and (v, q, w): the neighbour split at v, which lies on its edge; the ear itself
-    may be inverted by round-off.  A flip is made only when both new cells are positive and it
-    raises the smallest angle of the pair.  None when nothing was flipped.
-    """
-    cavity = cavity.copy()
-    done = False
-    for ear, corner in zip(ears, corners):
-        if ear < 0:
-            continue  # a kept cell: not ours to flip
-        v = cavity[ear, corner]
-        a, b = cavity[ear, (corner + 1) % 3], cavity[ear, (corner + 2) % 3]
-        across = np.flatnonzero(np.any(cavity == a, axis=1) & np.any(cavity == b, axis=1))
-        across = across[across != ear]
-        if across.size != 1:
-            continue
-        # the neighbour, rotated to (p, q, w): positively oriented, so the pair's new cells
-        # (p, v, w) and (v, q, w) are too when v lies across p-q (a flat ear may be inverted)
-        cell = cavity[across[0]]
-        k = int(np.flatnonzero((cell != a) & (cell != b))[0])
-        p, q, w = cell[(k + 1) % 3], cell[(k + 2) % 3], cell[k]
-        old = cavity[[ear, across[0]]]
-        new = np.array([(p, v, w), (v, q, w)])
-        if not (np.all(signed_areas(points, new) > 0)
-                and cell_angles(points, new).min() > cell_angles(points, old).min()):  # fmt: skip
-            continue
-        cavity[ear], cavity[across[0]] = new
-        done = True
-    return cavity if done else None
-
-
-def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_angle,
-                    tags=None, passes: int = 32, clearance: float = 0.3):  # fmt: skip
-    """Clean the new cells flatter than ``sliver_angle`` (degrees).
-
-    A constrained re-triangulation can leave a sliver where a particle sits almost on the
-    segment between two others.  By the kind of its obtuse vertex v:
-    1. v interior: v is dropped (its nodal values go with it; the others are unchanged) and
-       the cells around it are re-triangulated; kept cells that touch it join the cavity
-       (their history is then mapped).
-    1b. v on the boundary and the cell a needle (its shortest edge, v to w, under half the
-       next one: two particles close together and a far third, e.g. 103-73-4 degrees where
-       a refined surface patch meets a coarse particle at the piston sampler's heave): w is
-       dropped if it is interior.
-    2. v on the boundary and the sliver an ear (both its edges at v are boundary edges with
-       one tag: v was inserted on a straight stretch of the contour, and the triangulator
-       closed the three collinear particles into a flat cell), or an ear at another vertex
-       (a spike of the contour): that tip is dropped and its two boundary edges merged; the
-       contour loses the ear's area (a sliver).
-    2b. v on the boundary and the sliver's third vertex an interior particle closer than
-       ``clearance`` times the sliver's boundary edge to it (a centroid inserted next to a
-       long surface edge: a 3 degree cell at the piston sampler's heaving surface): that
-       particle is dropped, as ``adapt`` drops old particles that close to the contour.
-    2c. after the first sweep, when 1-2b find nothing: a needle flatter than half
-       ``sliver_angle`` (which the remesher would refuse) whose shortest edge is a boundary
-       edge (a far interior particle fanned to a finely split straight surface, the piston
-       sampler's heave): v is merged if the contour turns there by under 5 degrees.
-    3. otherwise (v on the boundary, the sliver against a kept cell or a poor cavity cell):
-       the kept cells across the sliver's long edge join the cavity, or else that edge is
-       flipped (``_flip_ears``), so that v connects inward.
-    The sweeps repeat (up to ``passes``) until no cell is flatter than ``sliver_angle``:
-    where a refined patch meets coarse particles each drop can leave a new needle (the piston
-    sampler's refinement front needed 12 sweeps, and its remesh was refused after 8).
-    Returns the updated (points, kept_cells, kept, cavity, boundary, nodal, removed count,
-    tags).
-    """
-    tags = np.zeros(boundary.shape[0], dtype=np.int64) if tags is None else np.asarray(tags)
-    removed_total = 0
-    boundary, tags, doubled = _merge_coincident(points, boundary, tags)
-    if doubled.size:  # particles pushed onto one spot (two onto a tool's corner)
-        points, kept_cells, kept, cavity, boundary, nodal = _drop_particles(
-            points, kept_cells, kept, boundary, nodal, doubled
-        )
-        removed_total += int(doubled.size)
-    for sweep in range(passes):
-        on_boundary = np.zeros(points.shape[0], dtype=bool)
-        on_boundary[boundary.ravel()] = True
-        cells = np.vstack([kept, cavity])
-        angles = cell_angles(points, cells)
-        flat = np.flatnonzero(angles.min(axis=1) < sliver_angle)
-        if flat.size == 0:
-            break
-        obtuse = np.argmax(angles[flat], axis=1)
-        vertices = cells[flat, obtuse]
-        needle_ends = _needle_ends(cells[flat], angles[flat], on_boundary)
-        drop = np.unique(np.concatenate([vertices[~on_boundary[vertices]], needle_ends]))
-        if drop.size == 0 and clearance > 0:
-            drop = _near_contour(points, cells[flat], boundary, on_boundary, clearance)
-        if drop.size == 0:
-            # straight-contour merges only in the first pass (each halves a fan's surface;
-            # a wider turn than 5 deg, or the first boundary pass instead of the first
-            # pass, took the tapered sampler less far), except at needles on a boundary edge
-            needle = _needles_on_the_contour(cells[flat], angles[flat], on_boundary)
-            needle &= angles[flat].min(axis=1) < 0.5 * sliver_angle  # those the check refuses
-            chosen, straight = np.ones(flat.size, dtype=bool), 5.0 if sweep == 0 else 0.0
-            if sweep > 0 and needle.any():
-                chosen, straight = needle, 5.0
-            boundary, tags, merged = _merge_ears(points, boundary, tags, cells[flat][chosen],
-                                                 obtuse[chosen], straight)  # fmt: skip
-            drop = merged
-        if drop.size == 0:
-            ears, corners = flat, obtuse
-            release = _kept_across(kept, cells[ears], corners)
-            if release.any():
-                kept_cells, kept = kept_cells[~release], kept[~release]
-                try:
-                    cavity = cavity_triangulation(points, kept, boundary)
-                except TriangulationError as err:
-                    raise RemeshError(str(err)) from None
-                continue
-            flipped = _flip_ears(points, cavity, ears - kept.shape[0], corners)
-            if flipped is None:
-                break
-            cavity = flipped
-            continue
-        points, kept_cells, kept, cavity, boundary, nodal = _drop_particles(
-            points, kept_cells, kept, boundary, nodal, drop
-        )
-        removed_total += int(drop.size)
-    return points, kept_cells, kept, cavity, boundary, nodal, removed_total, tags
-
-
-def _needles(flat_cells, angles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Needle mask and the two ends (v obtuse, w) of each cell's shortest edge.
-
-    The shortest edge of a cell is opposite its smallest angle; the cell is a needle when
-    that edge is under half the next shortest (sine rule: sin(a_min) < sin(a_mid) / 2), as
-    opposed to a sliver (a particle near the segment of two others, two small angles).
-    """
-    order = np.argsort(angles, axis=1)  # smallest, middle, largest
-    rows = np.arange(flat_cells.shape[0])
-    a_min = np.radians(angles[rows, order[:, 0]])
-    a_mid = np.radians(angles[rows, order[:, 1]])
-    v, w = flat_cells[rows, order[:, 2]], flat_cells[rows, order[:, 1]]
-    return np.sin(a_min) < 0.5 * np.sin(a_mid), v, w
-
-
-def _needle_ends(flat_cells, angles, on_boundary) -> np.ndarray:
-    """Interior particles w of needles (``_needles``) whose obtuse end v is on the boundary."""
-    if flat_cells.shape[0] == 0:
-        return np.zeros(0, dtype=np.int64)
-    needle, v, w = _needles(flat_cells, angles)
-    return np.asarray(w[needle & on_boundary[v] & ~on_boundary[w]], dtype=np.int64)
-
-
-def _needles_on_the_contour(flat_cells, angles, on_boundary) -> np.ndarray:
-    """Mask of the needles (``_needles``) whose short edge has both ends on the boundary."""
-    if flat_cells.shape[0] == 0:
-        return np.zeros(0, dtype=bool)
-    needle, v, w = _needles(flat_cells, angles)
-    return needle & on_boundary[v] & on_boundary[w]
-
-
-def _near_contour(points, flat_cells, boundary, on_boundary, clearance) -> np.ndarray:
-    """Interior vertices of ``flat_cells`` closer than ``clearance`` L to a boundary side.
-
-    For each cell with one interior vertex p and a side (a, b) that is a boundary edge of
-    length L: p when its distance to the line a-b is below clearance L.
-    """
-    edges = {(int(a), int(b)) for a, b in boundary} | {(int(b), int(a)) for a, b in boundary}
-    out = []
-    for cell in flat_cells:
-        inner = [k for k in range(3) if not on_boundary[cell[k]]]
-        if len(inner) != 1:
-            continue
-        p = int(cell[inner[0]])
-        a, b = int(cell[(inner[0] + 1) % 3]), int(cell[(inner[0] + 2) % 3])
-        if (a, b) not in edges:
-            continue
-        chord, r = points[b] - points[a], points[p] - points[a]
-        length = float(np.hypot(*chord))
-        if abs(chord[0] * r[1] - chord[1] * r[0]) < clearance * length * length:
-            out.append(p)
-    return np.unique(np.asarray(out, dtype=np.int64))
-
-
-def _drop_particles(points, kept_cells, kept, boundary, nodal, drop):
-    """Remove the particles ``drop`` and re-triangulate the cavity around them.
-
-    Their nodal rows go with them; kept cells touching one join the cavity.  Returns the
-    updated (points, kept_cells, kept, cavity, boundary, nodal).
-    """
-    alive = np.ones(points.shape[0], dtype=bool)
-    alive[drop] = False
-    renumber = np.full(points.shape[0], -1, dtype=np.int64)
-    renumber[alive] = np.arange(int(alive.sum()))
-    stay = np.all(alive[kept], axis=1)
-    kept_cells, kept = kept_cells[stay], renumber[kept[stay]]
-    points, boundary = points[alive], renumber[boundary]
-    nodal = [rows[alive] for rows in nodal]
-    try:
-        cavity = cavity_triangulation(points, kept, boundary)
-    except TriangulationError as err:
-        raise RemeshError(str(err)) from None
-    return points, kept_cells, kept, cavity, boundary, nodal
-
-
-def _merge_coincident(
-    points: np.ndarray, boundary: np.ndarray, tags: np.ndarray, fraction: float = 1e-3
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Merge boundary edges shorter than ``fraction`` of the median boundary edge.
-
-    The edge (a, v) and the next one (v, b) become (a, b), with the tag of (v, b); v is
-    returned among the merged particles (to be dropped).  Returns the new boundary, its tags
-    and the merged particles.
-    """
-    lengths = np.linalg.norm(points[boundary[:, 1]] - points[boundary[:, 0]], axis=1)
-    short = np.flatnonzero(lengths < fraction * np.median(lengths))
-    if short.size == 0:
-        return boundary, tags, np.zeros(0, dtype=np.int64)
-    boundary, tags = boundary.copy(), tags.copy()
-    keep = np.ones(boundary.shape[0], dtype=bool)
-    merged: list[int] = []
-    for e in short:
-        if not keep[e] or keep.sum() <= 3:
-            continue
-        v = int(boundary[e, 1])
-        outgoing = np.flatnonzero(keep & (boundary[:, 0] == v))
-        if outgoing.size != 1 or v in merged:
-            continue
-        o = outgoing[0]
-        boundary[e, 1] = boundary[o, 1]
-        tags[e] = tags[o]
-        keep[o] = False
-        merged.append(v)
-    return boundary[keep], tags[keep], np.unique(np.asarray(merged, dtype=np.int64))
-
-
-def _turn(points: np.ndarray, a: int, v: int, b: int) -> float:
-    """The angle (degrees) by which the contour a -> v -> b turns at v."""
-    d1, d2 = points[v] - points[a], points[b] - points[v]
-    cosine = float(d1 @ d2) / max(float(np.linalg.norm(d1) * np.linalg.norm(d2)), 1e-300)
-    return float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))))
-
-
-def _merge_ears(points: np.ndarray, boundary: np.ndarray, tags: np.ndarray,
-                flat_cells: np.ndarray, obtuse: np.ndarray,
-                straight: float = 5.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Merge the two boundary edges (a, v), (v, b) -> (a, b) at a sliver's boundary vertex v.
-
-    v is merged (both edges with the same tag) when it is
-    - the obtuse vertex of the sliver and the contour turns there by less than ``straight``
-      degrees (a boundary particle on a nearly straight stretch: the ear of three collinear
-      particles, or the apex of a fan of slivers under a finely split surface whose
-      interior was not refined), or
-    - the tip of an ear (the sliver's edges v-a and v-b are both boundary edges): a spike of
-      the contour, a one-cell-thick flap of soil; removing the tip shaves it, as the
-      alpha-shape of PFEM boundary recognition would.
-    Neither neighbour of v may have been merged in the same pass (no run of merges making
-    one long edge).  Returns the new boundary, its tags and the merged (now free) particles.
-    """
-    boundary, tags = boundary.copy(), tags.copy()
-    keep = np.ones(boundary.shape[0], dtype=bool)
-    merged: list[int] = []
-    protected: set[int] = set()
-    for cell, first in zip(flat_cells, obtuse):
-        for k in (first, (first + 1) % 3, (first + 2) % 3):
-            v = int(cell[k])
-            others = {int(cell[(k + 1) % 3]), int(cell[(k + 2) % 3])}
-            incoming = np.flatnonzero(keep & (boundary[:, 1] == v))
-            outgoing = np.flatnonzero(keep & (boundary[:, 0] == v))
-            if incoming.size != 1 or outgoing.size != 1 or keep.sum() <= 3 or others & set(merged):
-                continue
-            i, o = incoming[0], outgoing[0]
-            a, b = int(boundary[i, 0]), int(boundary[o, 1])
-            if tags[i] != tags[o] or a in merged or b in merged or v in protected:
-                continue
-            ear = {a, b} == others
-            if not (ear or (k == first and _turn(points, a, v, b) < straight)):
-                continue
-            boundary[i, 1] = boundary[o, 1]
-            keep[o] = False
-            merged.append(v)
-            protected.update((a, b))  # their edges just grew: not merged in this pass
-            break
-    return boundary[keep], tags[keep], np.unique(np.asarray(merged, dtype=np.int64))

@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from gpfem_fenicsx.case.schema import RemeshingSpec
 from gpfem_fenicsx.particles import (
     AdaptSettings,
     GaussField,
@@ -27,9 +28,33 @@ from gpfem_fenicsx.particles.geometry import (
     signed_areas,
 )
 from gpfem_fenicsx.particles.manager import initial_sizes
+from gpfem_fenicsx.particles.slivers import Cavity, clean_slivers
 from gpfem_fenicsx.particles.triangulate import cavity_triangulation, constrained_triangulation
 
 CENTROID = np.array([[1.0 / 3.0, 1.0 / 3.0]])
+
+
+def remesh_settings(**keys) -> RemeshSettings:
+    """The particle manager's settings of ``remeshing`` keys (the rest at their defaults);
+    ``nominal_step`` is the load factor of a nominal step."""
+    nominal_step = keys.pop("nominal_step", 0.0)
+    return RemeshSettings.of(RemeshingSpec(**keys), nominal_step=nominal_step)
+
+
+def _remove_slivers(points, kept_cells, kept, cavity, boundary, nodal, sliver_angle, tags=None,
+                    passes=32, clearance=0.3):  # fmt: skip
+    """``slivers.clean_slivers`` of a Cavity of these arrays: (points, kept_cells, kept,
+    cavity, boundary, nodal, removed, tags) after the cleaning."""
+    tags = np.zeros(boundary.shape[0], dtype=np.int64) if tags is None else np.asarray(tags)
+    out = clean_slivers(Cavity(points, kept_cells, kept, cavity, boundary, tags, nodal),
+                        sliver_angle, passes, clearance)  # fmt: skip
+    return (out.points, out.kept_cells, out.kept, out.cavity, out.boundary, out.nodal,
+            out.removed, out.tags)  # fmt: skip
+
+
+def adapt_settings(**keys) -> AdaptSettings:
+    """The adaptation thresholds of ``remeshing`` keys (the rest at their defaults)."""
+    return remesh_settings(**keys).adapt
 
 
 def structured(nx: int, ny: int, width=1.0, height=1.0, jitter=0.0, seed=0):
@@ -88,8 +113,8 @@ def test_remesh_of_a_deformed_mesh_keeps_area_and_nodal_fields():
     pts, cells = structured(12, 10, jitter=0.3)
     pts = deform(pts)
     cloud = cloud_of(pts, cells, state=np.ones((cells.shape[0], 1, 1)))
-    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0,
-                                                  sliver_angle=0.0))  # fmt: skip
+    settings = remesh_settings(remove_fraction=0.0, boundary_clearance=0.0,
+                                                  sliver_angle=0.0)  # fmt: skip
     new, report = ParticleManager(settings).remesh(
         cloud, CENTROID, np.zeros(cells.shape[0]), np.zeros(pts.shape[0], bool)
     )
@@ -106,8 +131,8 @@ def test_adaptation_inserts_in_yielding_cells_and_interpolates_nodal_values():
     cloud = cloud_of(pts, cells)
     centre = pts[cells].mean(axis=1)
     indicator = np.where(np.hypot(centre[:, 0] - 0.5, centre[:, 1] - 1.0) < 0.45, 1.0, 0.0)
-    settings = RemeshSettings(adapt=AdaptSettings(min_size=0.125 / 3.0, refine_threshold=0.5,
-                                                  max_nodes=100))  # fmt: skip
+    settings = remesh_settings(min_size=0.125 / 3.0, refine_threshold=0.5,
+                                                  max_nodes=100)  # fmt: skip
     new, report = ParticleManager(settings).remesh(
         cloud, CENTROID, indicator, np.zeros(pts.shape[0], bool)
     )
@@ -129,8 +154,8 @@ def test_an_early_remesh_refines_the_zone_a_regular_one_would():
     pts, cells = structured(8, 8)
     centre = pts[cells].mean(axis=1)
     rate = np.where(np.hypot(centre[:, 0] - 0.5, centre[:, 1] - 1.0) < 0.45, 2e-3, 0.0)
-    settings = RemeshSettings(every=4, nominal_step=0.01,
-                              adapt=AdaptSettings(min_size=0.125 / 3.0, refine_threshold=5e-3))
+    settings = remesh_settings(every=4, nominal_step=0.01, min_size=0.125 / 3.0,
+                               refine_threshold=5e-3)
     inserted = []
     for steps in (4, 1):
         manager = ParticleManager(settings)
@@ -147,7 +172,7 @@ def test_adaptation_removes_crowded_particles_and_merges_straight_boundaries():
     """A cloud twice as fine as its target size loses particles, keeps its corners and area."""
     pts, cells = structured(16, 16)
     cloud = cloud_of(pts, cells, initial_size=0.25)  # coarsen: the target is 4x the spacing
-    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.5, boundary_angle=1.0))
+    settings = remesh_settings(remove_fraction=0.5, boundary_angle=1.0)
     manager, new, counts = ParticleManager(settings), cloud, [cloud.num_points]
     for _ in range(4):  # one pass never removes two neighbours: coarsening takes a few
         new, report = manager.remesh(new, CENTROID, np.zeros(new.num_cells),
@@ -254,7 +279,7 @@ def test_shape_quality_trigger():
     assert shape_quality(flat, np.array([[0, 1, 2]]))[0] == pytest.approx(
         4 * np.sqrt(3) * 0.005 / (1.0 + 2 * (0.25 + 1e-4)), rel=1e-12
     )
-    manager = ParticleManager(RemeshSettings(min_quality=0.3))
+    manager = ParticleManager(remesh_settings(min_quality=0.3))
     assert manager.due(1, 30.0, 0.5) is None
     assert manager.due(1, 30.0, 0.2) == "quality"
     manager.quality_after_last = 0.25
@@ -264,7 +289,6 @@ def test_shape_quality_trigger():
 def test_sliver_left_by_the_triangulation_loses_its_obtuse_interior_particle():
     """A particle almost on a boundary edge makes a sliver; the cleanup removes that particle
     (not the boundary ones), re-triangulates, keeps the area and the other nodal values."""
-    from gpfem_fenicsx.particles.manager import _remove_slivers
 
     ring = np.array([[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 1], [0.5, 1], [0, 1], [0, 0.5]],
                     dtype=float)  # fmt: skip
@@ -291,7 +315,6 @@ def test_flat_ear_at_a_tag_change_releases_the_kept_cell_across_it():
     """A boundary particle (almost) on the segment of its neighbours, where two tagged sides
     meet, with a kept cell across: the ear cannot be merged (the tag changes), so the kept
     cell joins the cavity and the particle is connected inward: no sliver, area kept."""
-    from gpfem_fenicsx.particles.manager import _remove_slivers
 
     pts = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, -1e-6]], dtype=float)
     boundary = np.array([[0, 4], [4, 1], [1, 2], [2, 3], [3, 0]])
@@ -314,7 +337,6 @@ def test_flat_ear_at_a_tag_change_is_flipped():
     """The triangulator's flat ear (v, a, b), v on a-b at a tag change, against a cavity
     cell: the cleanup flips a-b so that v connects to the particle across it: no sliver,
     same area, no particle lost."""
-    from gpfem_fenicsx.particles.manager import _remove_slivers
 
     pts = np.array([[0, 0], [1, 0], [0.5, -1e-7], [0.5, 1]], dtype=float)
     boundary = np.array([[0, 2], [2, 1], [1, 3], [3, 0]])
@@ -334,7 +356,6 @@ def test_flat_ear_on_a_straight_side_is_merged():
     """The sampler's sample top: two particles inserted on one straight boundary edge, the
     triangulator closed the three collinear ones into a 1e-6 deg ear.  The middle particle is
     dropped and its two edges merged (same tag): no sliver, tags follow, nodal rows kept."""
-    from gpfem_fenicsx.particles.manager import _remove_slivers
 
     pts = np.array([[0, 0], [1, 0], [0.5, -1e-7], [0.5, 1]], dtype=float)
     boundary = np.array([[0, 2], [2, 1], [1, 3], [3, 0]])
@@ -358,7 +379,6 @@ def test_fan_of_slivers_under_a_finely_split_surface_is_coarsened_once():
     of 3 deg slivers (the piston sampler's heaving surface).  One pass merges every other
     straight-stretch particle (never two neighbours: no long edge appears), the smallest
     angle doubles, the area is unchanged and the sides' tags follow."""
-    from gpfem_fenicsx.particles.manager import _remove_slivers
 
     top = [[1 - 0.05 * i, 0.0] for i in range(21)]
     pts = np.array([[0, -0.4], [1, -0.4], *top], dtype=float)
@@ -383,7 +403,6 @@ def test_coincident_boundary_particles_are_merged():
     """Two boundary particles pushed onto one spot (the piston sampler: both onto the tip's
     corner) make a zero-length boundary edge and a 0 deg cell; the second is dropped, its
     edges merged, and the rest is re-triangulated without a sliver."""
-    from gpfem_fenicsx.particles.manager import _remove_slivers
 
     pts = np.array([[0, 0], [1, 0], [1, 1], [1, 1 + 1e-12], [0, 1], [0.5, 0.5]], dtype=float)
     boundary = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [4, 0]])
@@ -405,7 +424,6 @@ def test_long_boundary_edge_across_a_body_is_split_onto_its_surface():
     """With ``project`` the stretched top edge is split and its new particles are the
     projections of the chord points (here onto y <= 0.95): the soil wraps the tool.  The
     top row is 1/8 deep, so the interior allows the 5 pieces (``interior_piece_limit``)."""
-    from gpfem_fenicsx.particles.adapt import AdaptSettings as Settings
     from gpfem_fenicsx.particles.adapt import adapt
 
     pts, cells = structured(2, 8)
@@ -418,7 +436,7 @@ def test_long_boundary_edge_across_a_body_is_split_onto_its_surface():
     def refuse(p):
         return p[:, 1] > 0.95
 
-    settings = Settings(min_size=0.1, remove_fraction=0.0, boundary_clearance=0.0)
+    settings = adapt_settings(min_size=0.1, remove_fraction=0.0, boundary_clearance=0.0)
     args = (pts, cells, boundary, np.ones(boundary.shape[0], np.int32), target,
             np.zeros(cells.shape[0]), np.zeros(pts.shape[0], bool), settings)  # fmt: skip
     wrapped = adapt(*args, refuse, project)
@@ -472,15 +490,14 @@ def test_projection_onto_existing_particles_is_refused():
 def test_particles_deep_inside_a_body_are_removed():
     """A deep interior particle is dropped; a deep boundary particle is merged out of the
     contour whatever its turn angle (its two edges become one)."""
-    from gpfem_fenicsx.particles.adapt import AdaptSettings as Settings
     from gpfem_fenicsx.particles.adapt import adapt
 
     pts, cells = structured(4, 4)
     n = pts.shape[0]
     boundary = boundary_edges(cells)
     target = np.full(n, 0.25)
-    settings = Settings(min_size=0.0, remove_fraction=0.0, boundary_clearance=0.0,
-                        sliver_angle=0.0)  # fmt: skip
+    settings = adapt_settings(min_size=0.0, remove_fraction=0.0, boundary_clearance=0.0,
+                              sliver_angle=0.0)  # fmt: skip
     interior = int(np.argmin(np.hypot(pts[:, 0] - 0.5, pts[:, 1] - 0.5)))
     corner = int(np.argmin(np.hypot(pts[:, 0] - 1.0, pts[:, 1] - 1.0)))  # a 90 deg turn
     deep = np.zeros(n, bool)
@@ -502,8 +519,8 @@ def test_a_particle_left_in_no_cell_is_refused():
     pts, cells = structured(4, 4)
     centre = np.flatnonzero(np.all(np.isclose(pts, [0.5, 0.5]), axis=1))[0]
     pts[centre] = [0.5, 1.3]  # above the top side
-    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0,
-                                                  sliver_angle=0.0))  # fmt: skip
+    settings = remesh_settings(remove_fraction=0.0, boundary_clearance=0.0,
+                                                  sliver_angle=0.0)  # fmt: skip
     with pytest.raises(RemeshError, match="in no cell"):
         ParticleManager(settings).remesh(
             cloud_of(pts, cells),
@@ -539,9 +556,9 @@ def test_a_tool_corner_between_two_boundary_particles_is_wrapped():
     0.01875, and no cell overlaps the tool."""
     pts, cells = structured(4, 4)
     tip, tool = _tip_contact()
-    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0,
-                                                  sliver_angle=0.0))  # fmt: skip
-    unwrapped = RemeshSettings(adapt=replace(settings.adapt, wrap_bodies=False))
+    settings = remesh_settings(remove_fraction=0.0, boundary_clearance=0.0,
+                                                  sliver_angle=0.0)  # fmt: skip
+    unwrapped = replace(settings, adapt=replace(settings.adapt, wrap_bodies=False))
     args = (cloud_of(pts, cells), CENTROID, np.zeros(cells.shape[0]),
             np.zeros(pts.shape[0], bool))  # fmt: skip
     new, _ = ParticleManager(settings).remesh(*args, bodies=tool)
@@ -612,7 +629,7 @@ def test_a_long_surface_edge_between_fine_and_coarse_targets_is_split_graded():
     pts[[0, 1], 1] = 0.9
     target = np.array([0.3, 0.3, 0.02, 0.3])
     boundary = boundary_edges(cells)
-    settings = AdaptSettings(min_size=0.02, remove_fraction=0.0, boundary_clearance=0.0)
+    settings = adapt_settings(min_size=0.02, remove_fraction=0.0, boundary_clearance=0.0)
     plan = adapt(pts, cells, boundary, np.ones(boundary.shape[0], np.int32), target,
                  np.zeros(cells.shape[0]), np.zeros(4, bool), settings)  # fmt: skip
     top = plan.new_points[np.isclose(plan.new_points[:, 1], 1.0)]
@@ -642,7 +659,7 @@ def test_a_boundary_edge_is_split_no_finer_than_the_cell_under_it():
     tall = pts * [1.0, 3.0]
     top_tall = np.flatnonzero(np.all(np.isclose(tall[boundary, 1], 3.0), axis=1))
     np.testing.assert_array_equal(interior_piece_limit(tall, cells, boundary)[top_tall], [1])
-    settings = AdaptSettings(min_size=0.02, remove_fraction=0.0, boundary_clearance=0.0)
+    settings = adapt_settings(min_size=0.02, remove_fraction=0.0, boundary_clearance=0.0)
     plan = adapt(pts, cells, boundary, np.ones(boundary.shape[0], np.int32), np.full(4, 0.02),
                  np.zeros(cells.shape[0]), np.zeros(4, bool), settings)  # fmt: skip
     on_top = np.isclose(plan.new_points[:, 1], 1.0)
@@ -668,7 +685,7 @@ def test_two_particles_squeezed_together_round_a_tip_are_merged():
     boundary = np.stack([np.arange(n), (np.arange(n) + 1) % n], 1)
     cells = constrained_triangulation(pts, boundary)
     pair = np.flatnonzero(np.isclose(np.degrees(theta), 45.0) | np.isclose(np.degrees(theta), 46.0))
-    settings = AdaptSettings(min_size=0.0, boundary_clearance=0.0)
+    settings = adapt_settings(min_size=0.0, boundary_clearance=0.0)
     plan = adapt(pts, cells, boundary, np.ones(n, np.int32), np.full(n, 0.26),
                  np.zeros(cells.shape[0]), np.ones(n, bool), settings)  # fmt: skip
     assert plan.removed_boundary == 1
@@ -682,7 +699,6 @@ def test_interior_particle_next_to_a_long_surface_edge_is_dropped():
     has a particle 0.03 below its end (distance 0.04 L < clearance 0.3 L): it is dropped and
     the smallest angle rises above 10 degrees; 0.4 below (no sliver) it stays.  The contour
     turns up by 80 degrees at (0.3, 0.6), so that particle is no merge candidate."""
-    from gpfem_fenicsx.particles.manager import _remove_slivers
 
     ring = np.array([[0, 0], [1, 0], [1, 0.6], [0.3, 0.6], [0.25, 0.9], [0, 0.9]], dtype=float)
     boundary = np.stack([np.arange(6), (np.arange(6) + 1) % 6], 1)
@@ -719,12 +735,12 @@ def test_a_remesh_that_makes_a_flatter_cell_than_the_old_mesh_is_refused(monkeyp
         plan.touched[:] = True
         return plan
 
-    def no_cleanup(points, kept_cells, kept, cavity, boundary, nodal, *args, **kwargs):
-        return points, kept_cells, kept, cavity, boundary, nodal, 0, args[1]
+    def no_cleanup(cavity, *args, **kwargs):
+        return cavity
 
     monkeypatch.setattr(manager_module, "adapt", adapt_with_a_particle_on_the_base)
-    monkeypatch.setattr(manager_module, "_remove_slivers", no_cleanup)
-    settings = RemeshSettings(adapt=AdaptSettings(remove_fraction=0.0, boundary_clearance=0.0))
+    monkeypatch.setattr(manager_module, "clean_slivers", no_cleanup)
+    settings = remesh_settings(remove_fraction=0.0, boundary_clearance=0.0)
     with pytest.raises(WorseMeshError, match="degree cell at"):
         ParticleManager(settings).remesh(cloud, CENTROID, np.zeros(cells.shape[0]),
                                          np.zeros(pts.shape[0], bool))  # fmt: skip
@@ -735,7 +751,7 @@ def test_needle_at_the_surface_loses_its_interior_end():
     and a far third particle, as where a refined heave patch meets a coarse particle (the
     piston sampler's surface).  Its obtuse vertex v is on the boundary, so the sliver rule
     cannot drop it: the cleanup drops w, and only w, and keeps the area and the boundary."""
-    from gpfem_fenicsx.particles.manager import _needle_ends, _remove_slivers
+    from gpfem_fenicsx.particles.slivers import _needle_ends
 
     pts = np.array([[0, 0], [1, 0], [1, 1], [0.5, 1], [0.45, 1], [0, 1],  # 3 = v
                     [0.46, 0.985], [0.62, 0.75], [0.4, 0.93], [0.2, 1]])  # 6 = w  # fmt: skip
@@ -774,7 +790,6 @@ def test_needles_at_a_refinement_front_are_cleaned_to_the_end():
     patch's area and contour are kept."""
     from pathlib import Path
 
-    from gpfem_fenicsx.particles.manager import _remove_slivers
 
     patch = np.load(Path(__file__).parent / "data" / "refinement_front_needles.npz")
     pts, kept, cavity, boundary = (patch[k] for k in ("points", "kept", "cavity", "boundary"))
@@ -803,7 +818,6 @@ def test_needle_fan_under_a_finely_split_surface_merges_a_surface_particle():
     instead: no cell is refused (9.6 degrees here), the area is kept to 1e-6."""
     from pathlib import Path
 
-    from gpfem_fenicsx.particles.manager import _remove_slivers
 
     patch = np.load(Path(__file__).parent / "data" / "heave_needle_fan.npz")
     pts, kept, cavity, boundary, tags = (patch[k] for k in ("points", "kept", "cavity",
@@ -830,7 +844,7 @@ def test_clearance_from_a_stretched_contour_is_measured_against_the_target():
     0.1 h_t under the same edge crowds the contour and goes."""
     from gpfem_fenicsx.particles.adapt import adapt
 
-    settings = AdaptSettings(min_size=0.0, remove_fraction=0.0, boundary_clearance=0.3)
+    settings = adapt_settings(min_size=0.0, remove_fraction=0.0, boundary_clearance=0.3)
     for depth, kept in ((0.4, True), (0.1, False)):
         # a unit-target strip: boundary edge (0, 0)-(2, 0) over the interior particle 4
         pts = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0], [1.0, depth]])
