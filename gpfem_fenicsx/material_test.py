@@ -29,8 +29,8 @@ import numpy as np
 
 from gpfem_fenicsx.materials import Material, bind
 from gpfem_fenicsx.materials.elasticity import elastic_stress
-from gpfem_fenicsx.materials.elastoplastic import elastic_law
 from gpfem_fenicsx.materials.layout import P_DT, P_MODEL
+from gpfem_fenicsx.materials.sloan import elastic_law
 from gpfem_fenicsx.materials.yield_surfaces import (
     CAM_CLAY,
     preconsolidation,

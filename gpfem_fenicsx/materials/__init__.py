@@ -18,10 +18,10 @@ import numpy as np
 
 from . import (
     _cache,  # noqa: F401  (first: numba reads its cache folder when a kernel is decorated)
-    elastoplastic,
+    backward_euler,
     hencky,
     implex,
-    return_mapping,
+    sloan,
 )
 from .elasticity import HENCKY, HOULSBY, invert_elastic_stress
 from .layout import (
@@ -29,14 +29,25 @@ from .layout import (
     IMPLEX,
     IMPLICIT,
     N_PARAMS,
+    P_ALPHA,
     P_DT,
-    P_ELASTIC,
     P_FTOL,
+    P_G0,
+    P_HARDENING,
     P_INTEGRATION,
+    P_KAPPA_STAR,
+    P_LAMBDA_STAR,
+    P_LAME,
+    P_LODE_FIT,
+    P_M,
     P_MODEL,
+    P_P0,
+    P_PC0,
+    P_ROUNDING,
+    P_SHEAR,
     P_STOL,
+    P_SU,
     P_TANGENT,
-    P_YIELD,
 )  # fmt: skip
 from .yield_surfaces import CAM_CLAY, TRESCA, VON_MISES
 
@@ -80,11 +91,8 @@ class Material:
             if sl.stop - sl.start == 1:
                 out[name] = history[:, sl.start]
         if self.name == "cam_clay":
-            lam, kap, pc0 = (
-                self.parameters[P_YIELD + 1],
-                self.parameters[P_ELASTIC],
-                self.parameters[P_YIELD + 2],
-            )
+            p = self.parameters
+            lam, kap, pc0 = p[P_LAMBDA_STAR], p[P_KAPPA_STAR], p[P_PC0]
             out["preconsolidation_pressure"] = pc0 * np.exp(-history[:, 4] / (lam - kap))
         return out
 
@@ -138,16 +146,17 @@ def parameter_vector(spec) -> np.ndarray:
     p[P_DT] = 1.0
     p[P_TANGENT] = 1.0
     if spec.model == "cam_clay":
-        p[P_ELASTIC : P_ELASTIC + 4] = (spec.kappa_star, spec.alpha, spec.G0, spec.p0)
-        p[P_YIELD : P_YIELD + 4] = (
+        p[[P_KAPPA_STAR, P_ALPHA, P_G0, P_P0]] = (spec.kappa_star, spec.alpha, spec.G0, spec.p0)
+        p[[P_M, P_LAMBDA_STAR, P_PC0, P_LODE_FIT]] = (
             spec.M, spec.lambda_star, spec.preconsolidation_pressure,
             1.0 if spec.lode == "sheng" else 0.0,
         )  # fmt: skip
     else:
         lame = spec.E * spec.nu / ((1 + spec.nu) * (1 - 2 * spec.nu))
-        p[P_ELASTIC : P_ELASTIC + 2] = (lame, spec.shear_modulus)
+        p[[P_LAME, P_SHEAR]] = (lame, spec.shear_modulus)
         if spec.model != "hencky":
-            p[P_YIELD : P_YIELD + 3] = (spec.Su, spec.H, getattr(spec, "lode_rounding", 0.0))
+            p[[P_SU, P_HARDENING, P_ROUNDING]] = (spec.Su, spec.H,
+                                                  getattr(spec, "lode_rounding", 0.0))  # fmt: skip
     if spec.model != "hencky":
         p[P_STOL] = spec.tolerance
         p[P_FTOL] = spec.yield_tolerance
@@ -175,12 +184,12 @@ def bind(spec) -> Material:
         return Material("hencky", (ELASTIC_LEFT_CAUCHY_GREEN,), hencky.hencky_update, params, be0)
     internal = PLASTIC_VOLUMETRIC_STRAIN if spec.model == "cam_clay" else PLASTIC_MULTIPLIER
     history = (ELASTIC_LEFT_CAUCHY_GREEN, internal)
-    kernel = elastoplastic.elastoplastic_update
+    kernel = sloan.elastoplastic_update
     row = np.concatenate([be0, [0.0]])
     if spec.integration == "implex":
         history += (MULTIPLIER_RATE,)
         kernel = implex.implex_update
         row = np.concatenate([row, [0.0]])
     elif spec.integration == "implicit":
-        kernel = return_mapping.implicit_update
+        kernel = backward_euler.implicit_update
     return Material(spec.model, history, kernel, params, row)

@@ -23,8 +23,8 @@ import numba
 import numpy as np
 
 from .elasticity import elastic_stress
-from .elastoplastic import elastic_law
-from .layout import P_ELASTIC, P_FTOL, P_MODEL, P_YIELD
+from .layout import P_FTOL, P_KAPPA_STAR, P_LAMBDA_STAR, P_MODEL, P_PC0
+from .sloan import elastic_law
 from .tensors import eig_sym2
 from .yield_surfaces import CAM_CLAY, yield_function, yield_scale
 
@@ -75,8 +75,8 @@ def return_to_surface(history, params):
             if p <= 0.0:
                 failed += 1
                 continue
-            pc0 = params[P_YIELD + 2]
-            lam_star, kap_star = params[P_YIELD + 1], params[P_ELASTIC]
+            pc0 = params[P_PC0]
+            lam_star, kap_star = params[P_LAMBDA_STAR], params[P_KAPPA_STAR]
             pc = pc0 * math.exp(-internal / (lam_star - kap_star))
             pc_new = (f + p * pc) / p
             history[i, 4] = -(lam_star - kap_star) * math.log(pc_new / pc0)

@@ -25,7 +25,7 @@ has ``alpha p0``, used here.  Modulus:
     D_ij = (w/kappa*)(1 + alpha S/kappa*) - (2 alpha w/kappa*)(e_i + e_j)
            + 2 G (delta_ij - 1/3).
 
-Elastic parameters sit at ``layout.P_ELASTIC``: Hencky (lambda, G), Houlsby
+Elastic parameters (``layout``): Hencky (P_LAME, P_SHEAR), Houlsby
 (kappa*, alpha, G0, p0).
 """
 
@@ -34,7 +34,7 @@ import math
 import numba
 import numpy as np
 
-from .layout import P_ELASTIC
+from .layout import P_ALPHA, P_G0, P_KAPPA_STAR, P_LAME, P_P0, P_SHEAR
 
 HENCKY, HOULSBY = 0, 1
 
@@ -43,13 +43,12 @@ HENCKY, HOULSBY = 0, 1
 def elastic_stress(law, eps, params, tau):
     """Principal Kirchhoff stresses tau_i(eps) of the law."""
     if law == HENCKY:
-        lam, G = params[P_ELASTIC], params[P_ELASTIC + 1]
+        lam, G = params[P_LAME], params[P_SHEAR]
         tr = eps[0] + eps[1] + eps[2]
         for i in range(3):
             tau[i] = lam * tr + 2.0 * G * eps[i]
         return
-    kap, alpha, G0, p0 = (params[P_ELASTIC], params[P_ELASTIC + 1], params[P_ELASTIC + 2],
-                          params[P_ELASTIC + 3])  # fmt: skip
+    kap, alpha, G0, p0 = params[P_KAPPA_STAR], params[P_ALPHA], params[P_G0], params[P_P0]
     ev = eps[0] + eps[1] + eps[2]
     e0, e1, e2 = eps[0] - ev / 3.0, eps[1] - ev / 3.0, eps[2] - ev / 3.0
     S = e0 * e0 + e1 * e1 + e2 * e2
@@ -63,13 +62,12 @@ def elastic_stress(law, eps, params, tau):
 def elastic_modulus(law, eps, params, D):
     """Principal modulus D_ij = d tau_i / d eps_j (3x3) of the law at eps."""
     if law == HENCKY:
-        lam, G = params[P_ELASTIC], params[P_ELASTIC + 1]
+        lam, G = params[P_LAME], params[P_SHEAR]
         for i in range(3):
             for j in range(3):
                 D[i, j] = lam + (2.0 * G if i == j else 0.0)
         return
-    kap, alpha, G0, p0 = (params[P_ELASTIC], params[P_ELASTIC + 1], params[P_ELASTIC + 2],
-                          params[P_ELASTIC + 3])  # fmt: skip
+    kap, alpha, G0, p0 = params[P_KAPPA_STAR], params[P_ALPHA], params[P_G0], params[P_P0]
     ev = eps[0] + eps[1] + eps[2]
     third = ev / 3.0
     S = (eps[0] - third) ** 2 + (eps[1] - third) ** 2 + (eps[2] - third) ** 2
@@ -99,7 +97,7 @@ def invert_elastic_stress(law, tau_target, params, eps):
         p = -(tau_target[0] + tau_target[1] + tau_target[2]) / 3.0
         if p <= 0.0:
             return False
-        ev = -params[P_ELASTIC] * math.log(p / params[P_ELASTIC + 3])
+        ev = -params[P_KAPPA_STAR] * math.log(p / params[P_P0])
         for i in range(3):
             eps[i] = ev / 3.0
     for _ in range(100):

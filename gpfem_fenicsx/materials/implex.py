@@ -23,9 +23,9 @@ import numba
 import numpy as np
 
 from .elasticity import elastic_stress
-from .elastoplastic import elastic_law, plastic_point, trial_is_elastic, workspace
 from .hencky import hyperelastic_point, point_workspace
 from .layout import P_DT, P_MODEL
+from .sloan import elastic_law, plastic_point, trial_is_elastic, workspace
 from .tensors import eig_sym2, from_principal, push_forward
 from .yield_surfaces import yield_function
 

@@ -2,7 +2,7 @@
 
 numba re-compiles a cached function when its own file changes, but not when a function it
 inlines from another file does: an edited ``yield_surfaces.py`` kept running inside the
-cached ``return_mapping`` kernel.  One cache folder per digest of all the sources avoids it.
+cached ``backward_euler`` kernel.  One cache folder per digest of all the sources avoids it.
 """
 
 from pathlib import Path

@@ -16,9 +16,9 @@ import pytest
 from gpfem_fenicsx.case.schema import CamClay, Tresca, VonMises
 from gpfem_fenicsx.material_test import run_material_test
 from gpfem_fenicsx.materials import bind
+from gpfem_fenicsx.materials.backward_euler import implicit_point, projection_workspace
 from gpfem_fenicsx.materials.elasticity import HENCKY, elastic_stress
-from gpfem_fenicsx.materials.elastoplastic import trial_is_elastic, workspace
-from gpfem_fenicsx.materials.return_mapping import implicit_point, projection_workspace
+from gpfem_fenicsx.materials.sloan import trial_is_elastic, workspace
 from gpfem_fenicsx.materials.yield_surfaces import yield_function, yield_scale
 
 SU = 10.0
@@ -155,7 +155,7 @@ def test_closed_form_return_jacobian_matches_finite_differences(spec, s3_range):
     """dR/dx of the return equations in closed form (``_jacobian_of``: von Mises, Tresca,
     Cam clay with a constant M) against central differences of R at random states (h = 1e-7
     of the unknowns' scale), to 1e-6 of the largest entry."""
-    from gpfem_fenicsx.materials import return_mapping as rm
+    from gpfem_fenicsx.materials import backward_euler as rm
 
     m = _material(spec)
     params, model = m.parameters, int(m.parameters[0])
@@ -193,7 +193,7 @@ def test_tresca_corner_start_lies_on_the_sharp_edge():
     """A trial state beyond a Tresca corner starts Newton on the sharp edge: two principal
     stresses equal and (tau_max - tau_min)/2 = Su + H dlambda (closed form, de Souza Neto et
     al box 8.1).  A trial state that returns to a flat side keeps the trial start."""
-    from gpfem_fenicsx.materials.return_mapping import _tresca_corner_start
+    from gpfem_fenicsx.materials.backward_euler import _tresca_corner_start
 
     m = _material(Tresca(E=1e4, nu=0.3, Su=SU, H=50.0))
     params = m.parameters
@@ -220,7 +220,7 @@ def test_closed_form_return_is_the_newton_projection(spec, hoop):
     the algorithmic modulus D_alg of the Newton projection (``project`` and J^-1) to 1e-10,
     and a Tresca state the closed form refuses (a corner) is one where Newton leaves the
     flat side (|theta| > theta_T or the principal order changes)."""
-    from gpfem_fenicsx.materials import return_mapping as rm
+    from gpfem_fenicsx.materials import backward_euler as rm
 
     m = _material(spec)
     params, model = m.parameters, int(m.parameters[0])
@@ -249,7 +249,7 @@ def test_closed_form_return_is_the_newton_projection(spec, hoop):
             t = np.sort(tau)
             d = t - t.mean()
             sin3 = -1.5 * np.sqrt(3) * np.prod(d) / (0.5 * d @ d) ** 1.5
-            assert abs(sin3) > np.sin(np.radians(3 * params[rm.P_YIELD + 2])) - 1e-9
+            assert abs(sin3) > np.sin(np.radians(3 * params[rm.P_ROUNDING])) - 1e-9
     assert closed >= 50
     if model == rm.VON_MISES:
         assert refused == 0

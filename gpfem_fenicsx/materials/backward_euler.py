@@ -25,7 +25,7 @@ writes it and D_alg without Newton.
 For Tresca's flat sides (plane strain) and von Mises with linear hardening the projection is
 exact for the whole step; elsewhere it is first order in the step, like any backward-Euler
 update.  A point whose Newton iteration fails (no convergence, dlambda < 0) falls back to the
-explicit Sloan update of ``elastoplastic``.
+explicit Sloan update of ``sloan``.
 """
 
 import math
@@ -34,15 +34,28 @@ import numba
 import numpy as np
 
 from .elasticity import HENCKY, elastic_modulus, elastic_stress
-from .elastoplastic import (
+from .hencky import hyperelastic_point, point_workspace, spin_modulus
+from .layout import (
+    P_FTOL,
+    P_HARDENING,
+    P_KAPPA_STAR,
+    P_LAMBDA_STAR,
+    P_LAME,
+    P_LODE_FIT,
+    P_M,
+    P_MODEL,
+    P_ROUNDING,
+    P_SHEAR,
+    P_SU,
+    P_TANGENT,
+)  # fmt: skip
+from .sloan import (
     elastic_law,
     plastic_point,
     replayed_tangent,
     trial_is_elastic,
     workspace,
 )
-from .hencky import hyperelastic_point, point_workspace, spin_modulus
-from .layout import P_ELASTIC, P_FTOL, P_MODEL, P_TANGENT, P_YIELD
 from .tensors import eig_sym2, from_principal, isotropic_tangent, push_forward
 from .yield_surfaces import (
     CAM_CLAY,
@@ -129,8 +142,8 @@ def _cam_clay_jacobian(model, x, params, f_scale, tau, a, D, J):
     elastic_stress(law, eps, params, tau)
     _, _, h = yield_function(model, tau, x[3], params, a)
     elastic_modulus(law, eps, params, D)
-    M2 = params[P_YIELD] ** 2
-    dpc = -preconsolidation(x[3], params) / (params[P_YIELD + 1] - params[P_ELASTIC])
+    M2 = params[P_M] ** 2
+    dpc = -preconsolidation(x[3], params) / (params[P_LAMBDA_STAR] - params[P_KAPPA_STAR])
     p = -(tau[0] + tau[1] + tau[2]) / 3.0
     dl = x[4]
     for k in range(3):
@@ -156,7 +169,7 @@ def _jacobian_of(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, x
     The closed forms cover von Mises, Tresca and Cam clay with a constant M.
     """
     if model == CAM_CLAY:
-        if params[P_YIELD + 3] > 0.5:
+        if params[P_LODE_FIT] > 0.5:
             _jacobian(model, x, r, eps_tr, q_n, params, f_scale, steps, tau, a, rp, xp, J)
         else:
             _cam_clay_jacobian(model, x, params, f_scale, tau, a, D, J)
@@ -207,7 +220,7 @@ def _tresca_trial(eps_tr, q_n, params, tau):
     stresses (hi = -1 if all three are equal); k_n = Su + H q_n; f_tr = (tau_hi - tau_lo)/2 - k_n.
     """
     elastic_stress(HENCKY, eps_tr, params, tau)
-    k_n = params[P_YIELD] + params[P_YIELD + 1] * q_n
+    k_n = params[P_SU] + params[P_HARDENING] * q_n
     hi = 0
     lo = 0
     for i in range(1, 3):
@@ -232,7 +245,7 @@ def _tresca_corner_start(eps_tr, q_n, params, tau, x):
     cycles between the flat sides from the trial state; from the edge it converges at once.
     Writes x = (eps, q_n + dl_a + dl_b, dl_a + dl_b) and returns True for a corner return.
     """
-    G, H = params[P_ELASTIC + 1], params[P_YIELD + 1]
+    G, H = params[P_SHEAR], params[P_HARDENING]
     hi, mid, lo, k_n, f_main = _tresca_trial(eps_tr, q_n, params, tau)
     if hi < 0 or f_main <= 0.0:
         return False
@@ -279,8 +292,8 @@ def _von_mises_return(eps_tr, q_n, params, x, D_alg):
     principal log strains).  Writes x = (eps, q, dlambda) and D_alg; False (nothing usable)
     if the trial state is not beyond yield or H <= -sqrt(3) G.
     """
-    lam, G = params[P_ELASTIC], params[P_ELASTIC + 1]
-    Su, H = params[P_YIELD], params[P_YIELD + 1]
+    lam, G = params[P_LAME], params[P_SHEAR]
+    Su, H = params[P_SU], params[P_HARDENING]
     K = lam + 2.0 * G / 3.0
     stiffness = SQRT3 * G + H
     mean = (eps_tr[0] + eps_tr[1] + eps_tr[2]) / 3.0
@@ -317,7 +330,7 @@ def _tresca_side_return(eps_tr, q_n, params, tau, x, D_alg):
     the order and lies where K(theta) = cos(theta) (|theta| <= theta_T, ``lode_factor``);
     otherwise returns False (a corner: Newton from ``_tresca_corner_start``).
     """
-    lam, G, H = params[P_ELASTIC], params[P_ELASTIC + 1], params[P_YIELD + 1]
+    lam, G, H = params[P_LAME], params[P_SHEAR], params[P_HARDENING]
     if not (G + H > 0.0):
         return False
     hi, mid, lo, k_n, f_tr = _tresca_trial(eps_tr, q_n, params, tau)
@@ -331,7 +344,7 @@ def _tresca_side_return(eps_tr, q_n, params, tau, x, D_alg):
     s0, s1, s2 = t_hi - mean, t_mid - mean, t_lo - mean
     J2 = 0.5 * (s0 * s0 + s1 * s1 + s2 * s2)
     sin3 = -1.5 * SQRT3 * s0 * s1 * s2 / (J2 * math.sqrt(J2))
-    if abs(sin3) > math.sin(3.0 * params[P_YIELD + 2] * math.pi / 180.0):
+    if abs(sin3) > math.sin(3.0 * params[P_ROUNDING] * math.pi / 180.0):
         return False
     for i in range(3):
         x[i] = eps_tr[i]
@@ -492,7 +505,7 @@ def implicit_update(f, history_n, params, stress, tangent, history_trial):
     """Batched backward-Euler update (contract of ``hencky_update``); history (b^e, q).
 
     Points whose projection fails take the explicit Sloan update and its replayed
-    finite-difference tangent (``elastoplastic``).
+    finite-difference tangent (``sloan``).
     """
     n = f.shape[0]
     model = int(params[P_MODEL])

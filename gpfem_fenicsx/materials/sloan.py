@@ -56,7 +56,7 @@ import numpy as np
 
 from .elasticity import HENCKY, HOULSBY, elastic_modulus, elastic_stress
 from .hencky import hyperelastic_point, point_workspace
-from .layout import P_FTOL, P_MODEL, P_STOL, P_TANGENT, P_YIELD
+from .layout import P_FTOL, P_HARDENING, P_MODEL, P_STOL, P_SU, P_TANGENT
 from .tensors import eig_sym2, from_principal, polar_rotation, push_forward, rotate_sym
 from .yield_surfaces import CAM_CLAY, preconsolidation, yield_function, yield_scale
 
@@ -93,7 +93,7 @@ def strength(model, internal, params):
     """Current strength: pc (Cam clay) or Su + H kappa."""
     if model == CAM_CLAY:
         return preconsolidation(internal, params)
-    return params[P_YIELD] + params[P_YIELD + 1] * internal
+    return params[P_SU] + params[P_HARDENING] * internal
 
 
 @numba.njit(cache=True)
