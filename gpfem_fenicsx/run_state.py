@@ -64,8 +64,11 @@ class RunState:
     body_offsets: tuple[tuple[float, float], ...]
     #: None without remeshing
     particle_manager: ManagerCounters | None
+    #: boundary name -> facet tag of the run's geometry
     boundary_ids: dict[str, int]
-    initial_counts: dict[str, int]
+    #: particles and cells of the first mesh
+    initial_nodes: int
+    initial_cells: int
     setup_time: float
     wall_time: float = 0.0
     #: particles in the checkpoint's cloud (a check that state.npz and run.json belong together)
@@ -117,7 +120,8 @@ class RunState:
                 **{k: _number(manager, k) for k in counters - {"count", "last_step"}},
             ) if manager else None,
             boundary_ids=_table(data, "boundary_ids"),
-            initial_counts=_table(data, "initial_counts"),
+            initial_nodes=_integer(data, "initial_nodes"),
+            initial_cells=_integer(data, "initial_cells"),
             setup_time=_number(data, "setup_time"),
             wall_time=_number(data, "wall_time"),
             nodes_in_cloud=None if data["nodes_in_cloud"] is None

@@ -194,10 +194,9 @@ class Driver:
         timing.end()
         self.setup_time = time.perf_counter() - self.wall0
         scene = self.epoch.scene
-        self.initial_counts = run.initial_counts if run else {
-            "initial_nodes": scene.num_nodes(),
-            "initial_cells": scene.num_global_cells(),
-        }
+        #: particles and cells of the first mesh (a resumed run's, from its checkpoint)
+        self.initial_nodes = run.initial_nodes if run else scene.num_nodes()
+        self.initial_cells = run.initial_cells if run else scene.num_global_cells()
         log.info(
             f"{case.name}: {case.analysis}, formulation {case.formulation}, "
             f"material {case.material.model}; "
@@ -262,8 +261,7 @@ class Driver:
         if case.remeshing.enabled:  # no particle manager (and no gmsh after set-up) otherwise
             from gpfem_fenicsx.particles import ParticleManager
 
-            nodes = (run.initial_counts.get("initial_nodes") if run else None) or (
-                self.epoch.scene.num_nodes())  # fmt: skip
+            nodes = run.initial_nodes if run else self.epoch.scene.num_nodes()
             self.manager = ParticleManager(_remesh_settings(case, nodes))
             if run is None:
                 initial_node_sizes(self.epoch)
@@ -299,7 +297,8 @@ class Driver:
             body_offsets=(tuple(tuple(float(c) for c in o) for o in contact.bodies.previous_offsets)
                           if contact is not None else ()),
             particle_manager=ManagerCounters.of(manager) if manager is not None else None,
-            boundary_ids=dict(self.boundary_ids), initial_counts=dict(self.initial_counts),
+            boundary_ids=dict(self.boundary_ids), initial_nodes=self.initial_nodes,
+            initial_cells=self.initial_cells,
             setup_time=self.setup_time,
         )  # fmt: skip
 
@@ -556,7 +555,8 @@ class Driver:
             "dofs": scene.num_dofs(),
             "cells": scene.num_global_cells(),
             "nodes": scene.num_nodes(),
-            **self.initial_counts,
+            "initial_nodes": self.initial_nodes,
+            "initial_cells": self.initial_cells,
             "ranks": self.comm.size,
             "dolfinx": dolfinx.__version__,
         }
@@ -776,7 +776,8 @@ def _summary_from_checkpoint(loaded, folder: Path, rows: list[dict]) -> tuple[di
         "wall_time": checkpoint.run.wall_time,
         "cells": int(checkpoint.cloud.num_cells),
         "nodes": int(checkpoint.cloud.num_points),
-        **checkpoint.run.initial_counts,
+        "initial_nodes": checkpoint.run.initial_nodes,
+        "initial_cells": checkpoint.run.initial_cells,
         "final": {k: v for k, v in rows[-1].items() if isinstance(v, float)},
         "replotted_from_checkpoint_step": step,
     }

@@ -14,7 +14,7 @@ def a_state(manager=True) -> RunState:
         imbalances=(1e-4, 2e-4, 3e-4), predictor_dt=0.01, relaxation=(0.1, 0.04),
         body_offsets=((0.0, -0.12),),
         particle_manager=ManagerCounters(3, 12, 0.12, 14.2, 0.7, 0.2) if manager else None,
-        boundary_ids={"left": 1, "footing": 5}, initial_counts={"initial_nodes": 300},
+        boundary_ids={"left": 1, "footing": 5}, initial_nodes=300, initial_cells=542,
         setup_time=0.5, wall_time=4.0, nodes_in_cloud=320,
     )  # fmt: skip
 
