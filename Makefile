@@ -4,7 +4,7 @@
 VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
-CASE    ?= verification/thick_cylinder_large
+CASE    ?= strip_footing
 OUT     ?= results/$(subst /,_,$(CASE))
 NP      ?= 2
 

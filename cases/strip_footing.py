@@ -140,13 +140,47 @@ def case(footing: str = "contact") -> Case:
     )
 
 
+#: Nc at z/B = 1 of the locking-free references (references.md "Strip footing"): Kardani et
+#: al (2015) 21-noded EALE 6.73, G-PFEM's 3-noded mixed stabilised element 7.16
+REFERENCE_BAND = (1.0, 6.73, 7.16)
+#: the plot's file name
+PLOT = "bearing_capacity.png"
+
+
+def bearing_factors(case: Case, history: list[dict]) -> tuple[list[float], list[float]]:
+    """(z/B, Nc = F / (B Su)) of each converged step."""
+    width = case.parameters["footing_width"]
+    scale = width * case.material.Su
+    return ([row["displacement"] / width for row in history],
+            [row["force"] / scale for row in history])  # fmt: skip
+
+
+def plots(case: Case, history: list[dict], plots_dir) -> None:
+    """Nc against z/B, the remeshes marked, the published band and Prandtl's 2 + pi drawn."""
+    import math
+
+    from gpfem_fenicsx.output.plots import resistance_figure, write
+
+    depth, nc = bearing_factors(case, history)
+    fig = resistance_figure(depth, nc, [row["remeshed"] > 0 for row in history],
+                            "footing depth z/B", "Nc = F / (B Su)", case.description,
+                            REFERENCE_BAND, ((2.0 + math.pi, "Prandtl 2 + pi"),))  # fmt: skip
+    write(fig, plots_dir / PLOT)
+
+
+def headline(case: Case, summary: dict, out_dir) -> str:
+    """The line a run ends with: Nc at the depth reached, the band, the plot."""
+    low, high = REFERENCE_BAND[1:]
+    return (f"Nc at z/B = {summary['depth_over_B']:.2f}: {summary['bearing_factor']:.2f} "
+            f"(published at z/B = 1: {low:g}-{high:g}); plot: {out_dir / 'plots' / PLOT}")
+
+
 def results(case: Case, history: list[dict]) -> dict:
     """Nc = F / (B Su) at the final depth and the peak, and the depth reached (z/B)."""
-    scale = case.parameters["footing_width"] * case.material.Su
-    nc = [row["force"] / scale for row in history]
+    depth, nc = bearing_factors(case, history)
     return {
         "bearing_factor": nc[-1],
         "peak_bearing_factor": max(nc),
-        "depth_over_B": history[-1]["displacement"] / case.parameters["footing_width"],
+        "depth_over_B": depth[-1],
         "min_angle": history[-1]["min_angle"],
     }

@@ -24,7 +24,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from gpfem_fenicsx import __version__
+
     p = _Parser(prog="gpfem", description="PFEM for geotechnical penetration problems (FEniCSx)")
+    p.add_argument("--version", action="version", version=f"gpfem-fenicsx {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="run a case")
     run.add_argument("case", help="case script path, case.toml, or name from `gpfem list`")

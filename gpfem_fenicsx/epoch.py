@@ -145,6 +145,8 @@ class Recorder:
             out["contact_nodes"] = self.scene.comm.allreduce(touching)
             for name, depth in contact.deepest.items():
                 out[f"deepest_in_{name}"] = self.scene.comm.allreduce(depth, op=MPI.MAX)
+            for body in contact.bodies:  # the body's displacement (the same on every rank)
+                out[f"u_{body.name}_x"], out[f"u_{body.name}_y"] = map(float, body.offset)
         if not (self.reaction_dofs or self.radial_dofs):
             return out
         vec = solver.internal_force()
@@ -237,8 +239,13 @@ class Recorder:
         cell_values = values.reshape(scene.num_cells, npts).mean(axis=1)[:ncells]
         cells = scene.mesh.geometry.dofmaps[0][:ncells]
         gathered = scene.comm.gather((scene.mesh.geometry.x[:, :2].copy(), cells, cell_values))
+        bodies = []
+        if self.contact is not None:
+            rigid = self.contact.bodies
+            bodies = [part.vertices + offset for body, offset in zip(rigid.bodies, rigid.offsets)
+                      for part in body.parts]  # fmt: skip
         if scene.comm.rank == 0:
-            plot_mesh_field(gathered, name.replace("_", " "), path, title=scene.case.name)
+            plot_mesh_field(gathered, name.replace("_", " "), path, scene.case.name, bodies)
 
     def almansi_strain(self) -> np.ndarray:
         """(cells, 4) Euler-Almansi strain of each local cell (``output.strain``).

@@ -26,7 +26,7 @@ from gpfem_fenicsx.geometry import build_mesh
 from gpfem_fenicsx.materials import bind
 from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.log import Progress, format_duration, get_logger
-from gpfem_fenicsx.output.plots import plot_history
+from gpfem_fenicsx.output.plots import body_force_figure, force_unit, plot_history, write
 from gpfem_fenicsx.output.writers import HistoryWriter, read_run_id, write_case, write_summary
 from gpfem_fenicsx.run_state import ManagerCounters, RunState, StepperState
 from gpfem_fenicsx.solver import GaveUp, StepController
@@ -520,6 +520,8 @@ class Driver:
             f"{self.stepping.total_cuts} cut-backs, {self.remeshes} remeshes, "
             f"{summary['wall_time']:.2f} s; results in {out_dir}"
         )
+        if loaded.headline is not None and rows and self.exit_code == EXIT_OK:
+            log.info(loaded.headline(case, summary, out_dir))
         return RunResult(self.exit_code, summary, rows)
 
     def _summary(self) -> dict:
@@ -785,13 +787,23 @@ def _summary_from_checkpoint(loaded, folder: Path, rows: list[dict]) -> tuple[di
 
 
 def _plot(case, rows, out_dir: Path) -> None:
-    reaction_cols = [k for k in rows[0] if k.startswith("reaction_")]
-    if "displacement" in rows[0] and "force" in rows[0]:  # load-displacement curve
-        plot_history(rows, "displacement", ["force"], out_dir / "plots" / "load_displacement.png",
-                     title=case.name)  # fmt: skip
-    if reaction_cols:
-        path = out_dir / "plots" / "reactions.png"
-        plot_history(rows, "imposed_displacement", reaction_cols, path,
-                     title=case.name)  # fmt: skip
-    plot_history(rows, "step", ["newton_iterations"], out_dir / "plots" / "newton_iterations.png",
-                 title=case.name)  # fmt: skip
+    """The plots every run gets.
+
+    Each rigid body's force against its travel, the boundary reactions, the Newton
+    iterations per step (a case script's ``plots`` adds its own).
+    """
+    plots, axisymmetric = out_dir / "plots", case.analysis == "axisymmetric"
+    scale, unit = force_unit(axisymmetric)
+    bodies = [b.name for b in case.contact.bodies]
+    for body in bodies:
+        write(body_force_figure(rows, body, axisymmetric, case.name), plots / f"force_{body}.png")
+    columns = [k for k in rows[0] if k.startswith("reaction_")
+               and not any(k.startswith(f"reaction_{b}_") for b in bodies)]  # fmt: skip
+    if columns:  # against the imposed displacement, or the load factor where none moves
+        moved = any(r.get("imposed_displacement", 0.0) != 0.0 for r in rows)
+        x = "imposed_displacement" if moved else "load_factor"
+        xlabel = "imposed displacement (m)" if moved else "load factor"
+        plot_history(rows, x, columns, plots / "reactions.png", xlabel, f"reaction ({unit})",
+                     case.name, scale)  # fmt: skip
+    plot_history(rows, "step", ["newton_iterations"], plots / "newton_iterations.png",
+                 "converged step", "Newton iterations", case.name)  # fmt: skip

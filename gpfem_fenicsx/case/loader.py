@@ -44,9 +44,16 @@ class LoadedCase:
     #: contour plots from the final state (``output.snapshot.StateSnapshot``), merged into
     #: summary.json
     final: Callable | None = None
+    #: optional ``headline(case, summary, out_dir) -> str``: the line a completed run ends
+    #: with (the footing: Nc at the depth reached and the path of its plot)
+    headline: Callable | None = None
     #: the case script the hooks come from: ``source`` itself, or the script a run's
     #: ``case.toml`` names in its header (None for a hand-written TOML)
     script: Path | None = None
+
+
+#: the optional functions of a case script (``LoadedCase``)
+HOOKS = ("reference", "results", "plots", "final", "headline")
 
 
 def case_directories() -> list[Path]:
@@ -243,7 +250,7 @@ def load_case(spec: str, overrides: list[str] | None = None,
     with, given on the command line; by default the project's script its header names.
     """
     path = resolve(spec)
-    reference = results = plots = final = None
+    hooks: dict[str, Callable | None] = dict.fromkeys(HOOKS)
     if path.suffix == ".toml":
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -260,9 +267,7 @@ def load_case(spec: str, overrides: list[str] | None = None,
         if script is not None:  # a run's case.toml: its script's hooks (outputs, plots)
             module = _import_script(script)
             _refuse_fixed_keys(script, module, list(overrides or []))
-            reference, results, plots, final = (
-                getattr(module, name, None) for name in ("reference", "results", "plots", "final")
-            )
+            hooks = {name: getattr(module, name, None) for name in HOOKS}
     else:
         module = _import_script(path)
         if not callable(getattr(module, "case", None)):
@@ -281,10 +286,6 @@ def load_case(spec: str, overrides: list[str] | None = None,
             raise CaseError("CASE", f"{path.name}: case() must return a Case")
         data = to_dict(built)
         script = path
-        reference = getattr(module, "reference", None)
-        results = getattr(module, "results", None)
-        plots = getattr(module, "plots", None)
-        final = getattr(module, "final", None)
+        hooks = {name: getattr(module, name, None) for name in HOOKS}
     data = apply_overrides(data, list(overrides or []))
-    return LoadedCase(case=from_dict(data), source=path, reference=reference, results=results,
-                      plots=plots, final=final, script=script)  # fmt: skip
+    return LoadedCase(case=from_dict(data), source=path, script=script, **hooks)

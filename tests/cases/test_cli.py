@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from tests.conftest import gpfem
+from tests.conftest import ROOT, gpfem
 
 VERIFICATION = [
     "verification/hencky_compression",
@@ -82,6 +82,22 @@ def test_case_path_without_suffix():
 def test_validate_ok():
     res = gpfem("validate", "thick_cylinder_large", "--set", "parameters.expansion=1.5")
     assert res.returncode == 0 and "valid" in res.stdout
+
+
+def test_version_is_the_installed_package_metadata():
+    from importlib.metadata import version
+
+    res = gpfem("--version")
+    assert res.returncode == 0 and res.stdout.strip() == f"gpfem-fenicsx {version('gpfem_fenicsx')}"
+
+
+def test_make_run_runs_the_deep_footing():
+    """``make run`` runs the strip footing (the main job) by default."""
+    import subprocess
+
+    res = subprocess.run(["make", "-n", "run"], cwd=ROOT, capture_output=True, text=True,
+                         check=True)  # fmt: skip
+    assert "gpfem run strip_footing --out results/strip_footing" in res.stdout
 
 
 def test_run_prints_error_and_writes_outputs(tmp_path):

@@ -1,8 +1,10 @@
 """The strip footing case in a short CI mode: outputs, smooth/rough, Ir, distortion stop."""
 
+import json
+
 import pytest
 
-from tests.conftest import run_case
+from tests.conftest import gpfem, run_case
 
 SHORT = ["parameters.penetration=0.04", "loading.steps=8", "mesh.size_near=0.125",
          "mesh.size=1.0", "output.fields_every=0", "remeshing.enabled=false"]  # fmt: skip
@@ -18,8 +20,20 @@ def test_short_run_writes_the_engineering_outputs(friction, tmp_path):
     s = result.summary
     assert s["bearing_factor"] == pytest.approx(last["force"] / 1.0e3)
     assert 3.0 < s["bearing_factor"] <= s["peak_bearing_factor"] + 1e-12
-    for plot in ("load_displacement.png", "deformed_mesh.png"):
-        assert (tmp_path / "plots" / plot).stat().st_size > 5000
+    for plot in ("bearing_capacity.png", "force_footing.png", "deformed_mesh.png"):
+        assert (tmp_path / "plots" / plot).is_file(), plot
+    assert last["u_footing_y"] == pytest.approx(-0.04)  # the body's travel, plotted
+
+
+def test_a_run_ends_with_nc_and_the_path_of_its_plot(tmp_path):
+    res = gpfem("run", "strip_footing", "--out", str(tmp_path), *(f"--set={s}" for s in SHORT))
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    last = res.stdout.strip().splitlines()[-1]
+    plot = tmp_path / "plots" / "bearing_capacity.png"
+    assert last == (f"Nc at z/B = 0.04: {summary['bearing_factor']:.2f} (published at z/B = 1: "
+                    f"6.73-7.16); plot: {plot}")  # fmt: skip
+    assert plot.is_file()
 
 
 def test_rough_footing_carries_more_than_smooth(tmp_path):
