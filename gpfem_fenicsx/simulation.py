@@ -188,6 +188,8 @@ class Driver:
         self.wall0 = time.perf_counter()
         timing.reset()
         timing.begin("setup")
+        log.info(f"{case.name}: setting up (mesh, forms, material kernel; the first run on a "
+                 "machine compiles them, later runs read them from the cache)")  # fmt: skip
         self.checkpoint = load_checkpoint(out_dir / "checkpoint", comm) if resume else None
         run = self.checkpoint.run if self.checkpoint else None
         self._open(run)
