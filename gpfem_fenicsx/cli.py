@@ -74,16 +74,21 @@ def _parser() -> argparse.ArgumentParser:
                     help="output directory (default results/material_test/MODEL_PATH)")  # fmt: skip
     mt.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a material key, e.g. material.OCR=2 (repeatable)")  # fmt: skip
+    docs = sub.add_parser("docs", help="regenerate docs/keys.md and the README's tables")
+    docs.add_argument("--check", action="store_true",
+                      help="only say which are stale (exit 1 if any)")  # fmt: skip
     bench = sub.add_parser("bench", help="accuracy, stability and scaling studies")
     bench.add_argument("study",
                        choices=("accuracy", "stability", "scaling", "footing", "remesh",
-                                "docs", "references"),
+                                "docs", "references", "cases"),
                        help="accuracy: error against wall time and dofs; stability: extreme "
                             "cases; scaling: time per step and its split, 1 and 2 ranks; "
                             "footing: Nc of the deep footing against mesh size; remesh: "
                             "the cavity's error against the number of remeshes; "
                             "docs: write docs/benchmarks.md from the results; references: "
-                            "rerun the headline runs against references/headline.json")  # fmt: skip
+                            "rerun the headline runs against references/headline.json; "
+                            "cases: run every case at its defaults and store its run time "
+                            "(references/cases.json, the README's table)")  # fmt: skip
     bench.add_argument("--update", action="store_true",
                        help="references: store the measured values (an intended change) and "
                             "regenerate the README's table from them")  # fmt: skip
@@ -132,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "resume":
             return _resume(args)
+        if args.command == "docs":
+            return _docs(args.check)
         if args.command == "bench":
             from gpfem_fenicsx.bench.cli import run_bench
 
@@ -151,6 +158,19 @@ def main(argv: list[str] | None = None) -> int:
         return _error(str(err))
     except KeyboardInterrupt:
         return _error("interrupted", 130)
+
+
+def _docs(check: bool) -> int:
+    from gpfem_fenicsx import manual
+
+    if check:
+        stale = manual.stale()
+        for path in stale:
+            print(f"stale: {path} (gpfem docs rewrites it)")
+        return 1 if stale else 0
+    for path in manual.write():
+        print(f"wrote {path}")
+    return 0
 
 
 def _prepare_folder(out: Path, force: bool) -> None:

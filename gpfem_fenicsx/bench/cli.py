@@ -34,6 +34,10 @@ def run_bench(args) -> int:
         run_remesh(out, args.quick)
     elif args.study == "references":
         return _references(out, args.update, args.problem)
+    elif args.study == "cases":
+        from .cases import run_cases
+
+        print(f"wrote {run_cases(out, args.problem)}")
     else:
         from .docs import write_docs
 
@@ -79,8 +83,10 @@ def _references(out: Path, update: bool, only: list[str] | None) -> int:
             cwd=ref.REFERENCE_FILE.parent.parent,
         ).stdout.strip()
         path = ref.write(measured, commit or "unknown")
-        ref.README.write_text(ref.readme_with_block(ref.README.read_text()))
-        print(f"stored {path}; README table regenerated")
+        from gpfem_fenicsx import manual
+
+        changed = manual.write()
+        print(f"stored {path}; regenerated {', '.join(str(p) for p in changed) or 'nothing'}")
         return 0
     for line in failures:
         print(f"moved: {line}")

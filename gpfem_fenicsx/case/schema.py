@@ -62,6 +62,12 @@ class Rectangle:
 
     Boundaries: ``left``, ``right``, ``bottom``, ``top``.  In axisymmetry x is the radius
     R >= 0 and y the axial coordinate z: a thick cylinder wall is a rectangle with x0 > 0.
+
+    Attributes:
+        width, height: side lengths (m), > 0.
+        x0, y0: the lower left corner (m).
+        footing_width: > 0 names the top side's part x <= x0 + footing_width ``footing``
+            (m; smaller than the width).
     """
 
     family: ClassVar[str] = "rectangle"
@@ -110,6 +116,9 @@ class Quadrilateral:
 
     Boundaries: ``bottom`` (corner 1 to 2), ``right`` (2 to 3), ``top`` (3 to 4), ``left``
     (4 to 1).  The default is Cook's membrane (48, 44, 16 mm).
+
+    Attributes:
+        corners: x1, y1, ..., x4, y4 (m), counter-clockwise, convex.
     """
 
     family: ClassVar[str] = "quadrilateral"
@@ -160,6 +169,10 @@ class Annulus:
     (x = 0).  Meshed by gmsh: ``mesh.size_near`` within ``mesh.near_radius`` of the inner
     arc, graded to ``mesh.size`` over a further ``near_radius`` (``size_near`` = 0: uniform
     ``size``).
+
+    Attributes:
+        inner_radius: a0 (m), > 0.
+        outer_radius: b0 (m), > a0.
     """
 
     family: ClassVar[str] = "annulus"
@@ -200,6 +213,11 @@ class RefineBox:
 
     E.g. the column a penetrometer will cross, so that the soil ahead of the tool is already
     fine when it arrives (the particle manager refines only where the soil has yielded).
+
+    Attributes:
+        x0, x1, y0, y1: the box (m), inside the geometry.
+        size: element size in the box (m), not above ``mesh.size``.
+        grading: distance over which the size grows back to ``mesh.size`` (m; 0: at once).
     """
 
     x0: float
@@ -219,8 +237,9 @@ class MeshSpec:
         generator: ``structured`` (dolfinx rectangle, exact node rows) or ``gmsh``
             (unstructured frontal-Delaunay).
         diagonal: diagonal pattern of the structured mesh: ``right``, ``left``, ``crossed``.
+        divisions: cells per side of the structured mesh (0: from ``size``).
         size_near, near_radius: grading to ``size_near`` within ``near_radius`` of the
-            footing edge (or of the top-left corner).
+            footing edge (or of the top-left corner) (m; 0: uniform ``size``).
         refine_boxes: boxes meshed finer (gmsh only).
     """
 
@@ -577,6 +596,13 @@ class Dirichlet:
     leaves the region is released (a smooth prescribed footing holds only the particles under
     it: ``"0.5 * footing_width - abs(xc)"``); one that enters it is held from then on, with
     the increments of ``value``.
+
+    Attributes:
+        boundary: a boundary name of the geometry.
+        component: 0 (x, or the radius R) or 1 (y, or the axis z).
+        value: the total displacement (m), an expression as above.
+        region: the level set (an expression of ``xc``, ``yc``, ``t``, ``time``); empty: the
+            whole boundary.
     """
 
     boundary: str
@@ -593,6 +619,12 @@ class Pressure:
     0 (m) limits a surcharge to the free surface: the pressure fades linearly to zero over
     ``fade_below`` beneath the boundary's original height ``fade_level`` (m), so that surface
     particles a tool drags down (a CPT cone's face and shaft) do not carry it.
+
+    Attributes:
+        boundary: a boundary name of the geometry.
+        value: the pressure (Pa), an expression of ``t``, ``time`` and the parameters.
+        fade_level: the boundary's original height the fading starts at (m).
+        fade_below: the depth over which it fades to zero (m; 0: no fading).
     """
 
     boundary: str
@@ -606,6 +638,10 @@ class Traction:
     """Uniform traction of fixed direction (Pa) on a named boundary, per unit current area.
 
     ``x`` and ``y`` are expressions of ``t`` and the case parameters.
+
+    Attributes:
+        boundary: a boundary name of the geometry.
+        x, y: the traction's components (Pa).
     """
 
     boundary: str
@@ -615,7 +651,12 @@ class Traction:
 
 @dataclass(frozen=True)
 class TimeSegment:
-    """Part of the physical time schedule: ``steps`` equal steps over ``duration`` seconds."""
+    """Part of the physical time schedule: ``steps`` equal steps over ``duration`` seconds.
+
+    Attributes:
+        steps: load steps in the segment, >= 1.
+        duration: its physical time (s), > 0.
+    """
 
     steps: int = 1
     duration: float = 1.0
@@ -758,6 +799,10 @@ class PointProbe:
 
     Its total displacement is written to history.csv as ``u_<name>_x`` / ``u_<name>_y``, and
     with a pore-pressure formulation its pore pressure as ``pw_<name>`` (Pa).
+
+    Attributes:
+        name: the history columns' suffix.
+        x, y: the point (m), original coordinates.
     """
 
     name: str
@@ -775,6 +820,12 @@ class ToolProbe:
     positive; 0 if it does not touch).  CPT u1 / u2 / u3 filters.  ``radius`` > 0 averages
     over the soil particles touching the body within that distance of the point instead (a
     filter's area: the nearest particle changes as particles stream past a shoulder).
+
+    Attributes:
+        name: the history columns' suffix.
+        body: the rigid body's name.
+        x, y: the point in the body's original coordinates (m).
+        radius: the averaging distance (m; 0: the nearest particle).
     """
 
     name: str

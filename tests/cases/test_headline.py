@@ -56,14 +56,6 @@ def assert_soil_follows_the_footing(state) -> None:
     assert length[near].max() <= 3 * 0.125, ends[near][np.argmax(length[near])]
 
 
-def test_readme_table_is_generated_from_the_stored_references():
-    text = references.README.read_text()
-    assert references.readme_with_block(text) == text, (
-        "README's footing table differs from references/headline.json: "
-        "run `gpfem bench references --update` or regenerate the block"
-    )
-
-
 def test_every_headline_run_has_a_stored_value_and_tolerance():
     stored = references.stored()
     for run in references.HEADLINE_RUNS:
