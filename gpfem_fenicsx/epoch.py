@@ -239,11 +239,7 @@ class Recorder:
         cell_values = values.reshape(scene.num_cells, npts).mean(axis=1)[:ncells]
         cells = scene.mesh.geometry.dofmaps[0][:ncells]
         gathered = scene.comm.gather((scene.mesh.geometry.x[:, :2].copy(), cells, cell_values))
-        bodies = []
-        if self.contact is not None:
-            rigid = self.contact.bodies
-            bodies = [part.vertices + offset for body, offset in zip(rigid.bodies, rigid.offsets)
-                      for part in body.parts]  # fmt: skip
+        bodies = self.body_outlines()
         if scene.comm.rank == 0:
             plot_mesh_field(gathered, name.replace("_", " "), path, scene.case.name, bodies)
 
@@ -292,7 +288,7 @@ class Recorder:
 
     @timed("output")
     def write_fields(self, t: float, total: np.ndarray) -> None:
-        """Displacement (P1) and cell averages of stress and state.
+        """Displacement (P1) and cell averages of stress and state at load factor t.
 
         Cells: Cauchy stress, volume ratio, mean stress, von Mises and the material's scalar
         state (plastic multiplier or plastic volumetric strain, pc).
@@ -314,12 +310,24 @@ class Recorder:
                 "von_mises_stress": von_mises, "almansi_strain": almansi}  # fmt: skip
         for name, values in self.bridge.material.scalar_state(scene.material_history).items():
             cell[name] = values.reshape(scene.num_cells, npts).mean(axis=1)
-        nodal = {"displacement": (total, (2,))}
+        nodal = {"displacement": total.reshape(-1, 2)[scene.node_blocks("displacement")]}
         for name, space in scene.spaces.items():
             if name != "displacement":
-                nodal[name] = (scene.field_values(name), space.value_shape)
+                bs = space.dofmap.bs
+                values = scene.field_values(name).reshape(-1, bs)[scene.node_blocks(name)]
+                nodal[name] = values[:, 0] if bs == 1 else values
                 cell.pop(name, None)  # the nodal unknown (u-p: mean_stress) takes the name
-        self.fields.write(scene.mesh, t, nodal=nodal, cell=cell)
+        loading = scene.case.loading
+        time = loading.physical_time(t) if loading.schedule else t
+        self.fields.write(scene.mesh, time, nodal=nodal, cell=cell, bodies=self.body_outlines())
+
+    def body_outlines(self) -> list[np.ndarray]:
+        """The rigid bodies' convex parts, (k, 2) each, at their current position."""
+        if self.contact is None:
+            return []
+        rigid = self.contact.bodies
+        return [part.vertices + offset for body, offset in zip(rigid.bodies, rigid.offsets)
+                for part in body.parts]  # fmt: skip
 
 
 def compose(case, material, tagged_mesh: TaggedMesh, reference_nodes: np.ndarray | None = None):

@@ -176,16 +176,35 @@ def test_implex_in_the_solver_converges_with_the_step(name, steps, tmp_path):
 
 def test_material_state_is_written_to_the_fields(tmp_path):
     """Cam clay runs write pc and eps_v^p as cell fields; NC compression hardens pc."""
-    import re
+    import meshio
 
     result = run_case("verification/cam_clay_block", tmp_path, ["loading.steps=4"])
     assert result.exit_code == 0
-    last = sorted((tmp_path / "fields").glob("solution_p0_*.vtu"))[-1].read_text()
+    last = meshio.read(sorted((tmp_path / "fields").glob("solution*_p0.vtu"))[-1])
     for name in ("preconsolidation_pressure", "plastic_volumetric_strain", "cauchy_stress"):
-        assert f'Name="{name}"' in last
-    block = last.split('Name="preconsolidation_pressure"')[1].split("</DataArray>")[0]
-    values = [float(v) for v in re.findall(r"-?\d+\.?\d*(?:e[-+]?\d+)?", block.split(">", 1)[1])]
-    assert values and min(values) > 1.0e5 * (1 + 1e-3)  # pc grew from pc0 = 100 kPa
+        assert name in last.cell_data
+    assert last.cell_data["preconsolidation_pressure"][0].min() > 1.0e5 * (1 + 1e-3)  # pc0
+
+
+def test_the_field_series_time_is_the_physical_time_of_a_consolidation(tmp_path):
+    """Terzaghi's schedule: the series' times are the physical times of history.csv, and
+    the pore pressure read back equals the nodal state written to final_state.npz."""
+    import meshio
+
+    from gpfem_fenicsx.output.fields import read_series
+
+    result = run_case("verification/terzaghi", tmp_path, ["output.fields_every=10"])
+    assert result.exit_code == 0
+    series = read_series(tmp_path / "fields" / "solution.pvd")
+    times = {round(r["physical_time"], 9) for r in result.history} | {0.0}
+    assert len(series) > 2 and all(round(t, 9) in times for t, _ in series)
+    assert series[-1][0] == pytest.approx(result.history[-1]["physical_time"])
+    piece = meshio.read(tmp_path / "fields" / series[-1][1].replace(".pvtu", "_p0.vtu"))
+    final = np.load(tmp_path / "final_state.npz")
+    order = np.lexsort(piece.points[:, :2].T)
+    reference = np.lexsort(final["points"].T)
+    np.testing.assert_allclose(piece.point_data["pore_pressure"][order],
+                               final["nodal:pore_pressure"][reference], rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.parametrize("level, below, factor", [(-1.0, 0.5, 1.0), (0.4, 0.2, 0.0),
