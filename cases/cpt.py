@@ -202,6 +202,9 @@ def undrained_strength(case: Case) -> dict:
     from gpfem_fenicsx.materials import bind
 
     spec = case.material
+    if spec.model != "cam_clay":  # a total-stress soil (a form swap): its own Su and G
+        return {"Su": spec.Su, "G0_initial": spec.shear_modulus,
+                "Ir": spec.shear_modulus / spec.Su}  # fmt: skip
     path = run_material_test(spec, "undrained_triaxial", [0.3], 300)
     su = float(path["q"][-1]) / 2.0
     eps = 0.5 * np.log(bind(spec).initial_row[[0, 1, 3]])
@@ -213,7 +216,8 @@ def results(case: Case, history: list[dict]) -> dict:
     depth = np.array([r["depth"] for r in history])
     steady = depth >= 0.7 * depth[-1]
     mean = {k: float(np.mean([r[k] for r, s in zip(history, steady) if s]))
-            for k in ("qc", "qt", "fs", "pw_u1", "pw_u2", "pw_u3")}  # fmt: skip
+            for k in ("qc", "qt", "fs", "pw_u1", "pw_u2", "pw_u3") if k in history[0]}  # fmt: skip
+    mean.setdefault("qt", mean["qc"])  # a total-stress form: no pore pressure on the cone
     qc = np.array([r["qc"] for r in history])[steady]
     # the plateau's trend: least-squares slope of q_c against depth, per R, over its mean
     slope = float(np.polyfit(depth[steady] / R, qc, 1)[0]) if qc.size > 2 else 0.0
@@ -242,39 +246,39 @@ def results(case: Case, history: list[dict]) -> dict:
             + 2.4 * alpha
             - 0.2 * alpha,
             "lu_2004": 3.4 + 1.6 * math.log(ir) - 1.9 * delta + 1.3 * alpha,
-            "excess_u2_over_su": (mean["pw_u2"] - PW0) / su,
+            "excess_u2_over_su": (mean["pw_u2"] - PW0) / su if "pw_u2" in mean else None,
         }
     }
 
 
 def plots(case: Case, history: list[dict], folder) -> None:
     """q_c, q_t, f_s and the u1, u2, u3 pore pressures against the tip depth."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     depth = np.array([r["depth"] for r in history]) / R
-    fig, axes = plt.subplots(1, 3, figsize=(11, 5), sharey=True)
+    fig = Figure(figsize=(11, 5))
+    axes = fig.subplots(1, 3, sharey=True)
     for key, label in (("qc", "q_c"), ("qt", "q_t")):
-        axes[0].plot([r[key] / 1e3 for r in history], depth, label=label)
+        if key in history[0]:  # q_t needs the pore pressure u2
+            axes[0].plot([r[key] / 1e3 for r in history], depth, label=label)
     axes[0].set_xlabel("cone resistance (kPa)")
     axes[1].plot([r["fs"] / 1e3 for r in history], depth)
     axes[1].set_xlabel("sleeve friction f_s (kPa)")
     for key in ("pw_u1", "pw_u2", "pw_u3"):
-        axes[2].plot([r[key] / 1e3 for r in history], depth, label=key[3:])
+        if key in history[0]:  # a pore-pressure formulation
+            axes[2].plot([r[key] / 1e3 for r in history], depth, label=key[3:])
     axes[2].axvline(PW0 / 1e3, color="k", lw=0.8, ls="--")
     axes[2].set_xlabel("pore pressure (kPa)")
     axes[0].set_ylabel("tip depth / R")
     axes[0].invert_yaxis()
     for ax in (axes[0], axes[2]):
-        ax.legend()
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend()
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(f"CPTu, {case.formulation}, {case.contact.bodies[0].friction} interface")
     fig.tight_layout()
     fig.savefig(folder / "cpt_profiles.png", dpi=120)
-    plt.close(fig)
 
 
 def final(case: Case, snapshot, history: list[dict], folder) -> dict:
@@ -285,14 +289,12 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     (beside the shaft), against the depth below the original surface (in R).  p' is the
     mean effective stress, compression positive (the kernel's stress is effective).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     height = case.geometry.height
     contact = snapshot.interfaces.get("cone", {})
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.5), sharey=True)
+    fig = Figure(figsize=(10, 4.5))
+    axes = fig.subplots(1, 2, sharey=True)
     if contact and contact["height"].size:
         z = contact["height"] / R
         axes[0].plot(contact["pore_pressure"] / 1e3, z, "o", ms=3, label="pw")
@@ -313,14 +315,14 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     fig.suptitle(f"CPTu interface at {history[-1]['depth'] / R:.2f} R")
     fig.tight_layout()
     fig.savefig(folder / "cpt_interface.png", dpi=120)
-    plt.close(fig)
 
     quantities = {
         "p' (kPa)": -snapshot.cell["mean_stress"] / 1e3,
         "pc (kPa)": snapshot.cell.get("preconsolidation_pressure", np.zeros(0)) / 1e3,
         "sqrt(J2) (kPa)": snapshot.cell["sqrt_J2"] / 1e3,
     }
-    fig, axes = plt.subplots(1, 3, figsize=(12, 5), sharey=True)
+    fig = Figure(figsize=(12, 5))
+    axes = fig.subplots(1, 3, sharey=True)
     rows = {}
     for ax, (label, values) in zip(axes, quantities.items()):
         if values.size == 0:
@@ -341,7 +343,6 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     fig.suptitle(f"profiles at the end (tip at {history[-1]['depth'] / R:.2f} R)")
     fig.tight_layout()
     fig.savefig(folder / "cpt_final_profiles.png", dpi=120)
-    plt.close(fig)
     with open(folder.parent / "cpt_final_profiles.csv", "w") as out:
         out.write("profile,depth_over_R,value\n")
         for key, (depth, v) in rows.items():

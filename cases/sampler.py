@@ -300,11 +300,8 @@ def centreline(snapshot, tip_y: float) -> dict:
 
 def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     """Centreline strain path, contours, recovery curves; peaks against the SPM estimate."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.collections import PolyCollection
+    from matplotlib.figure import Figure
 
     t = case.parameters["thickness"]
     height = case.parameters.get("depth", HEIGHT)
@@ -327,7 +324,8 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     plateau = float(np.median(eps[steady])) if steady.sum() >= 3 else float("nan")
     spm = SPM_PEAK * t / D
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig = Figure(figsize=(7, 4.5))
+    ax = fig.subplots()
     for key in ("e_zz", "e_rr", "e_hoop", "e_rz"):
         ax.plot(path["distance_over_D"], 100 * path[key], label=key)
     ax.plot(path["distance_over_D"], 100 * eps, "k", lw=2, label="eps_t (axial)")
@@ -341,11 +339,11 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(folder / "sampler_strain_path.png", dpi=120)
-    plt.close(fig)
 
     H = np.array([r["advance"] for r in history])
     L = np.array([r["sample_length"] for r in history])
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig = Figure(figsize=(6, 4))
+    ax = fig.subplots()
     ok = H > 0
     ax.plot(H[ok] / D, L[ok] / H[ok], label="L/H (total)")
     if ok.sum() > 2:
@@ -363,14 +361,14 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     ax.set_title(_title(case))
     fig.tight_layout()
     fig.savefig(folder / "sampler_recovery.png", dpi=120)
-    plt.close(fig)
 
     polys = snapshot.points[snapshot.cells]
     plastic = next((k for k in snapshot.cell if "plastic" in k), None)
     shown = [("vertical Almansi strain e_zz", snapshot.cell["almansi_strain"][:, 1], "RdBu_r")]
     if plastic is not None:
         shown.append((f"{plastic.replace('_', ' ')}", snapshot.cell[plastic], "viridis"))
-    fig, axes = plt.subplots(1, len(shown), figsize=(5 * len(shown), 6))
+    fig = Figure(figsize=(5 * len(shown), 6))
+    axes = fig.subplots(1, len(shown))
     for ax, (label, values, cmap) in zip(np.atleast_1d(axes), shown):
         # the strain of the sample, not the particles wrapped around the tip (|e| of 1-5)
         clim = (-0.2, 0.2) if cmap == "RdBu_r" else (0, np.percentile(values, 98) or 1.0)
@@ -385,7 +383,6 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     fig.suptitle(_title(case))
     fig.tight_layout()
     fig.savefig(folder / "sampler_contours.png", dpi=120)
-    plt.close(fig)
     return {
         "sampler_centreline": {
             "peak_compression_ahead": peak_compression,

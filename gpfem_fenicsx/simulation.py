@@ -68,9 +68,40 @@ class _DerivedColumns:
             names = namespace(self.case)
             self._compiled = {
                 name: CompiledExpression(f"output.columns.{name}", text, names, tuple(row))
-                for name, text in self.case.output.columns.items()
+                for name, text in self._computable().items()
             }
         return {name: float(expr(**row)) for name, expr in self._compiled.items()}
+
+    def _computable(self) -> dict[str, str]:
+        """The columns this run can compute.
+
+        A column of a probe's pore pressure (``pw_<probe>``) is left out, with a warning,
+        when the formulation has none: a case written for a hydro form (the CPT's
+        q_t = q_c + (1 - a) u_2) then runs with a total-stress form too.
+        """
+        import ast
+
+        from gpfem_fenicsx.case.schema import HYDRO_FORMULATIONS
+
+        case = self.case
+        if case.formulation in HYDRO_FORMULATIONS:
+            return dict(case.output.columns)
+        probes = {f"pw_{p.name}" for p in (*case.output.tool_probes, *case.output.point_probes)}
+        out = {}
+        for name, text in case.output.columns.items():
+            try:
+                used = {n.id for n in ast.walk(ast.parse(text, mode="eval"))
+                        if isinstance(n, ast.Name)}  # fmt: skip
+            except SyntaxError:
+                used = set()
+            missing = sorted(used & probes)
+            if missing:
+                get_logger().info(f"  output.columns.{name} is not written: it uses "
+                                  f"{', '.join(missing)} and formulation {case.formulation} "
+                                  "has no pore pressure")  # fmt: skip
+                continue
+            out[name] = text
+        return out
 
 
 def _remesh_settings(case, initial_nodes: int):

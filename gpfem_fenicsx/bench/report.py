@@ -82,16 +82,14 @@ def loglog_panels(rows: list[dict], x: str, y: str, path: Path, xlabel: str, yla
                   group: str = "problem", series: str = "formulation",
                   titles: dict | None = None) -> None:  # fmt: skip
     """One log-log panel per ``group`` value, one line per ``series`` value."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
     from matplotlib.ticker import NullFormatter
 
     groups = list(dict.fromkeys(r[group] for r in rows))
     ncol = min(3, len(groups))
     nrow = math.ceil(len(groups) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.6 * ncol, 3.6 * nrow), squeeze=False)
+    fig = Figure(figsize=(4.6 * ncol, 3.6 * nrow))
+    axes = fig.subplots(nrow, ncol, squeeze=False)
     for ax, name in zip(axes.ravel(), groups):
         sel = [r for r in rows if r[group] == name]
         for label in dict.fromkeys(r[series] for r in sel):
@@ -112,7 +110,6 @@ def loglog_panels(rows: list[dict], x: str, y: str, path: Path, xlabel: str, yla
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _positive(v) -> bool:

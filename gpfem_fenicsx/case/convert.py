@@ -162,9 +162,13 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     Values stay strings here; :func:`from_dict` converts them with the schema's types.
     Changing ``material.model`` keeps only the parameters the new model knows, except
     those set explicitly.  ``parameters.<name>`` must name an existing case parameter.
+    A list index one past the end appends an entry (``loading.dirichlet.4.boundary=left``,
+    then ``loading.dirichlet.4.value=...`` fills it); ``none`` for a section or a list drops
+    it, so that its defaults apply (``hydraulics=none``, ``contact.bodies=none``).
     """
     out = copy.deepcopy(data)
     explicit_material = set()
+    appended: set[int] = set()  # list entries the overrides add (any of their keys)
     for text in overrides:
         key, value = parse_override(text)
         parts = key.split(".")
@@ -179,18 +183,32 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         for depth, part in enumerate(parts[:-1]):
             key_path = ".".join(parts[: depth + 1])
             if isinstance(node, list):
-                node = node[_index(node, part, key_path)]
+                index = _index(node, part, key_path, append=True)
+                if index == len(node):  # a new entry, filled by this and later overrides
+                    node.append({})
+                    appended.add(id(node[-1]))
+                node = node[index]
             elif isinstance(node, dict) and part in node:
                 node = node[part]
             else:
                 raise CaseError(key_path, "unknown key")
         last = parts[-1]
         if isinstance(node, list):
-            index = _index(node, last, key)
-            node[index] = value
+            index = _index(node, last, key, append=True)
+            if index == len(node):
+                node.append(value)
+            else:
+                node[index] = value
         elif isinstance(node, dict):
-            if last not in node and not (parts[0] == "material" and len(parts) == 2):
+            if (last not in node and id(node) not in appended
+                    and not (parts[0] == "material" and len(parts) == 2)):  # fmt: skip
                 raise CaseError(key, "unknown key")
+            if value == "none" and isinstance(node.get(last), dict | list):
+                if isinstance(node[last], list):
+                    node[last] = []
+                else:
+                    del node[last]  # the section's defaults
+                continue
             node[last] = value
         else:
             raise CaseError(key, "unknown key")
@@ -206,13 +224,16 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     return out
 
 
-def _index(node: list, part: str, key: str) -> int:
+def _index(node: list, part: str, key: str, append: bool = False) -> int:
+    """The list index ``part`` names; with ``append``, one past the end is allowed too."""
     try:
         index = int(part)
     except ValueError:
         raise CaseError(key, "expected a list index") from None
-    if not 0 <= index < len(node):
-        raise CaseError(key, f"index {index} out of range (the list has {len(node)} entries)")
+    if not 0 <= index < len(node) + (1 if append else 0):
+        extra = f"; {len(node)} appends one" if append else ""
+        raise CaseError(key, f"index {index} out of range (the list has {len(node)} entries"
+                        f"{extra})")  # fmt: skip
     return index
 
 

@@ -146,7 +146,10 @@ def key_reference() -> str:
     lines = ["# Case keys", "",
              "Generated from `gpfem_fenicsx/case/schema.py` by `gpfem docs` (a test checks it "
              "is current). Set any key with `--set key=value`; list entries by index "
-             "(`loading.dirichlet.0.value`).", ""]  # fmt: skip
+             "(`loading.dirichlet.0.value`); the index one past the end appends an entry "
+             "(`--set loading.dirichlet.4.boundary=left --set loading.dirichlet.4.component=0`); "
+             "`none` drops a section or a list to its defaults (`--set hydraulics=none` before "
+             "a swap from a pore-pressure formulation to a total-stress one).", ""]  # fmt: skip
     lines += _table("Case", schema.Case, "")
     for section, (selector, members) in UNIONS.items():
         names = ", ".join(f"`{name}`" for name in members)

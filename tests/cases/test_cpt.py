@@ -97,3 +97,22 @@ def test_cpt_short_run_two_ranks_match_serial(tmp_path):
         assert parallel["final"][key] == pytest.approx(serial["final"][key], rel=1e3 * 1e-9)
     assert parallel["cpt_interface"]["particles"] == serial["cpt_interface"]["particles"]
     assert parallel["cells"] == serial["cells"]
+
+
+def test_a_form_swap_to_a_total_stress_tresca_soil_runs_the_cpt(tmp_path):
+    """``--set hydraulics=none`` drops the section, so the CPT runs with u-J and a Tresca
+    soil: the cone resistance and the cone factor are computed; the columns that need the pore
+    pressure (q_t, u1-u3) are not written, and q_t is q_c in the summary."""
+    swap = ["formulation=u-J", "hydraulics=none", "material.model=tresca",
+            "material.Su=18e3", "material.E=2e6", "material.nu=0.49"]  # fmt: skip
+    result = run_case("cpt", tmp_path, [*SHORT, *swap])
+    assert result.exit_code == 0, result.summary["message"]
+    last = result.history[-1]
+    assert last["qc"] > 0.0 and "qt" not in last and "pw_u2" not in last
+    cpt = result.summary["cpt"]
+    assert cpt["Su"] == 18e3 and cpt["steady_qt"] == cpt["steady_qc"]
+    from gpfem_fenicsx.case import load_case
+
+    overburden = load_case("cpt", [*SHORT, *swap]).case.parameters["overburden"]
+    assert cpt["N_c"] == pytest.approx((cpt["steady_qc"] - overburden) / 18e3)
+    assert (tmp_path / "plots" / "cpt_profiles.png").is_file()

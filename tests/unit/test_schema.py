@@ -126,3 +126,31 @@ def test_switching_material_model_keeps_shared_parameters():
         _case(["material.model=tresca", "material.Su=-1"])
     with pytest.raises(CaseError, match=r"material\.tolerance"):
         _case(["material.model=von_mises", "material.tolerance=0.5"])
+
+
+def test_set_appends_a_list_entry_one_past_the_end():
+    """``loading.dirichlet.<n>.*`` with n the list's length appends an entry that the next
+    overrides fill; beyond that, and unknown keys of the new entry, are refused."""
+    base = load_case("verification/hencky_compression").case.loading.dirichlet
+    n = len(base)
+    sets = [f"loading.dirichlet.{n}.boundary=left", f"loading.dirichlet.{n}.component=1",
+            f"loading.dirichlet.{n}.value=0.01 * t"]  # fmt: skip
+    added = load_case("verification/hencky_compression", sets).case.loading.dirichlet
+    assert added[:n] == base and (added[n].boundary, added[n].component) == ("left", 1)
+    assert added[n].value == "0.01 * t"
+    with pytest.raises(CaseError, match=f"index {n + 1} out of range"):
+        load_case("verification/hencky_compression", [f"loading.dirichlet.{n + 1}.value=0"])
+    with pytest.raises(CaseError) as err:
+        load_case("verification/hencky_compression", [f"loading.dirichlet.{n}.boundry=left"])
+    assert err.value.key == f"loading.dirichlet.{n}.boundry"
+
+
+def test_set_none_drops_a_section_or_a_list_to_its_defaults():
+    from gpfem_fenicsx.case.schema import HydraulicsSpec
+
+    cpt = load_case("cpt", ["formulation=u-J", "hydraulics=none", "material.model=tresca"])
+    assert cpt.case.hydraulics == HydraulicsSpec()
+    footing = load_case("strip_footing", ["contact.bodies=none", "parameters.footing=prescribed"])
+    assert footing.case.contact.bodies == ()
+    with pytest.raises(CaseError, match="hydraulics"):  # without the drop: one line, the key
+        load_case("cpt", ["formulation=u-J", "material.model=tresca"])
