@@ -203,7 +203,141 @@ class Annulus:
         return 0.0, self.outer_radius
 
 
-GEOMETRIES = {cls.family: cls for cls in (Rectangle, Quadrilateral, Annulus)}
+@dataclass(frozen=True)
+class Polygon:
+    """A polygon with circular holes, meshed by gmsh (OCC) at ``mesh.size``.
+
+    ``mesh.size_near`` > 0 grades the mesh to that size within ``mesh.near_radius`` of the
+    holes (of the sides where there is none).
+
+    Attributes:
+        vertices: x1, y1, x2, y2, ... (m), counter-clockwise, at least three, a simple polygon.
+        sides: a boundary name per side (side k from vertex k to k + 1); empty: ``side0``,
+            ``side1``, ...
+        holes: x, y, r of each circular hole (m), inside the polygon and apart.
+        hole_names: a boundary name per hole; empty: ``hole0``, ``hole1``, ...
+    """
+
+    family: ClassVar[str] = "polygon"
+    vertices: tuple[float, ...] = (0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0)
+    sides: tuple[str, ...] = ()
+    holes: tuple[float, ...] = ()
+    hole_names: tuple[str, ...] = ()
+
+    @property
+    def boundaries(self) -> tuple[str, ...]:
+        """The sides' names, then the holes'."""
+        n, m = len(self.vertices) // 2, len(self.holes) // 3
+        sides = self.sides or tuple(f"side{k}" for k in range(n))
+        holes = self.hole_names or tuple(f"hole{k}" for k in range(m))
+        return (*sides, *holes)
+
+    def validate(self, prefix: str = "geometry") -> None:
+        """Counter-clockwise vertices, one name per side and hole, holes inside."""
+        v, h = self.vertices, self.holes
+        if len(v) < 6 or len(v) % 2 or not all(math.isfinite(c) for c in v):
+            raise CaseError(f"{prefix}.vertices", "must be at least 3 points x1, y1, x2, y2, ...")
+        if self.signed_area <= 0:
+            raise CaseError(f"{prefix}.vertices", "must be counter-clockwise")
+        if self.sides and len(self.sides) != len(v) // 2:
+            raise CaseError(f"{prefix}.sides", f"must name each of the {len(v) // 2} sides")
+        if len(h) % 3 or not all(math.isfinite(c) for c in h):
+            raise CaseError(f"{prefix}.holes", "must be x, y, r triples")
+        if self.hole_names and len(self.hole_names) != len(h) // 3:
+            raise CaseError(f"{prefix}.hole_names", f"must name each of the {len(h) // 3} holes")
+        names = self.boundaries
+        if len(set(names)) != len(names):
+            raise CaseError(f"{prefix}.sides", "boundary names must differ")
+        x0, x1 = self.x_range
+        ys = v[1::2]
+        for k in range(len(h) // 3):
+            x, y, r = h[3 * k : 3 * k + 3]
+            if r <= 0 or x - r <= x0 or x + r >= x1 or y - r <= min(ys) or y + r >= max(ys):
+                raise CaseError(f"{prefix}.holes", f"hole {k} must have r > 0 and lie inside")
+
+    @property
+    def signed_area(self) -> float:
+        """Shoelace area of the outline (m^2; positive counter-clockwise)."""
+        x, y = self.vertices[0::2], self.vertices[1::2]
+        n = len(x)
+        return 0.5 * sum(x[k] * y[(k + 1) % n] - x[(k + 1) % n] * y[k] for k in range(n))
+
+    @property
+    def area(self) -> float:
+        """Area without the holes (m^2)."""
+        return self.signed_area - sum(math.pi * r * r for r in self.holes[2::3])
+
+    @property
+    def characteristic_length(self) -> float:
+        """The larger extent of the outline (m)."""
+        x, y = self.vertices[0::2], self.vertices[1::2]
+        return max(max(x) - min(x), max(y) - min(y))
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """Smallest and largest x (m)."""
+        return min(self.vertices[0::2]), max(self.vertices[0::2])
+
+    @property
+    def y0(self) -> float:
+        """Smallest y (m)."""
+        return min(self.vertices[1::2])
+
+
+@dataclass(frozen=True)
+class MeshFile:
+    """A domain of P1 triangles read from a file.
+
+    A gmsh ``.geo`` is meshed by gmsh; a ``.msh`` or any other mesh meshio reads is taken as
+    it is.  Its boundaries are the physical curves (by name; tag numbers where the file has no
+    names).  The file is read as it is: ``mesh.*`` sizes do not apply.
+
+    Attributes:
+        path: the file (absolute, or relative to the working directory).
+        boundaries: the boundary names the case uses; each must be in the file.
+    """
+
+    family: ClassVar[str] = "file"
+    path: str = ""
+    boundaries: tuple[str, ...] = ()
+
+    def validate(self, prefix: str = "geometry") -> None:
+        """The file exists and is readable (its boundary names are checked when meshing)."""
+        from gpfem_fenicsx.geometry.from_file import file_bounds
+
+        if not self.path:
+            raise CaseError(f"{prefix}.path", "must name a mesh file")
+        file_bounds(self.path)
+
+    def _bounds(self) -> tuple[float, float, float, float, float]:
+        from gpfem_fenicsx.geometry.from_file import file_bounds
+
+        return file_bounds(self.path)
+
+    @property
+    def characteristic_length(self) -> float:
+        """The larger extent of the domain (m)."""
+        x0, x1, y0, y1, _ = self._bounds()
+        return max(x1 - x0, y1 - y0)
+
+    @property
+    def area(self) -> float:
+        """Area of the triangles (m^2)."""
+        return self._bounds()[4]
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """Smallest and largest x (m)."""
+        x0, x1 = self._bounds()[:2]
+        return x0, x1
+
+    @property
+    def y0(self) -> float:
+        """Smallest y (m)."""
+        return self._bounds()[2]
+
+
+GEOMETRIES = {cls.family: cls for cls in (Rectangle, Quadrilateral, Annulus, Polygon, MeshFile)}
 
 
 # --------------------------------------------------------------------------- mesh
@@ -1212,7 +1346,7 @@ class Case:
     """
 
     name: str
-    geometry: Rectangle | Quadrilateral | Annulus
+    geometry: Rectangle | Quadrilateral | Annulus | Polygon | MeshFile
     material: Hencky | VonMises | Tresca | CamClay
     loading: Loading
     description: str = ""

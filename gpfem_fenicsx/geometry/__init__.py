@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from gpfem_fenicsx.compat import MPI, dolfinx
 
 from .annulus import annulus_mesh
+from .from_file import file_mesh, polygon_mesh
 from .quadrilateral import quadrilateral_mesh
 from .rectangle import rectangle_mesh
 
@@ -24,6 +25,8 @@ _BUILDERS = {
     "rectangle": rectangle_mesh,
     "quadrilateral": quadrilateral_mesh,
     "annulus": annulus_mesh,
+    "polygon": polygon_mesh,
+    "file": file_mesh,
 }
 
 

@@ -156,6 +156,7 @@ def test_material_test_writes_csv_and_plot(tmp_path):
         ("verification/thick_cylinder_large", {"reaction_": 1e-7, "u_": 1e-7}),
         ("verification/plastic_block", {"reaction_": 1e-6, "u_": 3e-4}),
         ("verification/cam_clay_block", {"reaction_": 1e-6, "u_": 1e-6}),
+        ("verification/lame_from_file", {"reaction_": 1e-7, "u_": 1e-7}),
     ],
 )
 def test_two_ranks_match_serial(name, rtol, tmp_path):

@@ -23,6 +23,10 @@ TOLERANCES = {
     "verification/thick_cylinder_large": 1e-3,
     # P1 at h = a0/20, Tresca cavity to a/a0 = 2 (observed 8e-7; the compressibility bound 1e-6)
     "verification/cavity_expansion": 1e-4,
+    # P1, h = a/12.5 at the bore of a ring read from a gmsh .geo (observed 2.7e-3): 1 %
+    "verification/lame_from_file": 1e-2,
+    # P1, h = a/8 within 3 a of a hole in a gmsh OCC polygon (observed 3.8e-3): 1 %
+    "verification/cavity_in_a_plate": 1e-2,
 }
 
 

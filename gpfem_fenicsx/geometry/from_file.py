@@ -1,0 +1,213 @@
+"""Domains from files and from gmsh OCC models: read on rank 0 by meshio, distributed by dolfinx.
+
+Every path goes through one reader (:func:`read_triangulation`): a gmsh ``.geo`` file or an
+OCC model built here (:func:`polygon_mesh`) is meshed by gmsh and written as ``.msh``; that,
+or any other file meshio reads (``.msh``, ``.vtu``, ``.xdmf``, ...), gives the P1 triangles
+and the tagged boundary lines.  Boundary names are the physical curve names (gmsh) or, in a
+file without names, the tag numbers as text.  The particles, triangles and tagged boundary
+edges then become a dolfinx mesh with its facet tags as a remeshed cloud does
+(``particles.cloud.distribute_cloud``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from gpfem_fenicsx.case.errors import CaseError
+
+
+def _triangles_and_lines(mesh, source: str):
+    """(points (n, 2), triangles, boundary lines, their tags, name -> tag) of a meshio mesh."""
+    triangles = [block.data for block in mesh.cells if block.type == "triangle"]
+    if not triangles:
+        kinds = ", ".join(sorted({block.type for block in mesh.cells})) or "none"
+        raise CaseError("geometry.path", f"{source} has no P1 triangles (cells: {kinds})")
+    triangles = np.vstack(triangles).astype(np.int64)
+    lines, tags = [], []
+    physical = mesh.cell_data.get("gmsh:physical") or next(
+        (v for k, v in mesh.cell_data.items() if k in ("cell_tags", "medit:ref", "tags")), None)
+    for k, block in enumerate(mesh.cells):
+        if block.type == "line" and physical is not None:
+            lines.append(block.data)
+            tags.append(np.asarray(physical[k], dtype=np.int64))
+    lines = np.vstack(lines).astype(np.int64) if lines else np.zeros((0, 2), np.int64)
+    tags = np.concatenate(tags) if tags else np.zeros(0, np.int64)
+    names = {name: int(tag) for name, (tag, dim) in
+             ((n, v[:2]) for n, v in mesh.field_data.items()) if int(dim) == 1}  # fmt: skip
+    for tag in np.unique(tags):  # tags without a name are named by their number
+        if int(tag) not in names.values():
+            names[str(int(tag))] = int(tag)
+    used = np.unique(triangles)
+    renumber = np.full(mesh.points.shape[0], -1, dtype=np.int64)
+    renumber[used] = np.arange(used.size)
+    keep = np.all(renumber[lines] >= 0, axis=1) if lines.size else np.zeros(0, bool)
+    return (mesh.points[used, :2].astype(float), renumber[triangles], renumber[lines[keep]],
+            tags[keep], names)  # fmt: skip
+
+
+def _mesh_geo(path: Path):
+    """A ``.geo`` file meshed by gmsh (2D, P1), read back through meshio."""
+    import gmsh
+    import meshio
+
+    initialised = gmsh.isInitialized()
+    if not initialised:
+        gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    try:
+        try:
+            gmsh.open(str(path))
+        except Exception as err:  # gmsh raises a bare Exception with its message
+            raise CaseError("geometry.path", f"gmsh cannot read {path}: {err}") from None
+        return _write_and_read(gmsh, meshio)
+    finally:
+        gmsh.clear()
+        if not initialised:
+            gmsh.finalize()
+
+
+def _write_and_read(gmsh, meshio):
+    """Mesh the current gmsh model in 2D and read it with meshio (a temporary .msh)."""
+    gmsh.model.mesh.generate(2)
+    gmsh.option.setNumber("Mesh.SaveAll", 0)
+    with tempfile.TemporaryDirectory() as folder:
+        target = Path(folder) / "domain.msh"
+        gmsh.write(str(target))
+        return meshio.read(target)
+
+
+def read_triangulation(path: Path):
+    """(points, triangles, boundary lines, their tags, boundary name -> tag) of a file."""
+    import meshio
+
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError("geometry.path", f"{path} does not exist")
+    if path.suffix == ".geo":
+        mesh = _mesh_geo(path)
+    else:
+        quiet = io.StringIO()
+        try:  # meshio prints and may even exit on a file it cannot parse
+            with contextlib.redirect_stdout(quiet), contextlib.redirect_stderr(quiet):
+                mesh = meshio.read(path)
+        except (Exception, SystemExit) as err:
+            reason = str(err) if not isinstance(err, SystemExit) else quiet.getvalue().strip()
+            reason = (reason.splitlines() or ["unknown format"])[-1]
+            raise CaseError("geometry.path", f"meshio cannot read {path}: {reason}") from None
+    return _triangles_and_lines(mesh, str(path))
+
+
+@lru_cache(maxsize=16)
+def _bounds(path: str, mtime: float) -> tuple[float, float, float, float, float]:
+    points, triangles = read_triangulation(Path(path))[:2]
+    p = points[triangles]
+    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    area = 0.5 * float(np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]).sum())
+    return (float(points[:, 0].min()), float(points[:, 0].max()),
+            float(points[:, 1].min()), float(points[:, 1].max()), area)  # fmt: skip
+
+
+def file_bounds(path: str) -> tuple[float, float, float, float, float]:
+    """(x_min, x_max, y_min, y_max, area) of a file's domain (m, m^2; read once per version)."""
+    target = Path(path)
+    if not target.is_file():
+        raise CaseError("geometry.path", f"{path} does not exist")
+    return _bounds(str(target.resolve()), target.stat().st_mtime)
+
+
+def _distribute(triangulation, declared, comm, source: str):
+    """The dolfinx mesh, facet tags and boundary ids of rank 0's triangulation."""
+    from gpfem_fenicsx.particles.cloud import NodeCloud, distribute_cloud
+    from gpfem_fenicsx.particles.geometry import boundary_edges, orient_counter_clockwise
+
+    cloud, names, error = None, None, None
+    if comm.rank == 0:
+        try:
+            points, triangles, lines, tags, names = triangulation()
+        except CaseError as err:
+            error = (err.key, err.reason)
+        missing = [name for name in declared if error is None and name not in names]
+        if missing:
+            known = ", ".join(names) or "none"
+            error = ("geometry.boundaries", f"{source} has no boundary {missing[0]!r} (its "
+                     f"named boundaries: {known})")  # fmt: skip
+        if error is None:
+            triangles = orient_counter_clockwise(points, triangles)
+            boundary = boundary_edges(triangles)
+            n = points.shape[0]
+            keys = np.minimum(lines[:, 0], lines[:, 1]) * n + np.maximum(lines[:, 0], lines[:, 1])
+            tag_of = dict(zip(keys.tolist(), tags.tolist()))
+            edge_keys = (np.minimum(boundary[:, 0], boundary[:, 1]) * n
+                         + np.maximum(boundary[:, 0], boundary[:, 1]))  # fmt: skip
+            boundary_tags = np.array([tag_of.get(k, 0) for k in edge_keys.tolist()], np.int32)
+            cloud = NodeCloud(points, triangles, boundary, boundary_tags)
+    names, error = comm.bcast((names, error), root=0)
+    if error is not None:  # on every rank (a CaseError does not pickle)
+        raise CaseError(*error)
+    msh, tags, _ = distribute_cloud(cloud, comm)
+    return msh, tags, {name: names[name] for name in declared}
+
+
+def file_mesh(geometry, mesh_spec, comm):
+    """The mesh of a ``MeshFile`` geometry (``mesh_spec`` is not used: the file's sizes)."""
+    path = Path(geometry.path)
+    return _distribute(lambda: read_triangulation(path), geometry.boundaries, comm, str(path))
+
+
+def polygon_mesh(geometry, mesh_spec, comm):
+    """A ``Polygon`` geometry through gmsh OCC: its sides and circular holes named."""
+    import gmsh
+    import meshio
+
+    def build():
+        initialised = gmsh.isInitialized()
+        if not initialised:
+            gmsh.initialize(interruptible=False)
+        gmsh.option.setNumber("General.Terminal", 0)
+        try:
+            gmsh.model.add("polygon")
+            occ = gmsh.model.occ
+            xy = np.reshape(geometry.vertices, (-1, 2))
+            points = [occ.addPoint(x, y, 0.0) for x, y in xy]
+            sides = [occ.addLine(points[k], points[(k + 1) % len(points)])
+                     for k in range(len(points))]  # fmt: skip
+            loops = [occ.addCurveLoop(sides)]
+            holes = []
+            for x, y, r in np.reshape(geometry.holes, (-1, 3)):
+                circle = occ.addCircle(x, y, 0.0, r)
+                holes.append(circle)
+                loops.append(occ.addCurveLoop([circle]))
+            surface = occ.addPlaneSurface(loops)
+            occ.synchronize()
+            gmsh.model.addPhysicalGroup(2, [surface], 1)
+            for tag, (name, curve) in enumerate(zip(geometry.boundaries, sides + holes),
+                                                start=1):  # fmt: skip
+                gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, [curve], tag), name)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", mesh_spec.size)
+            if mesh_spec.size_near > 0:
+                field = gmsh.model.mesh.field
+                distance = field.add("Distance")
+                field.setNumbers(distance, "CurvesList", holes or sides)
+                threshold = field.add("Threshold")
+                field.setNumber(threshold, "InField", distance)
+                field.setNumber(threshold, "SizeMin", mesh_spec.size_near)
+                field.setNumber(threshold, "SizeMax", mesh_spec.size)
+                near = mesh_spec.near_radius or 0.1 * math.hypot(*np.ptp(xy, axis=0))
+                field.setNumber(threshold, "DistMin", near)
+                field.setNumber(threshold, "DistMax", 2.0 * near)
+                field.setAsBackgroundMesh(threshold)
+                gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+            return _triangles_and_lines(_write_and_read(gmsh, meshio), "the polygon")
+        finally:
+            gmsh.clear()
+            if not initialised:
+                gmsh.finalize()
+
+    return _distribute(build, geometry.boundaries, comm, "the polygon")

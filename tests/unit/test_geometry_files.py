@@ -1,0 +1,67 @@
+"""Domains from files (gmsh .geo, meshio formats) and gmsh OCC polygons with holes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gpfem_fenicsx.case import CaseError, load_case
+from gpfem_fenicsx.geometry.from_file import read_triangulation
+from tests.conftest import ROOT, run_case
+
+GEO = ROOT / "cases" / "verification" / "data" / "quarter_ring.geo"
+
+
+def test_a_geo_file_gives_p1_triangles_and_its_named_boundaries():
+    points, triangles, lines, tags, names = read_triangulation(GEO)
+    assert set(names) == {"inner", "outer", "bottom", "left"}
+    assert triangles.shape[1] == 3 and np.all(np.isin(np.arange(len(points)), triangles))
+    r = np.hypot(*points.T)
+    inner = np.unique(lines[tags == names["inner"]])
+    np.testing.assert_allclose(r[inner], 1.0, atol=1e-12)  # the bore's particles on r = a
+    assert np.all((r > 1.0 - 1e-12) & (r < 4.0 + 1e-12))
+
+
+def test_the_same_mesh_through_meshio_gives_the_same_answer(tmp_path):
+    """The .geo meshed and written by meshio in gmsh's 2.2 format, then read as a plain .msh:
+    the same triangles and names, so the same displacement to round-off."""
+    import meshio
+
+    points, triangles, lines, tags, names = read_triangulation(GEO)
+    mesh = meshio.Mesh(np.column_stack([points, np.zeros(len(points))]),
+                       [("line", lines), ("triangle", triangles)],
+                       cell_data={"gmsh:physical": [tags, np.ones(len(triangles), int)],
+                                  "gmsh:geometrical": [tags, np.ones(len(triangles), int)]},
+                       field_data={k: np.array([v, 1]) for k, v in names.items()})  # fmt: skip
+    target = tmp_path / "ring.msh"
+    meshio.write(target, mesh, file_format="gmsh22", binary=False)
+    a = run_case("verification/lame_from_file", tmp_path / "geo")
+    b = run_case("verification/lame_from_file", tmp_path / "msh", [f"geometry.path={target}"])
+    assert a.exit_code == b.exit_code == 0
+    assert b.history[-1]["u_bore_x"] == pytest.approx(a.history[-1]["u_bore_x"], rel=1e-9)
+
+
+def test_bad_mesh_files_and_names_are_one_line_errors(tmp_path):
+    with pytest.raises(CaseError) as err:
+        load_case("verification/lame_from_file", [f"geometry.path={tmp_path / 'none.msh'}"])
+    assert err.value.key == "geometry.path" and "does not exist" in err.value.reason
+    bad = tmp_path / "bad.msh"
+    bad.write_text("not a mesh\n")
+    with pytest.raises(CaseError) as err:
+        load_case("verification/lame_from_file", [f"geometry.path={bad}"])
+    assert err.value.key == "geometry.path" and "cannot read" in err.value.reason
+    with pytest.raises(CaseError) as err:  # a boundary the file does not name
+        run_case("verification/lame_from_file", tmp_path / "r",
+                 ["geometry.boundaries.3=side", "loading.dirichlet.1.boundary=side"])
+    assert err.value.key == "geometry.boundaries" and "'side'" in err.value.reason
+
+
+@pytest.mark.parametrize(("key", "value", "message"), [
+    ("geometry.vertices", "0, 0, 0, 1, 1, 1, 1, 0", "counter-clockwise"),
+    ("geometry.holes", "19.5, 0, 1", "inside"),
+    ("geometry.sides", "a, b", "each of the 4 sides"),
+])  # fmt: skip
+def test_a_bad_polygon_names_the_key(key, value, message):
+    with pytest.raises(CaseError) as err:
+        load_case("verification/cavity_in_a_plate", [f"{key}={value}"])
+    assert err.value.key == key and message in err.value.reason
