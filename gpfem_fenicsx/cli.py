@@ -270,8 +270,14 @@ def _material_test(args) -> int:
         if not code and not all(math.isfinite(v) for v in last.values()):
             code, message = 3, "the state is not finite at the end of the path"
         print(f"{spec.model} {args.path}: {len(columns['p']) - 1} steps; final p' = "
-              f"{last['p']:.6g} Pa, q = {last['q']:.6g} Pa, eps_v = {last['eps_v']:.4g}, "
-              f"eps_q = {last['eps_q']:.4g}; results in {out}")  # fmt: skip
+              f"{last['p']:.6g} Pa (J p' = {last['p_kirchhoff']:.6g} Pa), q = {last['q']:.6g} "
+              f"Pa, eps_v = {last['eps_v']:.4g}, eps_q = {last['eps_q']:.4g}; results in {out}")
+        if spec.model == "cam_clay" and args.path in ("isotropic", "oedometer") and not code:
+            from gpfem_fenicsx.material_test import compression_slopes
+
+            laws, cauchy = compression_slopes(columns, args.steps)
+            print(f"last segment: d eps_v / d ln(J p') = {laws:.5g} (the measure of kappa* and "
+                  f"lambda*), d eps_v / d ln p' = {cauchy:.5g} (Cauchy p')")  # fmt: skip
     if code:
         return _error(f"material test stopped: {message}", code)
     return 0

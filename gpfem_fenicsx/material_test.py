@@ -14,7 +14,8 @@ the solver.  Paths (x = horizontal / radial, y = vertical / axial, z = out of pl
 
 Each path is a list of targets of the control variable (for example ``[0.2, 0.1]`` loads to
 0.2 and unloads to 0.1), each reached in ``steps`` equal steps.  Outputs per step (Cauchy
-stress; compression-positive invariants): p' = -tr(sigma)/3, q = sqrt(3 J2), eps_v = -ln J,
+stress; compression-positive invariants): p' = -tr(sigma)/3, its Kirchhoff measure J p' (the
+one Cam clay's laws are written on: ``compression_slopes``), q = sqrt(3 J2), eps_v = -ln J,
 eps_q = sqrt(2/3 |dev ln V|^2), the stress components (tension positive), the history's
 internal variable, pc for Cam clay, and the yield function of the committed state relative to
 its tolerance scale (``yield_ratio``, the drift).
@@ -118,6 +119,7 @@ def _invariants(F: np.ndarray, tau: np.ndarray) -> dict[str, float]:
     dev = log_v - log_v.mean()
     return {
         "p": -mean,
+        "p_kirchhoff": -mean * J,
         "q": math.sqrt(3.0 * J2),
         "eps_v": -math.log(J),
         "eps_q": math.sqrt(2.0 / 3.0 * (dev @ dev)),
@@ -257,3 +259,18 @@ def _lateral_stretch(point: _Point, F: np.ndarray, d: float, tau_target_n: float
         dsigma = dtau / J - sigma * 2.0 / r
         r -= res / dsigma
     raise MaterialTestError("drained triaxial: the lateral stress control did not converge")
+
+
+def compression_slopes(columns: dict, steps: int) -> tuple[float, float]:
+    """D eps_v / d ln(J p') and d eps_v / d ln p' over the last ``steps`` steps.
+
+    Modified Cam clay's laws are written on the Kirchhoff mean effective stress J p': an
+    elastic unloading has d eps_v = kappa* d ln(J p') and the normal compression line
+    d eps_v = lambda* d ln(J p').  Against the Cauchy p' the same slopes are
+    kappa* / (1 + kappa*) and lambda* / (1 + lambda*) (since ln p' = ln(J p') + eps_v): 9 %
+    less for lambda* = 0.1.  Returns (the laws' measure, the Cauchy measure).
+    """
+    eps = np.asarray(columns["eps_v"])[-(steps + 1):]
+    kirchhoff = np.log(np.asarray(columns["p_kirchhoff"])[-(steps + 1):])
+    cauchy = np.log(np.asarray(columns["p"])[-(steps + 1):])
+    return (float(np.polyfit(kirchhoff, eps, 1)[0]), float(np.polyfit(cauchy, eps, 1)[0]))

@@ -605,8 +605,12 @@ class CamClay(_InitialStress):
     pc = pc0 exp(-eps_v^p / (lambda* - kappa*)), associated flow.
 
     Attributes:
-        kappa_star: modified swelling index kappa* (slope of ln J against ln p'), > 0.
-        lambda_star: modified compression index lambda* > kappa*.
+        kappa_star: modified swelling index kappa* > 0: the slope -d ln J / d ln(J p') of an
+            elastic unloading, on the Kirchhoff mean effective stress J p' the laws are
+            written on; against the Cauchy p' (``material-test``'s ``p``) the slope is
+            kappa* / (1 + kappa*).
+        lambda_star: modified compression index lambda* > kappa*: the slope -d ln J / d ln(J p')
+            of the normal compression line (lambda* / (1 + lambda*) against the Cauchy p').
         alpha: pressure-shear coupling (dimensionless), >= 0.
         G0: constant part of the shear modulus (Pa), >= 0.
         p0: reference pressure of the elastic law (Pa), > 0.

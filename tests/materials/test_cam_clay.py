@@ -274,3 +274,20 @@ def test_unloading_then_reloading_within_one_step():
         assert r["sigma_yy"][-1] > r["sigma_xx"][-1]  # extension
         assert abs(r["yield_ratio"][-1]) <= spec.yield_tolerance
         assert r["plastic_volumetric_strain"][-1] != r["plastic_volumetric_strain"][-2]
+
+
+def test_the_compression_indices_are_slopes_on_the_kirchhoff_mean_stress():
+    """Isotropic loading on the normal compression line, then elastic unloading (alpha = 0):
+    d eps_v / d ln(J p') is lambda* and kappa* exactly (the laws' measure), and against the
+    Cauchy p' that ``material-test`` prints, lambda* / (1 + lambda*) and kappa* / (1 + kappa*)."""
+    from gpfem_fenicsx.case.schema import CamClay
+    from gpfem_fenicsx.material_test import compression_slopes, run_material_test
+
+    spec = CamClay(sigma_v0=1e5, sigma_h0=1e5, alpha=0.0, kappa_star=0.016, lambda_star=0.1)
+    loading = run_material_test(spec, "isotropic", [0.1], 40)
+    laws, cauchy = compression_slopes(loading, 40)
+    assert laws == pytest.approx(0.1, rel=1e-6) and cauchy == pytest.approx(0.1 / 1.1, rel=1e-6)
+    unloading = run_material_test(spec, "isotropic", [0.1, 0.08], 40)
+    laws, cauchy = compression_slopes(unloading, 40)
+    assert laws == pytest.approx(0.016, rel=1e-6)
+    assert cauchy == pytest.approx(0.016 / 1.016, rel=1e-6)
