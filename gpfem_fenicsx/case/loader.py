@@ -52,17 +52,23 @@ class LoadedCase:
     script: Path | None = None
 
 
+#: the project's case scripts, installed with the package
+PACKAGE_CASES = Path(__file__).resolve().parents[1] / "cases"
 #: the optional functions of a case script (``LoadedCase``)
 HOOKS = ("reference", "results", "plots", "final", "headline")
 
 
 def case_directories() -> list[Path]:
-    """Where case names are looked up: $GPFEM_CASES, ./cases, and the checkout's cases/."""
+    """Where case names are looked up: $GPFEM_CASES, ./cases, and the package's cases.
+
+    The package's are ``gpfem_fenicsx/cases`` (installed with it; the checkout's ``cases/``
+    is a link to them).
+    """
     dirs = []
     if os.environ.get("GPFEM_CASES"):
         dirs += [Path(p) for p in os.environ["GPFEM_CASES"].split(os.pathsep)]
     dirs.append(Path.cwd() / "cases")
-    dirs.append(Path(__file__).resolve().parents[2] / "cases")
+    dirs.append(PACKAGE_CASES)
     seen, out = set(), []
     for d in dirs:
         r = d.resolve()
