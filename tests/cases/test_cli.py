@@ -225,4 +225,4 @@ def test_sigterm_ends_the_run_cleanly_at_a_converged_step(tmp_path):
     assert summary["message"].startswith("stopped by signal 15")
     rows = list(csv.DictReader(history.open()))
     assert summary["steps"] == len(rows) >= 3
-    assert (out / "final_state.npz").exists() and (out / "plots" / "reactions.png").exists()
+    assert (out / "final_state.npz").exists() and (out / "plots" / "force_footing.png").exists()

@@ -159,7 +159,7 @@ def test_replot_redoes_the_summary_and_plots_from_the_written_run(short_run, tmp
         for name, value in result.summary[key].items():
             if isinstance(value, float) and np.isfinite(value):
                 assert again[key][name] == pytest.approx(value, rel=1e-12), (key, name)
-    for name in ("sampler_strain_path", "sampler_recovery", "sampler_contours", "reactions"):
+    for name in ("sampler_strain_path", "sampler_recovery", "sampler_contours", "force_tube"):
         assert (copy / "plots" / f"{name}.png").exists()
     bad = gpfem("replot", str(tmp_path / "nowhere"))
     assert bad.returncode == 2 and bad.stderr.startswith("error: DIR:")
