@@ -44,7 +44,7 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     sub.add_parser("list", help="list the case scripts")
     rs = sub.add_parser("resume", help="go on with a run from its checkpoint")
-    rs.add_argument("folder", type=Path, help="the run's output folder (holds checkpoint/)")
+    rs.add_argument("folder", type=Path, help="the run's output folder (holds checkpoint.h5)")
     rs.add_argument(
         "--set",
         dest="overrides",
@@ -197,7 +197,7 @@ RESUMABLE = ("solver.", "loading.", "output.", "remeshing.")
 
 
 def _resume(args) -> int:
-    """``gpfem resume DIR``: the run in DIR goes on from DIR/checkpoint."""
+    """``gpfem resume DIR``: the run in DIR goes on from DIR/checkpoint.h5."""
     from gpfem_fenicsx.output.checkpoint import CheckpointError
     from gpfem_fenicsx.output.log import setup_logging
     from gpfem_fenicsx.simulation import run_case

@@ -4,7 +4,12 @@ The PyPI wheel ``dolfinx-solver-real`` must be imported (``import dolfinx_solver
 ``dolfinx`` so that it loads its MPI and PETSc first.  On the official container or a
 conda-forge/Spack build that module does not exist and nothing needs doing.  Every module
 of the package that needs dolfinx imports this module first.
+
+h5py (the checkpoints) is imported before PETSc: the wheel's PETSc loads its own HDF5 1.14,
+the h5py wheel another one, and the second library to load fails ("Not a datatype").
 """
+
+import h5py  # noqa: F401  (before PETSc: see above)
 
 try:  # pragma: no cover - depends on the installation
     import dolfinx_solver  # noqa: F401

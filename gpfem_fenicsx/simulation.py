@@ -24,6 +24,7 @@ from gpfem_fenicsx.case.loader import LoadedCase
 from gpfem_fenicsx.diagnostics import minimum_angle, minimum_shape_quality
 from gpfem_fenicsx.geometry import build_mesh
 from gpfem_fenicsx.materials import bind
+from gpfem_fenicsx.output.checkpoint import CHECKPOINT
 from gpfem_fenicsx.output.fields import FieldWriter
 from gpfem_fenicsx.output.log import Progress, format_duration, get_logger
 from gpfem_fenicsx.output.plots import body_force_figure, force_unit, plot_history, write
@@ -159,7 +160,7 @@ def run_case(loaded: LoadedCase, out_dir: Path, comm=MPI.COMM_WORLD,
              resume: bool = False) -> RunResult:  # fmt: skip
     """Run a validated case, writing everything to ``out_dir``; never raises on solver failure.
 
-    ``resume``: go on from ``out_dir/checkpoint`` (``output.checkpoint_every``): the mesh,
+    ``resume``: go on from ``out_dir/checkpoint.h5`` (``output.checkpoint_every``): the mesh,
     particle and Gauss-point state, load factor and counters of the step it was written at;
     history.csv and the field series keep what was written up to that step.
 
@@ -221,7 +222,7 @@ class Driver:
         timing.begin("setup")
         log.info(f"{case.name}: setting up (mesh, forms, material kernel; the first run on a "
                  "machine compiles them, later runs read them from the cache)")  # fmt: skip
-        self.checkpoint = load_checkpoint(out_dir / "checkpoint", comm) if resume else None
+        self.checkpoint = load_checkpoint(out_dir / CHECKPOINT, comm) if resume else None
         run = self.checkpoint.run if self.checkpoint else None
         self._open(run)
         timing.end()
@@ -267,7 +268,7 @@ class Driver:
             self.run_id = run.run_id
             if self.run_id != read_run_id(out_dir / "case.toml"):
                 here = out_dir / "case.toml"
-                raise CheckpointError(f"{out_dir / 'checkpoint'} belongs to another run than "
+                raise CheckpointError(f"{out_dir / CHECKPOINT} belongs to another run than "
                                       f"the one in {here} (the run ids differ)")  # fmt: skip
         else:
             self.run_id = comm.bcast(uuid.uuid4().hex if self.rank == 0 else None, root=0)
@@ -351,7 +352,7 @@ class Driver:
             nodes = cloud.num_points if cloud is not None else None
             state = dataclasses.replace(self.run_state, nodes_in_cloud=nodes,
                                         wall_time=time.perf_counter() - self.wall0)  # fmt: skip
-            save_checkpoint(self.out_dir / "checkpoint", cloud, state, self.rank)
+            save_checkpoint(self.out_dir / CHECKPOINT, cloud, state, self.rank)
 
     def solve_step(self) -> _Solved | None:
         """Solve the next load step; None (the step cut) if Newton did not converge."""
@@ -788,7 +789,7 @@ def _summary_from_checkpoint(loaded, folder: Path, rows: list[dict]) -> tuple[di
     from gpfem_fenicsx.output.checkpoint import load_checkpoint
 
     case = loaded.case
-    checkpoint = load_checkpoint(folder / "checkpoint", MPI.COMM_SELF)
+    checkpoint = load_checkpoint(folder / CHECKPOINT, MPI.COMM_SELF)
     step = checkpoint.run.step
     epoch, _ = resume_epoch(case, bind(case.material), checkpoint, None, MPI.COMM_SELF)
     epoch.bridge.update()

@@ -13,9 +13,9 @@ from pathlib import Path
 
 from gpfem_fenicsx.case.errors import CaseError
 
-#: what a run writes into its folder (``checkpoint.new``/``.old``: a checkpoint being replaced)
+#: what a run writes into its folder (``checkpoint.h5.new``: a checkpoint being written)
 RUN_OUTPUTS = ("case.toml", "history.csv", "summary.json", "final_state.npz", "fields",
-               "plots", "checkpoint", "checkpoint.new", "checkpoint.old")  # fmt: skip
+               "plots", "checkpoint.h5", "checkpoint.h5.new")  # fmt: skip
 
 
 def check_writable_folder(out: Path, key: str = "--out") -> None:

@@ -106,25 +106,37 @@ def mutations(base: Path, work: Path, seed: int):
 
     def edit_run_json(change):
         def spoil(folder, rng):
-            path = folder / "checkpoint" / "run.json"
-            run = json.loads(path.read_text())
-            change(run)
-            path.write_text(json.dumps(run))
+            import h5py
+
+            with h5py.File(folder / "checkpoint.h5", "r+") as f:
+                run = {**json.loads(f.attrs["run"]), "format": int(f.attrs["format"])}
+                change(run)
+                f.attrs["format"] = run.pop("format")
+                f.attrs["run"] = json.dumps(run)
+        return spoil
+
+    def edit_h5(change):
+        def spoil(folder, rng):
+            import h5py
+
+            with h5py.File(folder / "checkpoint.h5", "r+") as f:
+                change(f)
         return spoil
 
     checkpoint_spoils = {
-        "truncated state": truncate("checkpoint/state.npz"),
-        "scrambled state": scramble("checkpoint/state.npz"),
-        "truncated run.json": truncate("checkpoint/run.json"),
+        "truncated state": truncate("checkpoint.h5"),
+        "scrambled state": scramble("checkpoint.h5"),
         "no step": edit_run_json(lambda r: r.pop("step")),
         "no run id": edit_run_json(lambda r: r.pop("run_id")),
         "other run id": edit_run_json(lambda r: r.update(run_id="0" * 32)),
         "format 1": edit_run_json(lambda r: r.update(format=1)),
         "step mismatch": edit_run_json(lambda r: r.update(step=r["step"] + 1)),
-        "not an object": lambda folder, rng: (folder / "checkpoint" / "run.json").write_text("[]"),
-        "no checkpoint": lambda folder, rng: shutil.rmtree(folder / "checkpoint"),
-        "state is a folder": lambda folder, rng: ((folder / "checkpoint" / "state.npz").unlink(),
-                                                  (folder / "checkpoint" / "state.npz").mkdir()),
+        "not an object": edit_run_json(lambda r: (r.clear(), r.update(format=4))),
+        "no checkpoint": lambda folder, rng: (folder / "checkpoint.h5").unlink(),
+        "checkpoint is a folder": lambda folder, rng: ((folder / "checkpoint.h5").unlink(),
+                                                       (folder / "checkpoint.h5").mkdir()),
+        "no particles": edit_h5(lambda f: f.__delitem__("points")),
+        "run state not text": edit_h5(lambda f: f.attrs.__setitem__("run", 3)),
         "no case.toml": lambda folder, rng: (folder / "case.toml").unlink(),
         "truncated history": truncate("history.csv"),
         "scrambled history": scramble("history.csv"),

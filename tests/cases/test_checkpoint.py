@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import json
-import shutil
 
 import pytest
 
+from gpfem_fenicsx.output.checkpoint import read_run
 from tests.conftest import gpfem, run_case
 
 # the PFEM footing in short mode: remeshes at steps 4 and 8, each followed by a relaxation
@@ -57,7 +57,7 @@ def test_a_run_stopped_and_resumed_ends_as_the_uninterrupted_run(tmp_path, monke
         _stop_after(patch, 6)
         stopped = run_case("strip_footing", tmp_path / "b", [*FOOTING, "output.checkpoint_every=5"])
     assert stopped.summary["status"] == "interrupted" and stopped.summary["steps"] == 6
-    state = json.loads((tmp_path / "b" / "checkpoint" / "run.json").read_text())
+    state = read_run(tmp_path / "b" / "checkpoint.h5")
     assert state["step"] == 6 and state["relaxation"] is not None  # written where it stopped
     resumed = run(load_case(str(tmp_path / "b" / "case.toml")), tmp_path / "b", resume=True)
     assert resumed.exit_code == 0 and resumed.summary["resumed_from_step"] == 6
@@ -93,7 +93,7 @@ def test_a_distorted_mesh_is_never_checkpointed(tmp_path):
     limits = ["output.checkpoint_every=2", "output.stop_min_angle=25"]
     stopped = run_case("strip_footing", tmp_path / "b", [*settings, *limits])
     assert stopped.summary["status"] == "distorted" and stopped.summary["steps"] == 7
-    state = json.loads((tmp_path / "b" / "checkpoint" / "run.json").read_text())
+    state = read_run(tmp_path / "b" / "checkpoint.h5")
     assert state["step"] == 6
     case = load_case(str(tmp_path / "b" / "case.toml"), ["output.stop_min_angle=5"])
     resumed = run(case, tmp_path / "b", resume=True)
@@ -113,7 +113,7 @@ def test_resume_on_two_ranks_from_a_serial_checkpoint(tmp_path):
     done = gpfem("run", "strip_footing", "--out", str(out), *settings)
     assert done.returncode == 0, done.stderr
     serial = json.loads((out / "summary.json").read_text())
-    assert json.loads((out / "checkpoint" / "run.json").read_text())["step"] == 8
+    assert read_run(out / "checkpoint.h5")["step"] == 8
     straight = read_rows(out)
     done = gpfem("resume", str(out), np=2)
     assert done.returncode == 0, done.stderr
@@ -204,7 +204,7 @@ def test_replot_rebuilds_a_killed_run_from_its_checkpoint(tmp_path, monkeypatch)
     )
     assert (tmp_path / "final_state.npz").is_file()
     assert (tmp_path / "plots" / "sampler_strain_path.png").is_file()
-    shutil.rmtree(tmp_path / "checkpoint")
+    (tmp_path / "checkpoint.h5").unlink()
     (tmp_path / "summary.json").unlink()
     done = gpfem("replot", str(tmp_path))
     assert done.returncode == 2 and "checkpoint" in done.stderr

@@ -78,7 +78,7 @@ def test_a_folder_with_an_earlier_run_is_refused_and_force_replaces_it(finished_
                    "--force")  # fmt: skip
     res = gpfem("run", CASE, "--out", str(out), *QUICK, "--force")
     assert res.returncode == 0, res.stderr
-    assert not (out / "checkpoint").exists()  # the old run's checkpoint went with it
+    assert not (out / "checkpoint.h5").exists()  # the old run's checkpoint went with it
     assert (out / "notes.txt").read_text() == "the user's own file"
 
 
@@ -86,58 +86,57 @@ def test_resume_refuses_a_checkpoint_of_another_run(finished_run, tmp_path):
     """A run's checkpoint copied into the folder of another run (same case, same settings)."""
     other = tmp_path / "other"
     assert gpfem("run", CASE, "--out", str(other), *QUICK).returncode == 0
-    shutil.copytree(finished_run / "checkpoint", other / "checkpoint")
+    shutil.copy(finished_run / "checkpoint.h5", other / "checkpoint.h5")
     one_line_error(gpfem("resume", str(other)), "belongs to another run")
 
 
-def test_a_checkpoint_swapped_in_while_killed_is_still_found(finished_run, tmp_path):
-    """Killed between the two renames of a checkpoint write: checkpoint/ is missing and the
-    complete new one (or the previous one) is taken."""
-    for kept in ("checkpoint.new", "checkpoint.old"):
-        out = tmp_path / kept
-        shutil.copytree(finished_run, out)
-        (out / "checkpoint").rename(out / kept)
-        res = gpfem("resume", str(out))
-        assert res.returncode == 0, res.stderr
-        assert "completed" in res.stdout + res.stderr
-
-
-def test_a_write_killed_after_a_cut_swap_still_leaves_a_checkpoint(finished_run, tmp_path,
-                                                                  monkeypatch):  # fmt: skip
-    """Resumed from ``checkpoint.new`` (a swap cut short), the next write is killed too: the
-    complete checkpoint is put back in place before the stale folders are cleared."""
+def test_a_checkpoint_write_killed_midway_leaves_the_previous_one(finished_run, tmp_path,
+                                                                   monkeypatch):  # fmt: skip
+    """Killed while writing (``checkpoint.h5.new`` half written): ``checkpoint.h5`` is the
+    previous complete checkpoint, and the run resumes from it."""
     from gpfem_fenicsx.compat import MPI
 
-    import numpy as np
+    import h5py
 
     from gpfem_fenicsx.output.checkpoint import load_checkpoint, save_checkpoint
 
     out = copy_of(finished_run, tmp_path)
-    (out / "checkpoint").rename(out / "checkpoint.new")
-    found = load_checkpoint(out / "checkpoint", MPI.COMM_SELF)
+    found = load_checkpoint(out / "checkpoint.h5", MPI.COMM_SELF)
 
     def killed(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(np, "savez", killed)
+    monkeypatch.setattr(h5py.Group, "create_dataset", killed)
     with pytest.raises(KeyboardInterrupt):
-        save_checkpoint(out / "checkpoint", found.cloud, found.run, 0)
-    assert load_checkpoint(out / "checkpoint", MPI.COMM_SELF).run == found.run
+        save_checkpoint(out / "checkpoint.h5", found.cloud, found.run, 0)
+    monkeypatch.undo()
+    assert (out / "checkpoint.h5.new").is_file()
+    assert load_checkpoint(out / "checkpoint.h5", MPI.COMM_SELF).run == found.run
+    res = gpfem("resume", str(out))
+    assert res.returncode == 0, res.stderr
+    assert "completed" in res.stdout + res.stderr
 
 
-@pytest.mark.parametrize("spoil", ["state.npz", "run.json", "run.json keys"])
+@pytest.mark.parametrize("spoil", ["truncated", "run state", "run state keys", "format"])
 def test_a_spoiled_checkpoint_is_refused_with_one_line(finished_run, tmp_path, spoil):
+    import h5py
+
     out = copy_of(finished_run, tmp_path)
-    if spoil == "state.npz":
-        data = (out / "checkpoint" / "state.npz").read_bytes()
-        (out / "checkpoint" / "state.npz").write_bytes(data[: len(data) // 2])
-        fragment = "state.npz cannot be read"
-    elif spoil == "run.json":
-        (out / "checkpoint" / "run.json").write_text(f'{{"format": {FORMAT}, "step"')
-        fragment = "not valid JSON"
+    path = out / "checkpoint.h5"
+    if spoil == "truncated":
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 2])
+        fragment = "checkpoint.h5 cannot be read"
     else:
-        (out / "checkpoint" / "run.json").write_text(f'{{"format": {FORMAT}, "step": 2}}')
-        fragment = "lacks run_id"
+        with h5py.File(path, "r+") as f:
+            if spoil == "run state":
+                f.attrs["run"] = '{"step"'
+            elif spoil == "run state keys":
+                f.attrs["run"] = '{"step": 2}'
+            else:
+                f.attrs["format"] = FORMAT - 1
+        fragment = {"run state": "not valid JSON", "run state keys": "lacks run_id",
+                    "format": f"format {FORMAT - 1}, this version reads {FORMAT}"}[spoil]
     one_line_error(gpfem("resume", str(out)), fragment)
 
 
