@@ -992,7 +992,7 @@ class OutputSpec:
         stop_min_angle: end the run (status ``distorted``, exit 0) once the smallest angle of
             any cell falls below this many degrees; 0 never stops.  history.csv has
             ``min_angle`` every step.
-        checkpoint_every: write ``checkpoint/`` (the particles with their state and the
+        checkpoint_every: write ``checkpoint.h5`` (the particles with their state and the
             driver's counters) every N converged steps and where the run stops (never of a
             distorted mesh); 0: never.
             ``gpfem resume DIR`` goes on from it.
