@@ -351,7 +351,8 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
     return {
         "cpt_interface": {
             "particles": int(touching.size),
-            "max_pore_pressure": float(np.nanmax(touching)) if touching.size else None,
+            "max_pore_pressure": (float(np.nanmax(touching)) if np.isfinite(touching).any()
+                              else None),  # fmt: skip
             "max_normal_stress": float(contact["normal_stress"].max()) if touching.size else None,
         }
     }
