@@ -25,6 +25,7 @@ $(STAMP): pyproject.toml constraints.txt scripts/find_python.sh
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[wheel,test]"
 	$(BIN)/python -c "import gpfem_fenicsx.compat as c; c.check_stack()"
+	$(BIN)/gpfem compile
 	@touch $(STAMP)
 
 run: install

@@ -74,6 +74,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="output directory (default results/material_test/MODEL_PATH)")  # fmt: skip
     mt.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a material key, e.g. material.OCR=2 (repeatable)")  # fmt: skip
+    sub.add_parser("compile", help="compile the material kernels and the default forms into "
+                   "the caches (make install runs it)")  # fmt: skip
     docs = sub.add_parser("docs", help="regenerate docs/keys.md and the README's tables")
     docs.add_argument("--check", action="store_true",
                       help="only say which are stale (exit 1 if any)")  # fmt: skip
@@ -139,6 +141,11 @@ def main(argv: list[str] | None = None) -> int:
             return _resume(args)
         if args.command == "docs":
             return _docs(args.check)
+        if args.command == "compile":
+            from gpfem_fenicsx.warmup import compile_all
+
+            print(f"compiled in {compile_all():.0f} s; later runs read the caches")
+            return 0
         if args.command == "bench":
             from gpfem_fenicsx.bench.cli import run_bench
 

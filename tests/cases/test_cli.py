@@ -91,6 +91,15 @@ def test_version_is_the_installed_package_metadata():
     assert res.returncode == 0 and res.stdout.strip() == f"gpfem-fenicsx {version('gpfem_fenicsx')}"
 
 
+def test_compile_fills_the_caches_for_every_kernel_and_the_default_forms():
+    res = gpfem("compile")
+    assert res.returncode == 0, res.stderr
+    for label in ("hencky", "tresca, explicit", "tresca, implex", "tresca, implicit",
+                  "strip_footing"):  # fmt: skip
+        assert label in res.stdout
+    assert res.stdout.strip().splitlines()[-1].startswith("compiled in ")
+
+
 def test_make_run_runs_the_deep_footing():
     """``make run`` runs the strip footing (the main job) by default."""
     import subprocess
