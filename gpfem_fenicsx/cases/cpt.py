@@ -352,7 +352,7 @@ def final(case: Case, snapshot, history: list[dict], folder) -> dict:
         "cpt_interface": {
             "particles": int(touching.size),
             "max_pore_pressure": (float(np.nanmax(touching)) if np.isfinite(touching).any()
-                              else None),  # fmt: skip
+                              else None),
             "max_normal_stress": float(contact["normal_stress"].max()) if touching.size else None,
         }
     }
