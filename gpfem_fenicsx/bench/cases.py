@@ -70,7 +70,9 @@ def stored_machine() -> str:
 
 
 def duration(seconds: float) -> str:
-    """A run time as a person says it: 8 s, 2.5 min, 1.2 h."""
+    """A run time as a person says it: under 1 s, 8 s, 2.5 min, 1.2 h."""
+    if seconds < 1:
+        return "under 1 s"
     if seconds < 90:
         return f"{seconds:.0f} s"
     if seconds < 5400:
