@@ -56,12 +56,20 @@ def test_bad_mesh_files_and_names_are_one_line_errors(tmp_path):
     assert err.value.key == "geometry.boundaries" and "'side'" in err.value.reason
 
 
-@pytest.mark.parametrize(("key", "value", "message"), [
-    ("geometry.vertices", "0, 0, 0, 1, 1, 1, 1, 0", "counter-clockwise"),
-    ("geometry.holes", "19.5, 0, 1", "inside"),
-    ("geometry.sides", "a, b", "each of the 4 sides"),
+@pytest.mark.parametrize(("changes", "key", "message"), [
+    ({"vertices": (0, 0, 0, 1, 1, 1, 1, 0)}, "geometry.vertices", "counter-clockwise"),
+    ({"holes": (19.5, 0, 1)}, "geometry.holes", "inside"),
+    ({"sides": ("a", "b")}, "geometry.sides", "each of the 4 sides"),
+    ({"sides": ("a", "a", "b", "c")}, "geometry.sides", "must differ"),
 ])  # fmt: skip
-def test_a_bad_polygon_names_the_key(key, value, message):
+def test_a_bad_polygon_names_the_key(changes, key, message):
+    from dataclasses import replace
+
+    from gpfem_fenicsx.case.schema import Polygon
+
+    plate = Polygon(vertices=(-20, -20, 20, -20, 20, 20, -20, 20), holes=(0, 0, 1))
     with pytest.raises(CaseError) as err:
-        load_case("verification/cavity_in_a_plate", [f"{key}={value}"])
+        replace(plate, **changes).validate()
     assert err.value.key == key and message in err.value.reason
+    with pytest.raises(CaseError, match="geometry.holes"):  # the case's derived keys
+        load_case("verification/cavity_in_a_plate", ["geometry.holes=0, 0, 2"])

@@ -20,10 +20,12 @@ from tests.conftest import run_case
 TOLERANCES = {
     "verification/cam_clay_block": 1e-4,
     "verification/cavity_expansion": 1e-4,
+    "verification/cavity_in_a_plate": 1e-2,
     "verification/cavity_remesh": 0.02,
     "verification/cook": 0.05,
     "verification/hencky_compression": 1e-8,
     "verification/hencky_simple_shear": 1e-8,
+    "verification/lame_from_file": 1e-2,
     "verification/mandel": 0.01,
     "verification/plastic_block": 1e-3,
     "verification/prandtl": 0.1,

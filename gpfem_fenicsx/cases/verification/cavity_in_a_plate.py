@@ -18,6 +18,11 @@ from gpfem_fenicsx.case import Case, Dirichlet, Hencky, Loading, MeshSpec, Outpu
 from gpfem_fenicsx.case.schema import Polygon
 
 RADIUS, HALF_SIDE = 1.0, 20.0
+#: keys the case derives other quantities from (the hole's push, the reference's ring)
+FIXED_KEYS = {
+    "geometry.holes": "the hole's radius is in the radial push and the reference",
+    "geometry.vertices": "the plate's half side is the reference ring's outer radius",
+}
 
 
 def case() -> Case:
@@ -42,7 +47,7 @@ def case() -> Case:
 
 
 def reference(case: Case, history: list[dict]) -> dict:
-    m, a, b = case.material, RADIUS, HALF_SIDE
+    m, a, b = case.material, case.geometry.holes[2], max(case.geometry.vertices)
     lam, mu = lame_constants(m.E, m.nu)
     d = case.parameters["push"]
     A = d * a / (a * a - b * b)

@@ -37,9 +37,16 @@ def case() -> Case:
 
 
 def reference(case: Case, history: list[dict]) -> dict:
+    """Lamé at the bore of the ring the file holds (its radii read from the file)."""
+    import numpy as np
+
+    from gpfem_fenicsx.geometry.from_file import read_triangulation
+
     m = case.material
-    exact = float(lame_thick_cylinder(INNER, OUTER, case.parameters["pressure"], m.E, m.nu,
-                                      [INNER])["u_r"][0])  # fmt: skip
+    radius = np.hypot(*read_triangulation(Path(case.geometry.path))[0].T)
+    inner, outer = float(radius.min()), float(radius.max())
+    exact = float(lame_thick_cylinder(inner, outer, case.parameters["pressure"], m.E, m.nu,
+                                      [inner])["u_r"][0])  # fmt: skip
     computed = history[-1]["u_bore_x"]
     return {
         "quantity": "bore radial displacement u_r(a) (m)",
