@@ -192,6 +192,8 @@ def test_two_ranks_match_serial(name, rtol, tmp_path):
     for r1, r2 in common:
         for family in ("reaction_", "u_"):
             keys = [k for k in r1 if k.startswith(family)]
+            if not keys:  # a case without reactions (lame_from_file: a pressure load)
+                continue
             scale = max(abs(float(r1[k])) for k in keys)
             for key in keys:
                 a, b = float(r1[key]), float(r2[key])

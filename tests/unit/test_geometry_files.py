@@ -71,5 +71,5 @@ def test_a_bad_polygon_names_the_key(changes, key, message):
     with pytest.raises(CaseError) as err:
         replace(plate, **changes).validate()
     assert err.value.key == key and message in err.value.reason
-    with pytest.raises(CaseError, match="geometry.holes"):  # the case's derived keys
+    with pytest.raises(CaseError, match=r"geometry\.holes"):  # the case's derived keys
         load_case("verification/cavity_in_a_plate", ["geometry.holes=0, 0, 2"])
