@@ -198,9 +198,11 @@ def test_two_ranks_match_serial(name, rtol, tmp_path):
             for key in keys:
                 a, b = float(r1[key]), float(r2[key])
                 assert abs(a - b) <= rtol[family] * scale, (key, a, b)
-    s2 = json.loads((tmp_path / "np2" / "summary.json").read_text())
+    s1, s2 = (json.loads((tmp_path / f"np{n}" / "summary.json").read_text()) for n in (1, 2))
     assert s2["ranks"] == 2
-    assert s2["reference"]["relative_error"] <= 1e-3
+    # the same verified answer: the error against the reference within 1e-6 of serial's
+    assert s2["reference"]["relative_error"] == pytest.approx(s1["reference"]["relative_error"],
+                                                              abs=1e-6)  # fmt: skip
 
 
 def test_sigterm_ends_the_run_cleanly_at_a_converged_step(tmp_path):
