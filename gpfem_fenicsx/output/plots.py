@@ -71,10 +71,12 @@ def body_force_figure(rows: list[dict], body: str, axisymmetric: bool, title: st
     travel = np.hypot([r[ux] for r in rows], [r[uy] for r in rows])
     scale, unit = force_unit(axisymmetric)
     fig, ax = _subplots(figsize=(6, 4))
-    for c in ("x", "y"):
+    for c in ("r", "z") if axisymmetric else ("x", "y"):  # the history's component labels
         key = f"reaction_{body}_{c}"
         if key in rows[0]:
             ax.plot(travel, [scale * r[key] for r in rows], marker=".", label=f"F_{c}")
+    if not ax.lines:  # no force columns for this body
+        return None
     ax.set_xlabel(f"{body} travel (m)")
     ax.set_ylabel(f"force of the {body} on the soil ({unit})")
     ax.grid(True, alpha=0.3)

@@ -33,7 +33,7 @@ def test_cpt_short_run_writes_the_cone_outputs(tmp_path):
     ir, delta = cpt["Ir"], cpt["Delta"]
     assert cpt["lu_2004"] == pytest.approx(3.4 + 1.6 * math.log(ir) - 1.9 * delta)
     assert (tmp_path / "plots" / "cpt_profiles.png").exists()
-    for name in ("cpt_interface", "cpt_final_profiles"):
+    for name in ("cpt_interface", "cpt_final_profiles", "force_cone"):  # force: r, z columns
         assert (tmp_path / "plots" / f"{name}.png").exists()
     # far below the cone the final p' profile is the initial state: (57.5 + 2 28.9) / 3 kPa
     rows = [line.split(",") for line in (tmp_path / "cpt_final_profiles.csv").read_text()

@@ -35,12 +35,17 @@ def test_a_history_curve_is_the_history_scaled_with_labelled_axes():
 
 @pytest.mark.parametrize(("axisymmetric", "unit"), [(False, "kN/m"), (True, "kN/rad")])
 def test_a_body_force_is_drawn_against_its_travel(axisymmetric, unit):
+    """The history labels the components x, y in plane strain and r, z in axisymmetry."""
     rows = rows_of()
+    axial = "z" if axisymmetric else "y"
+    if axisymmetric:
+        rows = [{k.replace("cone_x", "cone_r").replace("cone_y", "cone_z")
+                 if k.startswith("reaction_") else k: v for k, v in r.items()} for r in rows]
     ax = body_force_figure(rows, "cone", axisymmetric).axes[0]
     travel = [math.hypot(r["u_cone_x"], r["u_cone_y"]) for r in rows]
     lines = {line.get_label(): line.get_xydata() for line in ax.lines}
-    np.testing.assert_allclose(lines["F_y"], [[t, 1e-3 * r["reaction_cone_y"]]
-                                              for t, r in zip(travel, rows)])  # fmt: skip
+    np.testing.assert_allclose(lines[f"F_{axial}"], [[t, 1e-3 * r[f"reaction_cone_{axial}"]]
+                                                     for t, r in zip(travel, rows)])  # fmt: skip
     assert ax.get_xlabel() == "cone travel (m)" and ax.get_ylabel().endswith(f"({unit})")
     assert body_force_figure(rows, "footing", axisymmetric) is None
 
