@@ -609,14 +609,31 @@ class Driver:
             summary["final"] = {k: v for k, v in rows[-1].items() if isinstance(v, float)}
             summary["pressure_oscillation"] = epoch.recorder.pressure_oscillation()
         if loaded.results is not None and rows:
-            summary.update(loaded.results(case, rows))
+            summary.update(self._hook("results", loaded.results, case, rows) or {})
         if loaded.reference is not None and self.exit_code == EXIT_OK:
-            summary["reference"] = ref = loaded.reference(case, rows)
-            self.log.info(
-                f"{ref.get('quantity', 'result')}: computed {ref['computed']:.10g}, reference "
-                f"{ref['reference']:.10g}, relative error {ref['relative_error']:.3e}"
-            )
+            ref = self._hook("reference", loaded.reference, case, rows)
+            if ref is not None:
+                summary["reference"] = ref
+                self.log.info(
+                    f"{ref.get('quantity', 'result')}: computed {ref['computed']:.10g}, "
+                    f"reference {ref['reference']:.10g}, relative error "
+                    f"{ref['relative_error']:.3e}"
+                )  # fmt: skip
         return summary
+
+    def _hook(self, name: str, hook, *args):
+        """A case script's hook on the history, or None (with a log line).
+
+        None when the hook needs a column this run does not write (a pore pressure after a
+        swap to a total-stress form).
+        """
+        try:
+            return hook(*args)
+        except KeyError as err:
+            self.log.info(f"  the case's {name}() needs the history column {err}, which this "
+                          f"run (formulation {self.case.formulation}) does not write: "
+                          "not computed")  # fmt: skip
+            return None
 
 
 def _check_step_size(case, comm, bridge, step: int, t: float, warnings: list[str]) -> None:

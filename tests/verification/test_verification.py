@@ -282,3 +282,18 @@ def test_cavity_remesh_at_a_held_expansion_keeps_its_pressure(tmp_path):
     for row in held:
         assert row["reaction_inner_radial"] == pytest.approx(start["reaction_inner_radial"],
                                                             rel=5e-3)  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["verification/terzaghi", "verification/mandel"])
+def test_a_swap_to_a_total_stress_form_runs_the_consolidation_cases(name, tmp_path):
+    """``--set formulation=u-J --set hydraulics=none`` on a consolidation case: it runs; the
+    reference, which needs the pore pressure, is not computed, and the log says why (a
+    traceback before)."""
+    from tests.conftest import gpfem
+
+    res = gpfem("run", name, "--out", str(tmp_path), "--set", "formulation=u-J",
+                "--set", "hydraulics=none")  # fmt: skip
+    assert res.returncode == 0 and "Traceback" not in res.stderr + res.stdout, res.stderr
+    assert "reference() needs the history column 'pw_" in res.stdout
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "completed" and "reference" not in summary
