@@ -22,17 +22,14 @@ CASES_END = "<!-- end of generated cases -->"
 def cases_block() -> str:
     """The README's table: each case, what it is, its measured run time, its plots."""
     from gpfem_fenicsx.bench.cases import duration, stored_cases, stored_machine
-    from gpfem_fenicsx.case import load_case
+    from gpfem_fenicsx.case import list_cases, load_case
     from gpfem_fenicsx.case.loader import PACKAGE_CASES
 
     stored = stored_cases()
     lines = [CASES_START, "",
              f"| case | what | run time (1 rank, {stored_machine()}) | plots |",
              "|---|---|---|---|"]  # fmt: skip
-    for script in sorted(PACKAGE_CASES.rglob("*.py")):
-        if script.name.startswith("_"):
-            continue
-        name = script.relative_to(PACKAGE_CASES).with_suffix("").as_posix()
+    for name, script in list_cases([PACKAGE_CASES]).items():
         what = load_case(str(script)).case.description.replace("|", "/")
         entry = stored.get(name)
         time = duration(entry["wall_time"]) if entry else "not measured"

@@ -627,9 +627,12 @@ class Driver:
         None when the hook needs a column this run does not write (a pore pressure after a
         swap to a total-stress form).
         """
+        rows = args[-1]
         try:
             return hook(*args)
         except KeyError as err:
+            if not rows or not err.args or err.args[0] in rows[0]:
+                raise  # not a missing history column: a bug of the hook
             self.log.info(f"  the case's {name}() needs the history column {err}, which this "
                           f"run (formulation {self.case.formulation}) does not write: "
                           "not computed")  # fmt: skip

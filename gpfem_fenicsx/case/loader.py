@@ -78,10 +78,13 @@ def case_directories() -> list[Path]:
     return out
 
 
-def list_cases() -> dict[str, Path]:
-    """Case name (path under cases/ without .py) -> script path."""
+def list_cases(roots: list[Path] | None = None) -> dict[str, Path]:
+    """Case name (path under cases/ without .py) -> script path.
+
+    ``roots``: where to look (default ``case_directories()``).
+    """
     found: dict[str, Path] = {}
-    for root in case_directories():
+    for root in case_directories() if roots is None else roots:
         for path in sorted(root.rglob("*.py")):
             if path.name.startswith("_"):
                 continue

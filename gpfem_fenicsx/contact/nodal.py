@@ -171,15 +171,6 @@ class NodalContact:
         self.fixed_set = [d > 0.0 for d in self.evaluate(x_local).depth]
         self.growing = growing
 
-    def _grow_active_set(self, x_local: np.ndarray) -> None:
-        """With ``growing``: the nodes penetrating at this iterate join the held set."""
-        if self.fixed_set is None or not self.growing:
-            return
-        _, current = self._current(x_local)
-        for k, (body, offset) in enumerate(zip(self.bodies.bodies, self.bodies.offsets)):
-            depth, _ = body.penetration(current, offset, self.planes[k])
-            self.fixed_set[k] |= depth > 0.0
-
     def update_active_set(self, x_local: np.ndarray) -> int:
         """Correct the frozen set after a solve; returns the changes on this rank.
 
@@ -206,10 +197,12 @@ class NodalContact:
         self.fixed_set = None
         self.growing = False
 
-    def evaluate(self, x_local: np.ndarray) -> _Evaluation:
+    def evaluate(self, x_local: np.ndarray, grow: bool = False) -> _Evaluation:
         """Per body: depth, forces on the soil and their derivatives at an iterate.
 
-        No side effect: a frozen active set is read, not changed.
+        A frozen active set is read, not changed, unless ``grow`` (a Newton iterate's
+        residual or Jacobian with ``growing``): the nodes penetrating at this iterate then
+        join it.  The report of a converged step never grows it.
 
         F = A (eps_N d n + t tau) with t from ``tangential_update``; d depends on u through
         -n, the slip s = (du - d offset) . tau through tau = (-n_y, n_x).  dR/du = -dF/du:
@@ -224,6 +217,8 @@ class NodalContact:
         for k, (body, offset) in enumerate(zip(bodies.bodies, bodies.offsets)):
             depth, n = body.penetration(current, offset, self.planes[k])
             if self.fixed_set is not None:  # the step's frozen active set (signed depth)
+                if grow and self.growing:
+                    self.fixed_set[k] |= depth > 0.0
                 signed, n = self._signed_depth(k, current)
                 depth = np.where(self.fixed_set[k], signed, 0.0)
             area = np.maximum(-np.einsum("ni,ni->n", self.area_vector, n), 0.0)
@@ -250,15 +245,13 @@ class NodalContact:
 
     def add_residual(self, x_local: np.ndarray, b_local: np.ndarray) -> None:
         """B -= F (the residual is internal - external) at the candidate nodes."""
-        self._grow_active_set(x_local)
-        for force in self.evaluate(x_local).force:
+        for force in self.evaluate(x_local, grow=True).force:
             np.subtract.at(b_local, self.rows[:, 0], force[:, 0])
             np.subtract.at(b_local, self.rows[:, 1], force[:, 1])
 
     def add_jacobian(self, A, x_local: np.ndarray) -> None:
         """Add the 2x2 nodal blocks (Dirichlet rows/columns masked) and re-assemble A."""
-        self._grow_active_set(x_local)
-        evaluation = self.evaluate(x_local)
+        evaluation = self.evaluate(x_local, grow=True)
         for k, (depth, K, K_pw) in enumerate(zip(evaluation.depth, evaluation.stiffness,
                                                  evaluation.pw_coupling)):  # fmt: skip
             active = depth > 0.0 if self.fixed_set is None else self.fixed_set[k]

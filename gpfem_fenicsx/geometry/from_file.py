@@ -22,6 +22,8 @@ import numpy as np
 
 from gpfem_fenicsx.case.errors import CaseError
 
+from .gmsh_bridge import gmsh_session
+
 
 def _triangles_and_lines(mesh, source: str):
     """(points (n, 2), triangles, boundary lines, their tags, name -> tag) of a meshio mesh."""
@@ -54,23 +56,17 @@ def _triangles_and_lines(mesh, source: str):
 
 def _mesh_geo(path: Path):
     """A ``.geo`` file meshed by gmsh (2D, P1), read back through meshio."""
-    import gmsh
     import meshio
 
-    initialised = gmsh.isInitialized()
-    if not initialised:
-        gmsh.initialize(interruptible=False)
-    gmsh.option.setNumber("General.Terminal", 0)
-    try:
+    with gmsh_session() as gmsh:
         try:
-            gmsh.open(str(path))
-        except Exception as err:  # gmsh raises a bare Exception with its message
-            raise CaseError("geometry.path", f"gmsh cannot read {path}: {err}") from None
-        return _write_and_read(gmsh, meshio)
-    finally:
-        gmsh.clear()
-        if not initialised:
-            gmsh.finalize()
+            try:
+                gmsh.open(str(path))
+            except Exception as err:  # gmsh raises a bare Exception with its message
+                raise CaseError("geometry.path", f"gmsh cannot read {path}: {err}") from None
+            return _write_and_read(gmsh, meshio)
+        finally:
+            gmsh.clear()
 
 
 def _write_and_read(gmsh, meshio):
@@ -106,10 +102,10 @@ def read_triangulation(path: Path):
 
 @lru_cache(maxsize=16)
 def _bounds(path: str, mtime: float) -> tuple[float, float, float, float, float]:
+    from gpfem_fenicsx.particles.geometry import signed_areas
+
     points, triangles = read_triangulation(Path(path))[:2]
-    p = points[triangles]
-    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    area = 0.5 * float(np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]).sum())
+    area = float(np.abs(signed_areas(points, triangles)).sum())
     return (float(points[:, 0].min()), float(points[:, 0].max()),
             float(points[:, 1].min()), float(points[:, 1].max()), area)  # fmt: skip
 
@@ -163,51 +159,50 @@ def file_mesh(geometry, mesh_spec, comm):
 
 def polygon_mesh(geometry, mesh_spec, comm):
     """A ``Polygon`` geometry through gmsh OCC: its sides and circular holes named."""
-    import gmsh
     import meshio
 
     def build():
-        initialised = gmsh.isInitialized()
-        if not initialised:
-            gmsh.initialize(interruptible=False)
-        gmsh.option.setNumber("General.Terminal", 0)
-        try:
-            gmsh.model.add("polygon")
-            occ = gmsh.model.occ
-            xy = np.reshape(geometry.vertices, (-1, 2))
-            points = [occ.addPoint(x, y, 0.0) for x, y in xy]
-            sides = [occ.addLine(points[k], points[(k + 1) % len(points)])
-                     for k in range(len(points))]  # fmt: skip
-            loops = [occ.addCurveLoop(sides)]
-            holes = []
-            for x, y, r in np.reshape(geometry.holes, (-1, 3)):
-                circle = occ.addCircle(x, y, 0.0, r)
-                holes.append(circle)
-                loops.append(occ.addCurveLoop([circle]))
-            surface = occ.addPlaneSurface(loops)
-            occ.synchronize()
-            gmsh.model.addPhysicalGroup(2, [surface], 1)
-            for tag, (name, curve) in enumerate(zip(geometry.boundaries, sides + holes),
-                                                start=1):  # fmt: skip
-                gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, [curve], tag), name)
-            gmsh.option.setNumber("Mesh.MeshSizeMax", mesh_spec.size)
-            if mesh_spec.size_near > 0:
-                field = gmsh.model.mesh.field
-                distance = field.add("Distance")
-                field.setNumbers(distance, "CurvesList", holes or sides)
-                threshold = field.add("Threshold")
-                field.setNumber(threshold, "InField", distance)
-                field.setNumber(threshold, "SizeMin", mesh_spec.size_near)
-                field.setNumber(threshold, "SizeMax", mesh_spec.size)
-                near = mesh_spec.near_radius or 0.1 * math.hypot(*np.ptp(xy, axis=0))
-                field.setNumber(threshold, "DistMin", near)
-                field.setNumber(threshold, "DistMax", 2.0 * near)
-                field.setAsBackgroundMesh(threshold)
-                gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-            return _triangles_and_lines(_write_and_read(gmsh, meshio), "the polygon")
-        finally:
-            gmsh.clear()
-            if not initialised:
-                gmsh.finalize()
+        with gmsh_session() as gmsh:
+            try:
+                return _polygon(gmsh, meshio, geometry, mesh_spec)
+            finally:
+                gmsh.clear()
 
     return _distribute(build, geometry.boundaries, comm, "the polygon")
+
+
+def _polygon(gmsh, meshio, geometry, mesh_spec):
+    """The OCC model of a ``Polygon``, meshed and read back (``polygon_mesh``)."""
+    gmsh.model.add("polygon")
+    occ = gmsh.model.occ
+    xy = np.reshape(geometry.vertices, (-1, 2))
+    points = [occ.addPoint(x, y, 0.0) for x, y in xy]
+    sides = [occ.addLine(points[k], points[(k + 1) % len(points)])
+             for k in range(len(points))]  # fmt: skip
+    loops = [occ.addCurveLoop(sides)]
+    holes = []
+    for x, y, r in np.reshape(geometry.holes, (-1, 3)):
+        circle = occ.addCircle(x, y, 0.0, r)
+        holes.append(circle)
+        loops.append(occ.addCurveLoop([circle]))
+    surface = occ.addPlaneSurface(loops)
+    occ.synchronize()
+    gmsh.model.addPhysicalGroup(2, [surface], 1)
+    for tag, (name, curve) in enumerate(zip(geometry.boundaries, sides + holes),
+                                        start=1):  # fmt: skip
+        gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, [curve], tag), name)
+    gmsh.option.setNumber("Mesh.MeshSizeMax", mesh_spec.size)
+    if mesh_spec.size_near > 0:
+        field = gmsh.model.mesh.field
+        distance = field.add("Distance")
+        field.setNumbers(distance, "CurvesList", holes or sides)
+        threshold = field.add("Threshold")
+        field.setNumber(threshold, "InField", distance)
+        field.setNumber(threshold, "SizeMin", mesh_spec.size_near)
+        field.setNumber(threshold, "SizeMax", mesh_spec.size)
+        near = mesh_spec.near_radius or 0.1 * math.hypot(*np.ptp(xy, axis=0))
+        field.setNumber(threshold, "DistMin", near)
+        field.setNumber(threshold, "DistMax", 2.0 * near)
+        field.setAsBackgroundMesh(threshold)
+        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    return _triangles_and_lines(_write_and_read(gmsh, meshio), "the polygon")

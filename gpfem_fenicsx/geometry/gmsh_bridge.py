@@ -2,7 +2,25 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 from gpfem_fenicsx.compat import MPI
+
+
+@contextmanager
+def gmsh_session():
+    """Gmsh initialised (quiet) for the block, and left as it was found."""
+    import gmsh
+
+    initialised = gmsh.isInitialized()
+    if not initialised:
+        gmsh.initialize(interruptible=False)
+    gmsh.option.setNumber("General.Terminal", 0)
+    try:
+        yield gmsh
+    finally:
+        if not initialised:
+            gmsh.finalize()
 
 
 def gmsh_model_to_mesh(build, comm=MPI.COMM_WORLD):
@@ -10,14 +28,9 @@ def gmsh_model_to_mesh(build, comm=MPI.COMM_WORLD):
 
     ``build`` adds the geometry, one physical surface group and the size options.
     """
-    import gmsh
     from dolfinx.io import gmsh as gmshio
 
-    initialised = gmsh.isInitialized()
-    if not initialised:
-        gmsh.initialize(interruptible=False)
-    gmsh.option.setNumber("General.Terminal", 0)
-    try:
+    with gmsh_session() as gmsh:
         if comm.rank == 0:
             gmsh.model.add("gpfem")
             build(gmsh)
@@ -25,7 +38,4 @@ def gmsh_model_to_mesh(build, comm=MPI.COMM_WORLD):
         data = gmshio.model_to_mesh(gmsh.model, comm, 0, gdim=2)
         if comm.rank == 0:
             gmsh.model.remove()
-    finally:
-        if not initialised:
-            gmsh.finalize()
     return data.mesh
