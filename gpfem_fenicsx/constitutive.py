@@ -18,7 +18,6 @@ from __future__ import annotations
 from gpfem_fenicsx.compat import dolfinx  # noqa: F401  (import guard first)
 
 import numpy as np
-from dolfinx import fem
 
 from gpfem_fenicsx.materials.layout import P_DT, P_TANGENT
 from gpfem_fenicsx.timing import timed
@@ -30,12 +29,13 @@ _LOADED_KERNELS: set[int] = set()
 class ConstitutiveBridge:
     """Evaluate the kernel at the Gauss points of a scene."""
 
-    def __init__(self, scene, material, kinematic_input, history_update: dict,
+    def __init__(self, scene, material, kinematic_input, history_update: dict, compiler,
                  cauchy_divisor: str = "volume_ratio"):  # fmt: skip
         """Bind the kernel to a scene.
 
         ``history_update`` maps a kinematic history name to the UFL expression of its new
-        value; ``cauchy_divisor`` names the history variable that turns tau into Cauchy.
+        value; ``compiler`` is the run's ``compiled_forms.FormCompiler``; ``cauchy_divisor``
+        names the history variable that turns tau into Cauchy.
         """
         self.scene = scene
         self.material = material
@@ -43,9 +43,10 @@ class ConstitutiveBridge:
         points = scene.quadrature_points
         self._cells = np.arange(scene.num_cells, dtype=np.int32)
         npts = points.shape[0]
-        self._kinematics = fem.Expression(kinematic_input, points)
+        self._kinematics = compiler.expression("kinematics", kinematic_input, points)
         self._updates = {
-            name: (fem.Expression(expr, points), np.zeros((scene.num_cells, npts)))
+            name: (compiler.expression(f"history.{name}", expr, points),
+                   np.zeros((scene.num_cells, npts)))
             for name, expr in history_update.items()
         }
         self.cauchy_divisor = cauchy_divisor

@@ -20,6 +20,7 @@ from gpfem_fenicsx.compat import MPI, dolfinx  # noqa: F401  (import guard first
 import numpy as np
 from dolfinx import fem
 
+from gpfem_fenicsx.compiled_forms import FormCompiler
 from gpfem_fenicsx.constitutive import ConstitutiveBridge
 from gpfem_fenicsx.diagnostics import cell_jump_indicator
 from gpfem_fenicsx.formulations import get_formulation
@@ -82,7 +83,7 @@ class Recorder:
     """Reactions, probes and field output for the current scene."""
 
     def __init__(self, scene: Scene, bridge: ConstitutiveBridge, fields: FieldWriter,
-                 formulation, contact=None):  # fmt: skip
+                 formulation, compiler: FormCompiler, contact=None):  # fmt: skip
         case = scene.case
         self.scene = scene
         self.bridge = bridge
@@ -90,8 +91,8 @@ class Recorder:
         # the formulation's mean-stress field replaces the kernel's mean in the output stress
         self._mean_field = None
         if formulation.mean_stress_field is not None:
-            self._mean_field = fem.Expression(
-                scene.parts[formulation.mean_stress_field], scene.quadrature_points
+            self._mean_field = compiler.expression(
+                "mean_stress", scene.parts[formulation.mean_stress_field], scene.quadrature_points
             )
         self.labels = ("r", "z") if scene.axisymmetric else ("x", "y")
         to_solution = scene.dof_maps["displacement"]
@@ -330,13 +331,20 @@ class Recorder:
                 for part in body.parts]  # fmt: skip
 
 
-def compose(case, material, tagged_mesh: TaggedMesh, reference_nodes: np.ndarray | None = None):
-    """(Scene, formulation, constitutive bridge) of a validated case on one mesh; no solver."""
+def compose(case, material, tagged_mesh: TaggedMesh, reference_nodes: np.ndarray | None = None,
+            compiler: FormCompiler | None = None):  # fmt: skip
+    """(Scene, formulation, constitutive bridge) of a validated case on one mesh; no solver.
+
+    ``compiler``: the run's compiled kernels (a new one if None).
+    """
+    if compiler is None:
+        compiler = FormCompiler(tagged_mesh.mesh.comm)
     formulation_cls = get_formulation(case.formulation)
     scene = Scene(tagged_mesh, case, formulation_cls.requirements, material, reference_nodes)
     formulation = formulation_cls(scene)
     bridge = ConstitutiveBridge(scene, material, formulation.kinematic_input,
-                                formulation.history_update, formulation.cauchy_divisor)  # fmt: skip
+                                formulation.history_update, compiler,
+                                formulation.cauchy_divisor)  # fmt: skip
     return scene, formulation, bridge
 
 
@@ -344,25 +352,32 @@ class Epoch:
     """Scene, forms, bridge, contact, solver, predictor and recorder of one mesh."""
 
     def __init__(self, case, material, tagged_mesh: TaggedMesh, fields: FieldWriter,
-                 reference_nodes: np.ndarray | None = None):  # fmt: skip
+                 reference_nodes: np.ndarray | None = None,
+                 compiler: FormCompiler | None = None):  # fmt: skip
+        """``compiler``: the run's compiled kernels, shared by its epochs (new if None)."""
         self.case = case
         self.material = material
         self.tagged_mesh = tagged_mesh
-        scene, formulation, bridge = compose(case, material, tagged_mesh, reference_nodes)
+        if compiler is None:
+            compiler = FormCompiler(tagged_mesh.mesh.comm)
+        self.compiler = compiler
+        scene, formulation, bridge = compose(case, material, tagged_mesh, reference_nodes,
+                                             compiler)  # fmt: skip
         self.scene, self.formulation, self.bridge = scene, formulation, bridge
-        residual = fem.form(formulation.residual)
-        jacobian = fem.form(formulation.jacobian)
+        residual = compiler.form("residual", formulation.residual)
+        jacobian = compiler.form("jacobian", formulation.jacobian)
         options = petsc_options(case.solver, atol=case.solver.atol)
         self.contact = None
         if case.contact.bodies:  # no contact terms at all without a body
             from gpfem_fenicsx.contact.nodal import NodalContact
 
-            self.contact = NodalContact(scene, case.contact, case.material.reference_modulus)
+            self.contact = NodalContact(scene, case.contact, case.material.reference_modulus,
+                                        compiler)  # fmt: skip
         self._node_size = None
         convergence = BlockConvergence(
             self.convergence_blocks(), case.solver.rtol, case.solver.atol, options["snes_stol"],
             case.solver.max_iterations, scene.comm,
-            magnitudes=TermMagnitudes(formulation.residual, scene.unknown_space),
+            magnitudes=TermMagnitudes(formulation.residual, scene.unknown_space, compiler),
             precision=self.state_precision,
         )  # fmt: skip
         self.solver = NonlinearSolver(residual, jacobian, scene.solution, scene.bcs,
@@ -377,7 +392,7 @@ class Epoch:
             self._vertex_rows = scene.dof_maps["displacement"][2 * blocks[..., None] + [0, 1]]
             self.solver.set_direction_limit(self.inversion_limit)
         self.predictor = Predictor(scene)
-        self.recorder = Recorder(scene, bridge, fields, formulation, self.contact)
+        self.recorder = Recorder(scene, bridge, fields, formulation, compiler, self.contact)
         #: accumulated plastic measure per Gauss point at the last remesh (refinement)
         self.plastic_baseline = None
         #: initial mesh size carried by each local geometry node (remeshing only)
@@ -784,9 +799,10 @@ def remesh_epoch(epoch: Epoch, manager, total: np.ndarray, fields: FieldWriter, 
     if isinstance(outcome, Exception):
         raise outcome
     manager.record(outcome, step, load_factor)
-    msh, tags, state = distribute_cloud(cloud if comm.rank == 0 else None, comm)
+    coordinates = scene.mesh.ufl_domain().ufl_coordinate_element()
+    msh, tags, state = distribute_cloud(cloud if comm.rank == 0 else None, comm, coordinates)
     tagged = TaggedMesh(msh, tags, epoch.tagged_mesh.boundary_ids)
-    new = Epoch(epoch.case, epoch.material, tagged, fields, state.reference)
+    new = Epoch(epoch.case, epoch.material, tagged, fields, state.reference, epoch.compiler)
     outcome.corrections = new.restore(state, epoch.predictor.dt)
     new.continue_contact(epoch, state)
     return new, new.total_from_nodes(state.total_displacement), outcome

@@ -12,6 +12,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+# every reuse of a compiled form for a later mesh epoch is checked against FFCx's signature
+# (``gpfem_fenicsx.compiled_forms``), in this process and in the runs it starts
+os.environ.setdefault("GPFEM_VERIFY_FORMS", "1")
 BIN = Path(sys.executable).parent
 
 

@@ -58,7 +58,8 @@ class _Evaluation:
 class NodalContact:
     """Penalty contact of the scene's boundary nodes with the case's rigid bodies."""
 
-    def __init__(self, scene, spec, reference_modulus: float):
+    def __init__(self, scene, spec, reference_modulus: float, compiler):
+        """``compiler``: the run's ``compiled_forms.FormCompiler``."""
         self.scene = scene
         self.penalty = float(spec.penalty)
         self.modulus = float(reference_modulus)
@@ -92,9 +93,10 @@ class NodalContact:
             self.pw_rows = scene.dof_maps["pore_pressure"][pw_blocks]
             self.pw_free = ~constrained[self.pw_rows]
         v = ufl.TestFunction(V)
-        self._length_form = fem.form(v[0] * scene.ds)
+        self._length_form = compiler.form("contact.length", v[0] * scene.ds)
         normal = ufl.FacetNormal(mesh)
-        self._area_form = fem.form(ufl.dot(v, normal) * scene.volume_weight * scene.ds)
+        self._area_form = compiler.form("contact.area",
+                                        ufl.dot(v, normal) * scene.volume_weight * scene.ds)
         #: converged elastic tangential gap g^e of each node against each body (history)
         self.slip_elastic = [np.zeros(self.nodes.size) for _ in self.bodies.bodies]
         #: the report of the last converged step (None before the first)

@@ -134,13 +134,16 @@ def scatter_to_nodes(msh, cloud: NodeCloud | None, values: np.ndarray | None) ->
     return values[np.searchsorted(ids, local)]
 
 
-def distribute_cloud(cloud: NodeCloud | None, comm):
+def distribute_cloud(cloud: NodeCloud | None, comm, coordinate_element=None):
     """Build the distributed mesh of rank 0's cloud.
 
-    Returns (mesh, facet_tags, state) with the cloud's state in each rank's local
-    geometry-node and cell order (owned and ghost).
+    ``coordinate_element``: that of the mesh being replaced, so that the run's compiled forms
+    fit the new mesh (P1 Lagrange if None).  Returns (mesh, facet_tags, state) with the
+    cloud's state in each rank's local geometry-node and cell order (owned and ghost).
     """
-    cmap = ufl.Mesh(basix.ufl.element("Lagrange", "triangle", 1, shape=(2,)))
+    if coordinate_element is None:
+        coordinate_element = basix.ufl.element("Lagrange", "triangle", 1, shape=(2,))
+    cmap = ufl.Mesh(coordinate_element)
     root = comm.rank == 0
     cells = cloud.cells if root else np.empty((0, 3), dtype=np.int64)
     x = cloud.points if root else np.empty((0, 2), dtype=np.float64)

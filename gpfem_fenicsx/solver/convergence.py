@@ -68,10 +68,12 @@ class TermMagnitudes:
     summed onto the continuous rows (ghost contributions go to their owners).
     """
 
-    def __init__(self, residual: ufl.Form, W: fem.FunctionSpace):
+    def __init__(self, residual: ufl.Form, W: fem.FunctionSpace, compiler):
+        """``compiler``: the run's ``compiled_forms.FormCompiler``."""
         Wb = broken_space(W)
         (argument,) = residual.arguments()
-        self.form = fem.form(ufl.replace(residual, {argument: ufl.TestFunction(Wb)}))
+        self.form = compiler.form("residual.magnitudes",
+                                  ufl.replace(residual, {argument: ufl.TestFunction(Wb)}))
         self._broken = fem.Function(Wb)
         cells = W.mesh.topology.index_map(W.mesh.topology.dim).size_local
         self._rows = _unrolled(W, cells)
