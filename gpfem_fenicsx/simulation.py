@@ -486,7 +486,7 @@ class Driver:
         self.log.info(
             f"  step {step:4d}  t = {stepping.t:.4f}  dt = {solved.dt:.3g}"
             f"  newton {report.iterations:2d}"
-            f"  |R|/S = {report.relative_residual:.1e}  {solved.elapsed:.2f} s"
+            f"  {_residual_text(report)}  {solved.elapsed:.2f} s"
             + (f"  (about {format_duration(left)} left)" if not stepping.done else "")
         )
         if distorted:
@@ -637,6 +637,13 @@ class Driver:
                           f"run (formulation {self.case.formulation}) does not write: "
                           "not computed")  # fmt: skip
             return None
+
+
+def _residual_text(report) -> str:
+    """The step line's residual: |R|/S of the blocks above round-off, or that all are at it."""
+    if report.blocks is not None and report.blocks.at_round_off:
+        return "|R| at round-off"
+    return f"|R|/S = {report.relative_residual:.1e}"
 
 
 def _check_step_size(case, comm, bridge, step: int, t: float, warnings: list[str]) -> None:

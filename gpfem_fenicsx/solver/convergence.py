@@ -106,12 +106,13 @@ def _unrolled(V: fem.FunctionSpace, cells: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BlockCheck:
-    """One convergence test: per block the residual, its scale and the tolerance used."""
+    """One convergence test: per block the residual, its scale, tolerance and round-off floor."""
 
     names: tuple[str, ...]
     residual: np.ndarray
     scale: np.ndarray
     tolerance: np.ndarray
+    floor: np.ndarray
 
     @property
     def met(self) -> bool:
@@ -119,12 +120,24 @@ class BlockCheck:
         return bool(np.all(self.residual <= self.tolerance))
 
     @property
+    def at_round_off(self) -> bool:
+        """Every block's residual within its round-off floor."""
+        return bool(np.all(self.residual <= self.floor))
+
+    @property
     def relative(self) -> float:
-        """max_b |R_b| / S_b (0 for a block with no terms and no residual)."""
+        """max_b |R_b| / S_b over the blocks above their round-off floor (0 if none).
+
+        A block at its floor is left out: its ratio measures round-off, not convergence (a
+        constraint block whose terms cancel has |R_b| ~ S_b ~ eps).
+        """
+        above = self.residual > self.floor
+        if not np.any(above):
+            return 0.0
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(self.scale > 0.0, self.residual / self.scale,
-                             np.where(self.residual > 0.0, np.inf, 0.0))  # fmt: skip
-        return float(ratio.max()) if ratio.size else 0.0
+            ratio = np.where(self.scale[above] > 0.0, self.residual[above] / self.scale[above],
+                             np.inf)  # fmt: skip
+        return float(ratio.max())
 
 
 class BlockConvergence:
@@ -188,7 +201,7 @@ class BlockConvergence:
             tolerance = floor
         else:
             tolerance = np.maximum.reduce([self.rtol * self.first, self.atol * scale, floor])
-        self.last = BlockCheck(self.names, norms, scale, tolerance)
+        self.last = BlockCheck(self.names, norms, scale, tolerance, floor)
         return self.last
 
     def reset(self) -> None:

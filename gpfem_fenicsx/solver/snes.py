@@ -37,7 +37,7 @@ class SolveReport:
     residual_evaluations: int
     residual_norm: float
     reason_name: str
-    #: max over the field blocks of |R_b| / S_b at the last iterate
+    #: max of |R_b| / S_b over the blocks above their round-off floor at the last iterate
     relative_residual: float = float("nan")
     #: the last per-block test (norms, scales, tolerances), or None
     blocks: BlockCheck | None = None

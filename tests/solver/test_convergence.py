@@ -60,3 +60,20 @@ def test_state_precision_raises_the_floor():
     test.state_floor = np.array([1e6, 0.0])
     assert test.check(_residual(1e-9, 50 * EPS, 1.0), 3).met
     assert not test.check(_residual(1e-7, 50 * EPS, 1.0), 3).met
+
+
+def test_a_block_at_its_round_off_floor_is_left_out_of_the_displayed_ratio():
+    """A constraint block whose terms cancel has |R_b| ~ S_b ~ eps: its ratio (about 1) says
+    nothing about convergence, so |R|/S is that of the blocks above their floor."""
+    test = _test(1.0)
+    residual = _residual(1e-12, 0.0, 1.0)
+    residual[6:] = 1e-20  # the flow rows at round-off of their (tiny) terms
+    terms = np.concatenate([np.full(6, 1.0), np.full(3, 1e-20)])
+    test.magnitudes = lambda: terms.copy()
+    test.state_floor = np.array([0.0, 1e-3])  # |K| w of each block (``observe_jacobian``)
+    test.check(np.ones(9), 0)
+    check = test.check(residual, 1)
+    assert check.met and not check.at_round_off
+    assert check.relative == pytest.approx(1e-12, rel=1e-9)
+    at_floor = test.check(np.concatenate([np.full(6, 1e-15), np.full(3, 1e-20)]), 2)
+    assert at_floor.at_round_off and at_floor.relative == 0.0
