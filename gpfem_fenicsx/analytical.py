@@ -35,6 +35,28 @@ def hencky_plane_strain_compression(E: float, nu: float, stretch: float) -> dict
     return {"lambda_x": lambda_x, "sigma_yy": float(sigma[1]), "sigma_zz": float(sigma[2])}
 
 
+def hencky_in_plane_pressure(E: float, nu: float, pressure: float) -> float:
+    """In-plane stretch lambda of a plane-strain Hencky body under an all-round pressure p.
+
+    F = diag(lambda, lambda, 1): tau_rr = 2 (lam + G) ln(lambda) and sigma_rr = tau_rr /
+    lambda^2 = -p, solved by Newton on g(lambda) = 2 (lam + G) ln(lambda) + p lambda^2 from
+    lambda = 1.  A root exists for p below (lam + G) e (the largest Cauchy pressure the law
+    sustains in this mode, at ln(lambda) = -1/2); the root returned is the one above e^-1/2.
+    """
+    lam, G = lame_constants(E, nu)
+    k = 2.0 * (lam + G)
+    if not pressure < 0.5 * k * math.e:
+        raise ValueError(f"no in-plane Hencky equilibrium at p = {pressure:g} Pa")
+    stretch = 1.0
+    for _ in range(60):
+        g = k * math.log(stretch) + pressure * stretch**2
+        step = g / (k / stretch + 2.0 * pressure * stretch)
+        stretch -= step
+        if abs(step) <= 1e-15 * stretch:
+            break
+    return stretch
+
+
 def hencky_simple_shear(E: float, nu: float, gamma: float) -> dict:
     """Cauchy stress of a Hencky material in simple shear F = [[1, gamma], [0, 1]] (J = 1).
 

@@ -8,6 +8,7 @@ from .schema import (
     Case,
     ContactSpec,
     Dirichlet,
+    Disk,
     DrainedBoundary,
     Hencky,
     HydraulicsSpec,
@@ -28,7 +29,8 @@ from .schema import (
 )
 
 __all__ = [
-    "Annulus", "Case", "CaseError", "ContactSpec", "Dirichlet", "DrainedBoundary", "Hencky",
+    "Annulus", "Case", "CaseError", "ContactSpec", "Dirichlet", "Disk", "DrainedBoundary",
+    "Hencky",
     "HydraulicsSpec", "LoadedCase", "Loading", "MeshSpec", "OutputSpec", "PointProbe",
     "Pressure", "Quadrilateral", "Rectangle", "RefineBox",
     "RemeshingSpec", "RigidBodySpec", "SolverSpec", "TimeSegment", "ToolProbe", "Traction",

@@ -204,6 +204,64 @@ class Annulus:
 
 
 @dataclass(frozen=True)
+class Disk:
+    """A circular sector 0 <= r <= R, 0 <= phi <= angle about the origin, meshed by gmsh (OCC).
+
+    ``angle`` = 360 is the whole disk, with the one boundary ``arc``; a sector also has its
+    straight sides ``start`` (phi = 0, along +x) and ``end`` (phi = angle).  Meshed at
+    ``mesh.size``; ``mesh.size_near`` > 0 grades it to that size within ``mesh.near_radius``
+    of the arc.
+
+    Attributes:
+        radius: R (m), > 0.
+        angle: the opening phi (degrees), 0 < angle <= 360.
+    """
+
+    family: ClassVar[str] = "disk"
+    radius: float = 1.0
+    angle: float = 90.0
+
+    @property
+    def boundaries(self) -> tuple[str, ...]:
+        """``arc``, then ``start`` and ``end`` for a sector."""
+        return ("arc",) if self.angle == 360.0 else ("arc", "start", "end")
+
+    def validate(self, prefix: str = "geometry") -> None:
+        """R > 0 and 0 < angle <= 360."""
+        _positive(f"{prefix}.radius", self.radius)
+        if not (math.isfinite(self.angle) and 0.0 < self.angle <= 360.0):
+            raise CaseError(f"{prefix}.angle", "must be in (0, 360] degrees")
+
+    @property
+    def characteristic_length(self) -> float:
+        """Radius (m)."""
+        return self.radius
+
+    @property
+    def area(self) -> float:
+        """Area (m^2)."""
+        return 0.5 * math.radians(self.angle) * self.radius**2
+
+    def _outline(self) -> list[tuple[float, float]]:
+        """The points that bound the sector: its arc's ends and axis crossings, the centre."""
+        phis = {0.0, self.angle} | {d for d in (90.0, 180.0, 270.0) if d < self.angle}
+        points = [(self.radius * math.cos(math.radians(p)), self.radius * math.sin(math.radians(p)))
+                  for p in sorted(phis)]  # fmt: skip
+        return points + ([(0.0, 0.0)] if self.angle < 360.0 else [])
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        """Smallest and largest x (m)."""
+        xs = [x for x, _ in self._outline()]
+        return min(xs), max(xs)
+
+    @property
+    def y0(self) -> float:
+        """Smallest y (m)."""
+        return min(y for _, y in self._outline())
+
+
+@dataclass(frozen=True)
 class Polygon:
     """A polygon with circular holes, meshed by gmsh (OCC) at ``mesh.size``.
 
@@ -337,7 +395,8 @@ class MeshFile:
         return self._bounds()[2]
 
 
-GEOMETRIES = {cls.family: cls for cls in (Rectangle, Quadrilateral, Annulus, Polygon, MeshFile)}
+GEOMETRIES = {cls.family: cls
+              for cls in (Rectangle, Quadrilateral, Annulus, Disk, Polygon, MeshFile)}  # fmt: skip
 
 
 # --------------------------------------------------------------------------- mesh
@@ -1350,7 +1409,7 @@ class Case:
     """
 
     name: str
-    geometry: Rectangle | Quadrilateral | Annulus | Polygon | MeshFile
+    geometry: Rectangle | Quadrilateral | Annulus | Disk | Polygon | MeshFile
     material: Hencky | VonMises | Tresca | CamClay
     loading: Loading
     description: str = ""

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from gpfem_fenicsx.compat import MPI, dolfinx
 
 from .annulus import annulus_mesh
-from .from_file import file_mesh, polygon_mesh
+from .from_file import disk_mesh, file_mesh, polygon_mesh
 from .quadrilateral import quadrilateral_mesh
 from .rectangle import rectangle_mesh
 
@@ -25,6 +25,7 @@ _BUILDERS = {
     "rectangle": rectangle_mesh,
     "quadrilateral": quadrilateral_mesh,
     "annulus": annulus_mesh,
+    "disk": disk_mesh,
     "polygon": polygon_mesh,
     "file": file_mesh,
 }

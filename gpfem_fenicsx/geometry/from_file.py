@@ -1,11 +1,11 @@
 """Domains from files and from gmsh OCC models: read on rank 0 by meshio, distributed by dolfinx.
 
 Every path goes through one reader (:func:`read_triangulation`): a gmsh ``.geo`` file or an
-OCC model built here (:func:`polygon_mesh`) is meshed by gmsh and written as ``.msh``; that,
-or any other file meshio reads (``.msh``, ``.vtu``, ``.xdmf``, ...), gives the P1 triangles
-and the tagged boundary lines.  Boundary names are the physical curve names (gmsh) or, in a
-file without names, the tag numbers as text.  The particles, triangles and tagged boundary
-edges then become a dolfinx mesh with its facet tags as a remeshed cloud does
+OCC model built here (:func:`polygon_mesh`, :func:`disk_mesh`) is meshed by gmsh and written
+as ``.msh``; that, or any other file meshio reads (``.msh``, ``.vtu``, ``.xdmf``, ...),
+gives the P1 triangles and the tagged boundary lines.  Boundary names are the physical curve
+names (gmsh) or, in a file without names, the tag numbers as text.  The particles, triangles
+and tagged boundary edges then become a dolfinx mesh with its facet tags as a remeshed cloud does
 (``particles.cloud.distribute_cloud``).
 """
 
@@ -206,3 +206,65 @@ def _polygon(gmsh, meshio, geometry, mesh_spec):
         field.setAsBackgroundMesh(threshold)
         gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
     return _triangles_and_lines(_write_and_read(gmsh, meshio), "the polygon")
+
+
+def disk_mesh(geometry, mesh_spec, comm):
+    """A ``Disk`` geometry (a circular sector or the whole disk) through gmsh OCC."""
+    import meshio
+
+    def build():
+        with gmsh_session() as gmsh:
+            try:
+                return _disk(gmsh, meshio, geometry, mesh_spec)
+            finally:
+                gmsh.clear()
+
+    return _distribute(build, geometry.boundaries, comm, "the disk")
+
+
+def _disk(gmsh, meshio, geometry, mesh_spec):
+    """The OCC model of a ``Disk``, meshed and read back (``disk_mesh``).
+
+    The arc is drawn in pieces of at most 120 degrees (gmsh's arcs are below 180).
+    """
+    gmsh.model.add("disk")
+    occ = gmsh.model.occ
+    R, angle = geometry.radius, geometry.angle
+    pieces = math.ceil(angle / 120.0)
+    phis = np.radians(np.linspace(0.0, angle, pieces + 1))
+    centre = occ.addPoint(0.0, 0.0, 0.0)
+    rim = [occ.addPoint(R * math.cos(p), R * math.sin(p), 0.0) for p in phis[:-1]]
+    whole = angle == 360.0
+    last = rim[0] if whole else occ.addPoint(R * math.cos(phis[-1]), R * math.sin(phis[-1]), 0.0)
+    rim.append(last)
+    arcs = [occ.addCircleArc(rim[k], centre, rim[k + 1]) for k in range(pieces)]
+    groups = {"arc": arcs}
+    if whole:
+        loop = arcs
+    else:
+        groups["start"] = [occ.addLine(centre, rim[0])]
+        groups["end"] = [occ.addLine(rim[-1], centre)]
+        loop = [groups["start"][0], *arcs, groups["end"][0]]
+    surface = occ.addPlaneSurface([occ.addCurveLoop(loop)])
+    occ.synchronize()
+    if whole:
+        gmsh.model.occ.remove([(0, centre)])
+        occ.synchronize()
+    gmsh.model.addPhysicalGroup(2, [surface], 1)
+    for tag, name in enumerate(geometry.boundaries, start=1):
+        gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, groups[name], tag), name)
+    gmsh.option.setNumber("Mesh.MeshSizeMax", mesh_spec.size)
+    if mesh_spec.size_near > 0:
+        field = gmsh.model.mesh.field
+        distance = field.add("Distance")
+        field.setNumbers(distance, "CurvesList", arcs)
+        threshold = field.add("Threshold")
+        field.setNumber(threshold, "InField", distance)
+        field.setNumber(threshold, "SizeMin", mesh_spec.size_near)
+        field.setNumber(threshold, "SizeMax", mesh_spec.size)
+        near = mesh_spec.near_radius or 0.25 * R
+        field.setNumber(threshold, "DistMin", near)
+        field.setNumber(threshold, "DistMax", 2.0 * near)
+        field.setAsBackgroundMesh(threshold)
+        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    return _triangles_and_lines(_write_and_read(gmsh, meshio), "the disk")

@@ -73,3 +73,48 @@ def test_a_bad_polygon_names_the_key(changes, key, message):
     assert err.value.key == key and message in err.value.reason
     with pytest.raises(CaseError, match=r"geometry\.holes"):  # the case's derived keys
         load_case("verification/cavity_in_a_plate", ["geometry.holes=0, 0, 2"])
+
+
+@pytest.mark.parametrize("angle", [90.0, 200.0, 360.0])
+def test_a_disk_is_meshed_on_its_circle_with_its_named_boundaries(angle):
+    """The arc's particles lie on r = R to round-off, the straight sides on their rays, and the
+    polygonal area is short of the sector's by at most the segments cut off by chords of at
+    most h: sum c^3 / (12 R) <= phi R h^2 / 12, a fraction h^2 / (6 R^2) of the area."""
+    from gpfem_fenicsx.compat import MPI
+
+    from gpfem_fenicsx.case import Disk, MeshSpec
+    from gpfem_fenicsx.geometry import build_mesh
+    from gpfem_fenicsx.particles.geometry import signed_areas
+
+    disk, size = Disk(radius=2.0, angle=angle), 0.2
+    tagged = build_mesh(disk, MeshSpec(size=size), MPI.COMM_SELF)
+    msh = tagged.mesh
+    x, cells = msh.geometry.x[:, :2], np.asarray(msh.geometry.dofmaps[0])
+    assert set(tagged.boundary_ids) == set(disk.boundaries)
+    assert set(disk.boundaries) == ({"arc"} if angle == 360.0 else {"arc", "start", "end"})
+    msh.topology.create_connectivity(1, 0)
+    edges = msh.topology.connectivity(1, 0)
+    for name, tag in tagged.boundary_ids.items():
+        facets = tagged.facet_tags.find(tag)
+        assert facets.size > 0, name
+        nodes = np.unique(np.concatenate([edges.links(f) for f in facets]))
+        p = x[nodes]
+        if name == "arc":
+            np.testing.assert_allclose(np.hypot(*p.T), disk.radius, rtol=1e-12)
+        else:
+            phi = 0.0 if name == "start" else np.radians(angle)
+            distance = p[:, 0] * np.sin(phi) - p[:, 1] * np.cos(phi)
+            np.testing.assert_allclose(distance, 0.0, atol=1e-12)
+    area = np.abs(signed_areas(x, cells)).sum()
+    assert 0.0 < disk.area - area <= disk.area * size**2 / (6 * disk.radius**2)
+    assert disk.x_range[1] == disk.radius and disk.y0 <= 0.0
+
+
+def test_a_bad_disk_names_the_key():
+    from gpfem_fenicsx.case.schema import Disk
+
+    for changes, key in (({"radius": 0.0}, "geometry.radius"),
+                         ({"angle": 400.0}, "geometry.angle")):
+        with pytest.raises(CaseError) as err:
+            Disk(**changes).validate()
+        assert err.value.key == key and "\n" not in str(err.value)

@@ -23,6 +23,7 @@ TOLERANCES = {
     "verification/cavity_in_a_plate": 1e-2,
     "verification/cavity_remesh": 0.02,
     "verification/cook": 0.05,
+    "verification/disk_under_pressure": 1e-8,
     "verification/hencky_compression": 1e-8,
     "verification/hencky_simple_shear": 1e-8,
     "verification/lame_from_file": 1e-2,
@@ -38,8 +39,8 @@ TOLERANCES = {
 PHYSICAL = ("material.E", "material.nu", "material.Su", "material.H", "material.G0",
             "material.M", "material.lambda_star", "material.kappa_star", "material.OCR",
             "material.pc0", "geometry.width", "geometry.height", "geometry.inner_radius",
-            "geometry.outer_radius", "hydraulics.permeability", "hydraulics.porosity",
-            "hydraulics.water_bulk_modulus")  # fmt: skip
+            "geometry.outer_radius", "geometry.radius", "hydraulics.permeability",
+            "hydraulics.porosity", "hydraulics.water_bulk_modulus")  # fmt: skip
 HYDRO = ("u-pw", "u-J-pw", "u-p'-pw")
 
 

@@ -27,6 +27,8 @@ TOLERANCES = {
     "verification/lame_from_file": 1e-2,
     # P1, h = a/8 within 3 a of a hole in a gmsh OCC polygon (observed 3.8e-3): 1 %
     "verification/cavity_in_a_plate": 1e-2,
+    # homogeneous in-plane compression of a gmsh OCC quarter disk: exact for P1 (observed 1e-12)
+    "verification/disk_under_pressure": 1e-8,
 }
 
 
