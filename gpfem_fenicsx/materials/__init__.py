@@ -22,6 +22,7 @@ from . import (
     hencky,
     implex,
     sloan,
+    tresca,
 )
 from .elasticity import HENCKY, HOULSBY, invert_elastic_stress
 from .layout import (
@@ -30,6 +31,9 @@ from .layout import (
     IMPLICIT,
     N_PARAMS,
     P_ALPHA,
+    P_CORNER_A,
+    P_CORNER_B,
+    P_CORNER_SIN3,
     P_DT,
     P_FTOL,
     P_G0,
@@ -155,8 +159,9 @@ def parameter_vector(spec) -> np.ndarray:
         lame = spec.E * spec.nu / ((1 + spec.nu) * (1 - 2 * spec.nu))
         p[[P_LAME, P_SHEAR]] = (lame, spec.shear_modulus)
         if spec.model != "hencky":
-            p[[P_SU, P_HARDENING, P_ROUNDING]] = (spec.Su, spec.H,
-                                                  getattr(spec, "lode_rounding", 0.0))  # fmt: skip
+            rounding = getattr(spec, "lode_rounding", 0.0)
+            p[[P_SU, P_HARDENING, P_ROUNDING]] = (spec.Su, spec.H, rounding)
+            p[[P_CORNER_SIN3, P_CORNER_A, P_CORNER_B]] = tresca.rounding_constants(rounding)
     if spec.model != "hencky":
         p[P_STOL] = spec.tolerance
         p[P_FTOL] = spec.yield_tolerance

@@ -20,7 +20,9 @@ algorithmic principal modulus is D_alg = D(eps) [J^-1]_(0:3, 0:3), and d tau / d
 isotropic tensor-function derivative (``tensors.isotropic_tangent``) with D_alg and the
 trial eigenvalues.  Where the solution itself has a closed form (von Mises with Hencky
 elasticity and linear hardening; a Tresca return to a flat side), ``closed_form_return``
-writes it and D_alg without Newton.
+writes it and D_alg without Newton; a Tresca return to a rounded corner is a Newton in the
+deviatoric stress and dlambda only, with closed-form steps (``tresca_corner_return``), and
+the five-unknown ``project`` takes over where that one does not converge.
 
 For Tresca's flat sides (plane strain) and von Mises with linear hardening the projection is
 exact for the whole step; elsewhere it is first order in the step, like any backward-Euler
@@ -36,6 +38,7 @@ import numpy as np
 from .elasticity import HENCKY, elastic_modulus, elastic_stress
 from .hencky import hyperelastic_point, point_workspace, spin_modulus
 from .layout import (
+    P_CORNER_SIN3,
     P_FTOL,
     P_HARDENING,
     P_KAPPA_STAR,
@@ -44,7 +47,6 @@ from .layout import (
     P_LODE_FIT,
     P_M,
     P_MODEL,
-    P_ROUNDING,
     P_SHEAR,
     P_SU,
     P_TANGENT,
@@ -344,7 +346,7 @@ def _tresca_side_return(eps_tr, q_n, params, tau, x, D_alg):
     s0, s1, s2 = t_hi - mean, t_mid - mean, t_lo - mean
     J2 = 0.5 * (s0 * s0 + s1 * s1 + s2 * s2)
     sin3 = -1.5 * SQRT3 * s0 * s1 * s2 / (J2 * math.sqrt(J2))
-    if abs(sin3) > math.sin(3.0 * params[P_ROUNDING] * math.pi / 180.0):
+    if abs(sin3) > params[P_CORNER_SIN3]:
         return False
     for i in range(3):
         x[i] = eps_tr[i]
@@ -359,6 +361,93 @@ def _tresca_side_return(eps_tr, q_n, params, tau, x, D_alg):
     D_alg[lo, lo] -= w
     D_alg[hi, lo] += w
     D_alg[lo, hi] += w
+    return True
+
+
+#: Newton iterations of the reduced corner return before the general projection takes over
+CORNER_ITERATIONS = 12
+
+
+@numba.njit(cache=True)
+def tresca_corner_return(eps_tr, q_n, params, x, D_alg, V):
+    """Return of Tresca (Hencky, linear hardening) to a rounded corner, in deviatoric stress.
+
+    With Hencky elasticity and a deviatoric flow direction a, D a = 2 G a: the mean stress
+    keeps its trial value and the return equations reduce to four unknowns (s, dlambda),
+
+        R_s = s - s_tr + 2 G dlambda a(s) = 0,    f(s, q_n + dlambda) = 0.
+
+    dR_s/ds = A = 1 + beta e e^T (beta = 2 G dlambda c; da/dtau = c e e^T with the unit
+    deviatoric e, ``yield_surfaces.flow_curvature``), so Newton's step has a closed form by
+    Sherman-Morrison, A^-1 = 1 - beta / (1 + beta) e e^T:
+    d dlambda = (f - a.A^-1 R_s) / (2 G a.N + H), ds = -A^-1 R_s - 2 G N d dlambda, N = A^-1 a.
+    The same block system gives the modulus D_alg = dtau/deps_tr =
+    lam 1 1^T + 2 G A^-1 - 4 G^2 N N^T / (2 G a.N + H) (e and a are deviatoric).  Newton
+    starts at the sharp edge (``_tresca_corner_start``), or at the flat-side return where that
+    keeps the principal order; False (the general ``project`` takes over) if the trial state
+    is elastic or Newton does not converge within ``CORNER_ITERATIONS`` with dlambda >= 0.
+    Writes x = (eps, q, dlambda) and D_alg.
+    """
+    lam, G, H, Su = params[P_LAME], params[P_SHEAR], params[P_HARDENING], params[P_SU]
+    tau, a, e = V[V_TAU, :3], V[V_A, :3], V[V_DIR, :3]
+    if not G + H > 0.0:
+        return False
+    if not _tresca_corner_start(eps_tr, q_n, params, tau, x):
+        # the flat-side return, which kept the principal order but ended on a rounded corner
+        hi, _, lo, _, f_tr = _tresca_trial(eps_tr, q_n, params, tau)
+        if hi < 0 or not f_tr > 0.0:
+            return False
+        x[4] = f_tr / (G + H)
+        for i in range(3):
+            x[i] = eps_tr[i]
+        x[hi] -= 0.5 * x[4]
+        x[lo] += 0.5 * x[4]
+    third = (eps_tr[0] + eps_tr[1] + eps_tr[2]) / 3.0
+    mean = (3.0 * lam + 2.0 * G) * third
+    st0, st1, st2 = 2.0 * G * (eps_tr[0] - third), 2.0 * G * (eps_tr[1] - third), 2.0 * G * (
+        eps_tr[2] - third)  # fmt: skip
+    s0, s1, s2 = 2.0 * G * (x[0] - third), 2.0 * G * (x[1] - third), 2.0 * G * (x[2] - third)
+    dl = x[4]
+    strain_scale = max(abs(eps_tr[0]), abs(eps_tr[1]), abs(eps_tr[2]), 1e-3)
+    stress_tolerance = 2.0 * G * 1e-12 * strain_scale
+    f_tolerance = params[P_FTOL] * Su
+    converged = False
+    w = 0.0
+    for _ in range(CORNER_ITERATIONS):
+        tau[0], tau[1], tau[2] = s0 + mean, s1 + mean, s2 + mean
+        f, _, _ = yield_function(TRESCA, tau, q_n + dl, params, a)
+        c = flow_curvature(TRESCA, tau, params, e)
+        r0, r1, r2 = s0 - st0 + 2.0 * G * dl * a[0], s1 - st1 + 2.0 * G * dl * a[1], (
+            s2 - st2 + 2.0 * G * dl * a[2])  # fmt: skip
+        beta = 2.0 * G * dl * c
+        w = beta / (1.0 + beta)
+        if (abs(f) <= f_tolerance and max(abs(r0), abs(r1), abs(r2)) <= stress_tolerance
+                and 1.0 + beta > 0.0):  # fmt: skip
+            converged = True
+            break
+        ea = e[0] * a[0] + e[1] * a[1] + e[2] * a[2]
+        er = e[0] * r0 + e[1] * r1 + e[2] * r2
+        n0, n1, n2 = a[0] - w * ea * e[0], a[1] - w * ea * e[1], a[2] - w * ea * e[2]
+        denominator = 2.0 * G * (a[0] * n0 + a[1] * n1 + a[2] * n2) + H
+        if not (abs(denominator) > 0.0 and math.isfinite(denominator)):
+            return False
+        ar = a[0] * r0 + a[1] * r1 + a[2] * r2 - w * ea * er
+        ddl = (f - ar) / denominator
+        s0 -= r0 - w * er * e[0] + 2.0 * G * n0 * ddl
+        s1 -= r1 - w * er * e[1] + 2.0 * G * n1 * ddl
+        s2 -= r2 - w * er * e[2] + 2.0 * G * n2 * ddl
+        dl += ddl
+    if not (converged and dl >= 0.0 and math.isfinite(dl)):
+        return False
+    x[0], x[1], x[2] = s0 / (2.0 * G) + third, s1 / (2.0 * G) + third, s2 / (2.0 * G) + third
+    x[3], x[4] = q_n + dl, dl
+    ea = e[0] * a[0] + e[1] * a[1] + e[2] * a[2]
+    n = (a[0] - w * ea * e[0], a[1] - w * ea * e[1], a[2] - w * ea * e[2])
+    stiffness = 2.0 * G * (a[0] * n[0] + a[1] * n[1] + a[2] * n[2]) + H
+    for i in range(3):
+        for j in range(3):
+            D_alg[i, j] = (lam + 2.0 * G * ((1.0 if i == j else 0.0) - w * e[i] * e[j])
+                           - 4.0 * G * G * n[i] * n[j] / stiffness)  # fmt: skip
     return True
 
 
@@ -479,6 +568,8 @@ def implicit_point(f, hist_n, params, stress, tangent, hist_out, want_tangent, V
         eps_tr[i] = 0.5 * math.log(xtr[i])
     J, D_alg = M[0], M3[2]
     closed = closed_form_return(model, eps_tr, hist_n[4], params, V[V_TAU, :3], x, D_alg)
+    if not closed and model == TRESCA:
+        closed = tresca_corner_return(eps_tr, hist_n[4], params, x, D_alg, V)
     if not closed and project(model, eps_tr, hist_n[4], params, x, J, V, M) < 0:
         return False
     eps, tau = x[:3], V[V_TAU, :3]

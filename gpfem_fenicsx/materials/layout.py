@@ -18,6 +18,8 @@ index   name                    meaning
 9-12    P_M, P_LAMBDA_STAR,     Modified Cam clay: M, lambda*, pc0 (Pa), Lode dependence
         P_PC0, P_LODE_FIT       (1: Sheng et al 2000)
 14      P_TANGENT               1: compute the tangent, 0: stress only (set by the bridge)
+15-17   P_CORNER_SIN3,          Tresca's rounded corners, from theta_T: sin 3 theta_T and the
+        P_CORNER_A, P_CORNER_B  A, |B| of K = A - B sin 3 theta (``tresca.rounding_constants``)
 ======  ======================  ===============================================================
 """
 
@@ -30,6 +32,7 @@ P_KAPPA_STAR, P_ALPHA, P_G0, P_P0 = P_ELASTIC, P_ELASTIC + 1, P_ELASTIC + 2, P_E
 P_SU, P_HARDENING, P_ROUNDING = P_YIELD, P_YIELD + 1, P_YIELD + 2
 P_M, P_LAMBDA_STAR, P_PC0, P_LODE_FIT = P_YIELD, P_YIELD + 1, P_YIELD + 2, P_YIELD + 3
 P_TANGENT = 14
-N_PARAMS = 15
+P_CORNER_SIN3, P_CORNER_A, P_CORNER_B = 15, 16, 17
+N_PARAMS = 18
 
 EXPLICIT, IMPLEX, IMPLICIT = 0, 1, 2

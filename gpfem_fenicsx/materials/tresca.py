@@ -15,22 +15,37 @@ import math
 
 import numba
 
-from .layout import P_HARDENING, P_ROUNDING, P_SU
+from .layout import P_CORNER_A, P_CORNER_B, P_CORNER_SIN3, P_HARDENING, P_SU
 from .lode import SQRT3, lode_sin3
 
 
+def rounding_constants(theta_t_deg: float) -> tuple[float, float, float]:
+    """(sin 3 theta_T, A, |B|) of the rounded corners K = A - B sin 3 theta.
+
+    B = sign(sin 3 theta) sin(theta_T) / (3 cos 3 theta_T) and A = cos theta_T + |B| sin 3
+    theta_T make K and dK/dtheta continuous at |theta| = theta_T (Abbo & Sloan 1995).  The
+    parameter vector carries them (``layout``), so the kernels evaluate no trigonometric
+    function of theta_T.
+    """
+    theta_t = math.radians(theta_t_deg)
+    sin3 = math.sin(3.0 * theta_t)
+    b = math.sin(theta_t) / (3.0 * math.cos(3.0 * theta_t))
+    return sin3, math.cos(theta_t) + b * sin3, b
+
+
 @numba.njit(cache=True)
-def lode_factor(s3, theta_t_deg):
-    """K(sin 3 theta) and dK/d(sin 3 theta) for the rounded Tresca surface."""
-    theta_t = theta_t_deg * math.pi / 180.0
-    s3t = math.sin(3.0 * theta_t)
-    if abs(s3) <= s3t:
+def rounded_factor(s3, sin3_t, A, b):
+    """K(sin 3 theta) and dK/d(sin 3 theta) of the rounded surface (``rounding_constants``)."""
+    if abs(s3) <= sin3_t:
         theta = math.asin(s3) / 3.0
         return math.cos(theta), -math.sin(theta) / (3.0 * math.sqrt(1.0 - s3 * s3))
-    sign = 1.0 if s3 > 0 else -1.0
-    B = sign * math.sin(theta_t) / (3.0 * math.cos(3.0 * theta_t))
-    A = math.cos(theta_t) + B * sign * s3t
+    B = b if s3 > 0 else -b
     return A - B * s3, -B
+
+
+def lode_factor(s3: float, theta_t_deg: float) -> tuple[float, float]:
+    """K(sin 3 theta) and dK/d(sin 3 theta) for the rounded Tresca surface of theta_T."""
+    return rounded_factor(s3, *rounding_constants(theta_t_deg))
 
 
 @numba.njit(cache=True)
@@ -42,7 +57,7 @@ def yield_function(s0, s1, s2, J2, internal, params, grad):
         grad[0], grad[1], grad[2] = 0.0, 0.0, 0.0
         return -(Su + H * internal), H, 1.0
     s3 = lode_sin3(s0, s1, s2, J2, grad)  # d(sin 3 theta)/d tau, then df/dtau in place
-    K, dK = lode_factor(s3, params[P_ROUNDING])
+    K, dK = rounded_factor(s3, params[P_CORNER_SIN3], params[P_CORNER_A], params[P_CORNER_B])
     f = q * K - (Su + H * internal)
     grad[0] = K * s0 / (2.0 * q) + q * dK * grad[0]
     grad[1] = K * s1 / (2.0 * q) + q * dK * grad[1]
@@ -58,10 +73,6 @@ def corner_curvature(s0, s1, s2, J2, params):
     ``lode_factor``).
     """
     s3 = min(1.0, max(-1.0, -1.5 * SQRT3 * s0 * s1 * s2 / (J2 * math.sqrt(J2))))
-    theta_t = params[P_ROUNDING] * math.pi / 180.0
-    if abs(s3) <= math.sin(3.0 * theta_t):
+    if abs(s3) <= params[P_CORNER_SIN3]:
         return 0.0
-    sign = 1.0 if s3 > 0 else -1.0
-    B = sign * math.sin(theta_t) / (3.0 * math.cos(3.0 * theta_t))
-    A = math.cos(theta_t) + B * sign * math.sin(3.0 * theta_t)
-    return A + 8.0 * B * s3
+    return params[P_CORNER_A] + 8.0 * params[P_CORNER_B] * abs(s3)

@@ -249,7 +249,40 @@ def test_closed_form_return_is_the_newton_projection(spec, hoop):
             t = np.sort(tau)
             d = t - t.mean()
             sin3 = -1.5 * np.sqrt(3) * np.prod(d) / (0.5 * d @ d) ** 1.5
-            assert abs(sin3) > np.sin(np.radians(3 * params[rm.P_ROUNDING])) - 1e-9
+            assert abs(sin3) > params[rm.P_CORNER_SIN3] - 1e-9
     assert closed >= 50
     if model == rm.VON_MISES:
         assert refused == 0
+
+
+@pytest.mark.parametrize("H", [0.0, 50.0])
+def test_tresca_corner_return_is_the_newton_projection(H):
+    """The reduced corner return (deviatoric stress and dlambda, Sherman-Morrison steps) gives
+    the state and D_alg of the general five-unknown projection (``project`` and J^-1) on
+    every Tresca trial state the flat-side closed form refuses: the state to 1e-12, D_alg to
+    1e-10 (the round-off of J^-1 by elimination; the closed forms' test uses the same)."""
+    from gpfem_fenicsx.materials import backward_euler as rm
+
+    m = _material(Tresca(E=1e4, nu=0.3, Su=SU, H=H))
+    params = m.parameters
+    rng = np.random.default_rng(11)
+    V, M5, M3 = rm.projection_workspace()
+    tau, x_side, D_side = np.empty(3), np.empty(5), np.empty((3, 3))
+    x_corner, D_corner = np.empty(5), np.empty((3, 3))
+    corners = 0
+    for _ in range(300):
+        g = 4e-3 * rng.standard_normal(3)
+        eps_tr, q_n = np.array([g[0], g[1], 0.3 * g[2]]), 0.02 * rng.random()
+        if rm.closed_form_return(rm.TRESCA, eps_tr, q_n, params, tau, x_side, D_side):
+            continue
+        x = np.empty(5)
+        if rm.project(rm.TRESCA, eps_tr, q_n, params, x, M5[0], V, M5) < 0 or x[4] <= 0.0:
+            continue  # elastic
+        D = np.empty((3, 3))
+        assert rm.projected_modulus(0, x, params, M5[0], M3[0], M3[1], D, V[rm.V_COL],
+                                    V[rm.V_RHS], M5[1])  # fmt: skip
+        assert rm.tresca_corner_return(eps_tr, q_n, params, x_corner, D_corner, V)
+        corners += 1
+        assert np.abs(x_corner - x).max() <= 1e-12 * np.abs(x).max()
+        assert np.abs(D_corner - D).max() <= 1e-10 * np.abs(D).max()
+    assert corners >= 100
