@@ -10,12 +10,16 @@ constants and integration entities, which is what ``dolfinx.fem.form`` and
 A kernel is reused only for a form (or expression) of the same name and the same layout:
 the same arguments, the coefficients' elements in order, the constants' shapes, the
 integrals' types, subdomains and metadata (and an expression's points).  A different
-layout compiles again.  With ``GPFEM_VERIFY_FORMS=1`` every reuse also compares FFCx's full
-signature and raises on a difference (the test suite sets it).
+layout compiles again.  With ``GPFEM_VERIFY_FORMS=1`` every reuse also compares the
+integrands' structure (``structural_digest``) and raises on a difference (the test suite
+sets it).  FFCx's own signature cannot serve: UFL orders the operands of a sum or product of
+two Constants by their repr, which holds their creation count, so the same form built later
+(counts 8 and 13 instead of 1 and 6) orders them the other way and gets another signature.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass, field
 
@@ -28,7 +32,14 @@ from dolfinx import cpp as _cpp
 from dolfinx import default_scalar_type, fem, jit
 from dolfinx.fem import IntegralType
 from dolfinx.fem.forms import form_cpp_class, get_integration_domains
-from ffcx.naming import compute_signature
+from ufl.argument import Argument
+from ufl.classes import Product, Sum
+from ufl.coefficient import Coefficient
+from ufl.constant import Constant
+from ufl.constantvalue import ScalarValue
+from ufl.core.multiindex import FixedIndex, MultiIndex
+from ufl.corealg.traversal import unique_post_traversal
+from ufl.variable import Label
 
 VERIFY_VARIABLE = "GPFEM_VERIFY_FORMS"
 
@@ -39,12 +50,73 @@ class LayoutChangedError(RuntimeError):
 
 @dataclass(frozen=True)
 class _Kernel:
-    """A compiled ufcx form or expression, its CFFI module, code and FFCx signature."""
+    """A compiled ufcx form or expression, its CFFI module, code and structural digest."""
 
     ufcx: object
     module: object
     code: object
     signature: str | None
+
+
+_COMMUTATIVE = (Sum._ufl_typecode_, Product._ufl_typecode_)
+
+
+def _terminal_data(node, numbers: dict) -> tuple:
+    """A terminal's role: form arguments by their number in the form, values by value."""
+    if isinstance(node, (Coefficient, Constant)):
+        return (type(node).__name__, numbers[node], node.ufl_shape, _element(node)
+                if isinstance(node, Coefficient) else None)  # fmt: skip
+    if isinstance(node, Argument):
+        return ("Argument", node.number(), node.part(), _element(node))
+    if isinstance(node, MultiIndex):  # free indices by position only (see structural_digest)
+        return ("MultiIndex", tuple(int(i) if isinstance(i, FixedIndex) else "i"
+                                    for i in node.indices()))  # fmt: skip
+    if isinstance(node, ScalarValue):
+        return ("Value", repr(node.value()))
+    if isinstance(node, Label):
+        return ("Label",)
+    return (type(node).__name__, node.ufl_shape)
+
+
+def _expression_digest(expr, numbers: dict, memo: dict) -> str:
+    """Digest of an expression DAG: terminals by role, sums and products as unordered."""
+    for node in unique_post_traversal(expr):
+        if node in memo:
+            continue
+        if node._ufl_is_terminal_:
+            key = ("T", _terminal_data(node, numbers))
+        else:
+            children = [memo[o] for o in node.ufl_operands]
+            if node._ufl_typecode_ in _COMMUTATIVE:
+                children.sort()
+            key = (node._ufl_typecode_, tuple(children))
+        memo[node] = hashlib.sha1(repr(key).encode()).hexdigest()
+    return memo[expr]
+
+
+def structural_digest(ufl_object) -> str:
+    """A digest of a form or (expression, points) that two builds of it share.
+
+    Coefficients and constants count by their position in the form (creation order: the
+    positions the bound kernel reads them at), arguments by number; the operands of a sum or
+    product are unordered; free indices count by position only (an index permutation inside
+    one integrand, which no epoch-dependent code makes, is not told apart).
+    """
+    if isinstance(ufl_object, ufl.Form):
+        coefficients, constants = ufl_object.coefficients(), ufl_object.constants()
+        numbers = {c: k for k, c in enumerate(coefficients)}
+        numbers.update({c: k for k, c in enumerate(constants)})
+        memo: dict = {}
+        data = [(_expression_digest(i.integrand(), numbers, memo), i.integral_type(),
+                 i.subdomain_id(), repr(sorted(i.metadata().items())))
+                for i in ufl_object.integrals()]  # fmt: skip
+    else:
+        expr, points = ufl_object
+        numbers = {c: k for k, c in enumerate(ufl.algorithms.extract_coefficients(expr))}
+        numbers.update({c: k for k, c in
+                        enumerate(ufl.algorithms.analysis.extract_constants(expr))})  # fmt: skip
+        data = [_expression_digest(expr, numbers, {}), points.tobytes().hex()]
+    return hashlib.sha256(repr(data).encode()).hexdigest()
 
 
 def _element(terminal) -> str:
@@ -111,7 +183,7 @@ class FormCompiler:
     def _kernel(self, key: tuple, ufl_object, name: str) -> _Kernel:
         kernel = self._kernels.get(key)
         if kernel is not None:
-            if self.verify and compute_signature([ufl_object], "") != kernel.signature:
+            if self.verify and structural_digest(ufl_object) != kernel.signature:
                 raise LayoutChangedError(
                     f"{name}: its UFL differs from the form compiled for an earlier mesh "
                     "epoch with the same layout; the compiled kernel cannot be reused"
@@ -121,7 +193,7 @@ class FormCompiler:
         ufcx, module, code = jit.ffcx_jit(
             self.comm, ufl_object, form_compiler_options={"scalar_type": default_scalar_type}
         )  # fmt: skip
-        signature = compute_signature([ufl_object], "") if self.verify else None
+        signature = structural_digest(ufl_object) if self.verify else None
         kernel = _Kernel(ufcx, module, code, signature)
         self._kernels[key] = kernel
         self.compiled += 1

@@ -110,3 +110,40 @@ def test_a_mesh_of_another_coordinate_variant_compiles_again():
     form = compiler.form("residual", _problem(other, other_tags)[0])
     assert (compiler.compiled, compiler.rebound) == (2, 0)
     assert np.abs(_assemble(form)).max() > 0.1
+
+
+def test_a_form_rebuilt_with_constants_across_a_power_of_ten_is_reused():
+    """UFL orders two Constants in a product by their repr, which holds the creation count:
+    counts 999 and 1000 sort the other way round from 1 and 6, and FFCx's signature changes
+    although the form is the same.  The structural digest does not; the bound kernel reads
+    the constants by position and assembles what a fresh compile does."""
+    from ffcx.naming import compute_signature
+
+    from gpfem_fenicsx.compiled_forms import structural_digest
+
+    def build(msh, tags):
+        V = fem.functionspace(msh, ("Lagrange", 1, (2,)))
+        a, b = fem.Constant(msh, 2.0), fem.Constant(msh, 3.0)
+        v = ufl.TestFunction(V)
+        ds = ufl.Measure("ds", domain=msh, subdomain_data=tags)
+        return a * b * v[0] * ds(1), (a, b)
+
+    compiler = FormCompiler(MPI.COMM_WORLD, verify=True)
+    msh, tags = _mesh(3, 0.0)
+    probe = fem.Constant(msh, 0.0)._count  # the first pair gets probe + 1 and probe + 2
+    if len(str(probe + 1)) != len(str(probe + 2)):
+        fem.Constant(msh, 0.0)  # past the power of ten: the first pair sorts by count
+    first, (a, _) = build(msh, tags)
+    compiler.form("load", first)
+    power = 10 ** (len(str(a._count)) + 1)
+    msh2, tags2 = _mesh(4, 0.1)
+    while fem.Constant(msh2, 0.0)._count < power - 2:
+        pass
+    second, (a2, b2) = build(msh2, tags2)
+    assert (a2._count, b2._count) == (power - 1, power)
+    assert compute_signature([first], "") != compute_signature([second], "")
+    assert structural_digest(first) == structural_digest(second)
+    bound = _assemble(compiler.form("load", second))
+    assert (compiler.compiled, compiler.rebound) == (1, 1)
+    fresh = _assemble(fem.form(second))
+    assert np.abs(bound - fresh).max() <= 1e-12 * np.abs(fresh).max()
