@@ -31,7 +31,7 @@ edge's nodes), so nodal data never need a search.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -89,6 +89,9 @@ class Adaptation:
     boundary_tags: np.ndarray
     #: (m,) old cells the plan changes: a removed vertex, a centroid insertion, a split side
     touched: np.ndarray | None = None
+    #: old cells whose only change is one boundary side split on its chord: cell -> the side's
+    #: chain a, new particles..., b (old numbering, new ones n_old + j), see ``fan_cells``
+    fans: dict = field(default_factory=dict)
     removed_interior: int = 0
     removed_boundary: int = 0
     inserted_interior: int = 0
@@ -278,6 +281,8 @@ class _Work:
         self.budget = np.inf
         #: boundary edges (a, b) that were split (their old cells are rebuilt)
         self.split_sides: list = []
+        #: the chains (a, new particles..., b) of the splits whose particles lie on the chord
+        self.chord_chains: list = []
 
     def set_budget(self) -> None:
         """The particle budget left for insertions (``max_nodes``), after the removals."""
@@ -455,6 +460,11 @@ def split_boundary(work: _Work, forbidden=None, project=None, wrap=None) -> None
             chain.append(j)
             work.inserted_boundary += 1
         chain.append(b)
+        ab = points[b] - points[a]
+        offsets = [abs(ab[0] * (p[1] - points[a][1]) - ab[1] * (p[0] - points[a][0]))
+                   for p in chain_points[: len(chain) - 2]]  # fmt: skip
+        if len(chain) > 2 and max(offsets) <= 1e-12 * float(ab @ ab):
+            work.chord_chains.append(chain)
         new_boundary[e] = chain[:2]
         for k in range(1, len(chain) - 1):
             split_edges.append(chain[k : k + 2])
@@ -510,6 +520,29 @@ def insert_in_yielded_cells(work: _Work, indicator: np.ndarray, forbidden=None) 
     return touched
 
 
+def fan_cells(cells, n, chord_chains, touched, split_sides) -> dict:
+    """The old cells that can be split exactly: cell -> its split side's chain.
+
+    A cell whose one change is a boundary side split at points on the side's chord is
+    replaced by the fan of triangles from its opposite vertex to the pieces of that side.
+    The P1 displacement and the cell's constant strain are then those of the old mesh
+    (the new particles interpolate the side linearly), so the children keep their parent's
+    Gauss-point state exactly and the discrete equilibrium is unchanged; a re-triangulation
+    maps the state instead, which loses accuracy where it varies steeply (a cavity's bore).
+    Excluded: cells touched otherwise (``touched``: a removed vertex, a centroid insertion)
+    and cells with two split sides.
+    """
+    if not chord_chains:
+        return {}
+    sides = np.array([(c[0], c[-1]) for c in chord_chains], dtype=np.int64)
+    side_cell, _ = directed_side_lookup(cells, sides, n)
+    all_cells, _ = directed_side_lookup(cells, np.array(split_sides, dtype=np.int64), n)
+    splits_per_cell = np.bincount(all_cells[all_cells >= 0], minlength=cells.shape[0])
+    return {int(c): np.array(chain, dtype=np.int64)
+            for c, chain in zip(side_cell, chord_chains)
+            if c >= 0 and not touched[c] and splits_per_cell[c] == 1}  # fmt: skip
+
+
 def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
           settings: AdaptSettings, forbidden=None, project=None,
           deep=None, wrap=None) -> Adaptation:  # fmt: skip
@@ -550,6 +583,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     work.set_budget()
     split_boundary(work, forbidden, project, wrap)
     touched = insert_in_yielded_cells(work, indicator, forbidden)
+    fans = fan_cells(cells, n, work.chord_chains, touched, work.split_sides)
     if work.split_sides:  # the old cells on a split boundary edge (merged edges: removed node)
         side_cell, _ = directed_side_lookup(cells, np.array(work.split_sides, dtype=np.int64), n)
         touched[side_cell[side_cell >= 0]] = True
@@ -561,6 +595,7 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
         boundary=work.boundary,
         boundary_tags=work.boundary_tags,
         touched=touched,
+        fans=fans,
         removed_interior=int(work.removed.sum()) - work.removed_boundary,
         removed_boundary=work.removed_boundary,
         inserted_interior=work.inserted_interior,

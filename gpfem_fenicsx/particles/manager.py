@@ -277,14 +277,23 @@ class ParticleManager:
             boundary = renumber[plan.boundary]
             if np.any(boundary < 0):
                 raise RemeshError("a boundary edge lost a particle")
-            touched = plan.touched | (quality < s.quality_angle)
+            fans = _fans(plan, cells, new_points, renumber, quality, s) if s.local else {}
+            fanned = np.zeros(cells.shape[0], dtype=bool)
+            fanned[list(fans)] = True
+            touched = (plan.touched & ~fanned) | (quality < s.quality_angle)
             if s.local:
                 patches = vertex_patches(cells, n)
                 touched = (patches @ touched.astype(float)) > 0
             else:
                 touched[:] = True
-            kept_cells = np.flatnonzero(~touched)
+            fanned &= ~touched
+            kept_cells = np.flatnonzero(~touched & ~fanned)
             kept = renumber[cells[kept_cells]]
+            children = [(c, child) for c in np.flatnonzero(fanned) for child in fans[c]]
+            if children:  # the fans keep their parent's Gauss-point state (``adapt.fan_cells``)
+                kept_cells = np.concatenate([kept_cells, [c for c, _ in children]])
+                kept = np.vstack([kept, np.array([child for _, child in children])])
+                touched = touched | fanned
             try:
                 cavity = cavity_triangulation(new_points, kept, boundary)
             except TriangulationError as err:
@@ -296,6 +305,31 @@ class ParticleManager:
             cav = Cavity(new_points, kept_cells, kept, cavity, boundary, plan.boundary_tags, [])
             return cav, kept_nodes, touched
         raise AssertionError("unreachable")
+
+
+def _fans(plan, cells, new_points, renumber, quality, s) -> dict:
+    """Old cell -> its fan of children (new numbering), for the plan's fan cells of fair shape.
+
+    The children of cell (a, b, o), its side a -> b split at p_1..p_k, are (a, p_1, o), ...,
+    (p_k, b, o), counter-clockwise as the parent.  A fan is refused (the cell is then
+    re-triangulated) where a child would be a cell this remesh rebuilds: an angle below
+    ``quality_angle`` (or ``sliver_angle``).
+    """
+    fans = {}
+    for c, chain in plan.fans.items():
+        if quality[c] < s.quality_angle:
+            continue
+        cell = cells[c]
+        k = int(np.flatnonzero(cell == chain[0])[0])
+        apex = renumber[cell[(k + 2) % 3]]
+        pieces = renumber[chain]
+        if np.any(pieces < 0) or apex < 0:
+            continue
+        children = np.array([(pieces[i], pieces[i + 1], apex) for i in range(len(pieces) - 1)])
+        if minimum_angles(new_points, children).min() < max(s.quality_angle, s.adapt.sliver_angle):
+            continue
+        fans[c] = children
+    return fans
 
 
 def _check(cav: Cavity, new_cells: np.ndarray, quality: np.ndarray,
@@ -381,10 +415,14 @@ def _drop_from_plan(plan, cells: np.ndarray, n: int, kept_nodes: np.ndarray, k: 
         plan.keep[old] = False
         plan.touched[np.any(cells == old, axis=1)] = True
         plan.removed_interior += 1
+        plan.fans = {c: chain for c, chain in plan.fans.items()
+                     if old not in chain and old not in cells[c]}  # fmt: skip
         return
     j = k - kept_nodes.size
     rows = np.setdiff1d(np.arange(plan.new_points.shape[0]), [j])
     plan.new_points = plan.new_points[rows]
     plan.interpolation = plan.interpolation[rows]
     plan.boundary = np.where(plan.boundary > n + j, plan.boundary - 1, plan.boundary)
+    plan.fans = {c: np.where(chain > n + j, chain - 1, chain)
+                 for c, chain in plan.fans.items() if n + j not in chain}  # fmt: skip
     plan.inserted_interior -= 1

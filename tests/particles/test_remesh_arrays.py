@@ -854,3 +854,40 @@ def test_clearance_from_a_stretched_contour_is_measured_against_the_target():
         plan = adapt(pts, cells, boundary, np.ones(boundary.shape[0], np.int32),
                      np.ones(5), np.zeros(4), np.zeros(5, bool), settings)  # fmt: skip
         assert bool(plan.keep[4]) is kept, depth
+
+
+def test_a_boundary_edge_split_on_its_chord_fans_its_cell_and_keeps_its_state():
+    """A remesh whose only change is a split of boundary edges at points on their chords
+    replaces each split edge's cell by the fan from its opposite vertex: every other cell is
+    kept as it was, and the children carry their parent's Gauss-point values exactly (the
+    P1 field is unchanged, so the split keeps the discrete equilibrium; re-triangulating the
+    cells around the split mapped their state and lost 5 % of a cavity's bore pressure)."""
+    pts, cells = structured(4, 4)
+    value = np.arange(cells.shape[0], dtype=float).reshape(-1, 1, 1)
+    cloud = cloud_of(pts, cells, initial_size=0.25, state=value)
+    top_middle = int(np.flatnonzero(np.isclose(pts[:, 0], 0.5) & np.isclose(pts[:, 1], 1.0))[0])
+    sizes = cloud.state.initial_size.copy()
+    sizes[top_middle] = 0.05  # the two top edges at it are split
+    cloud.state = replace(cloud.state, initial_size=sizes)
+    # the children of these right-angled cells have angles below the default quality_angle
+    # (20 degrees), under which a remesh rebuilds a cell and so refuses the fan
+    settings = remesh_settings(remove_fraction=0.0, boundary_clearance=0.0, quality_angle=10.0)
+    new, report = ParticleManager(settings).remesh(
+        cloud, CENTROID, np.zeros(cells.shape[0]), np.zeros(pts.shape[0], bool)
+    )
+    assert report.inserted == 2 and new.num_points == pts.shape[0] + 2
+    assert report.remeshed_cells == 2 and new.cells.shape[0] == cells.shape[0] + 2
+    np.testing.assert_array_equal(new.points[: pts.shape[0]], pts)
+    old = {tuple(sorted(c)): v for c, v in zip(cells.tolist(), value[:, 0, 0])}
+    carried = new.state.material[0].values[:, 0, 0]
+    split = [c for c in old if not any(set(c) <= set(k) for k in new.cells.tolist())]
+    assert len(split) == 2
+    for cell, v in zip(new.cells.tolist(), carried):
+        if tuple(sorted(cell)) in old:  # a kept cell keeps its own value
+            assert v == old[tuple(sorted(cell))]
+        else:  # a child: its old vertices in one split parent, with the parent's value
+            own = {k for k in cell if k < pts.shape[0]}
+            parents = [c for c in split if own <= set(c)]
+            assert len(parents) == 1 and v == old[parents[0]]
+    assert signed_areas(new.points, new.cells).min() > 0
+    assert abs(report.area_change) < 1e-14
