@@ -3,11 +3,15 @@
 numba compiles a kernel the first time it runs, and FFCx a form the first time a mesh needs
 it; both are cached (``NUMBA_CACHE_DIR``, ``XDG_CACHE_HOME``), so only the first run on a
 machine pays for them.  ``make install`` runs this once, so that the first ``make run`` starts
-as fast as any later one.
+as fast as any later one.  The package's own bytecode is written too: an editable install
+has none, and where ``PYTHONDONTWRITEBYTECODE`` is set Python never writes it, so every run
+would compile the package's sources again (0.1 s of each start-up on the development
+machines).
 """
 
 from __future__ import annotations
 
+import compileall
 import tempfile
 import time
 from pathlib import Path
@@ -21,6 +25,7 @@ def compile_all(log=print) -> float:
     from gpfem_fenicsx.simulation import run_case
 
     tic = time.perf_counter()
+    write_bytecode()
     specs = [Hencky()] + [Tresca(E=1e5, Su=1e3, integration=integration)
                           for integration in ("explicit", "implex", "implicit")]  # fmt: skip
     for spec in specs:
@@ -33,3 +38,16 @@ def compile_all(log=print) -> float:
                                              "output.plots=false", "output.fields_every=0"])
         run_case(loaded, Path(folder) / "run")
     return time.perf_counter() - tic
+
+
+def write_bytecode() -> bool:
+    """Byte-compile the package's modules where they are stale.
+
+    False if it could not (a read-only installation: Python then compiles them in memory).
+    """
+    package = Path(__file__).resolve().parent
+    try:
+        return bool(compileall.compile_dir(package, quiet=2))
+    except OSError:
+        return False
+

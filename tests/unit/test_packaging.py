@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 from tests.conftest import ROOT
 
@@ -38,3 +39,24 @@ def test_a_wheel_installs_the_cases_and_finds_them_from_any_directory(tmp_path):
                          capture_output=True, text=True).stdout.splitlines()  # fmt: skip
     assert out[0].startswith(str(target))
     assert "strip_footing" in out[1] and "verification/lame_from_file" in out[1]
+
+
+def test_gpfem_compile_writes_the_package_bytecode(tmp_path):
+    """An editable install has no bytecode of the package and PYTHONDONTWRITEBYTECODE (set on
+    the development machines) keeps Python from writing it: ``gpfem compile`` writes it, so
+    that a run does not compile the sources again.  A copy of the package stands in for it."""
+    import importlib.util
+
+    from gpfem_fenicsx import warmup
+
+    package = tmp_path / "gpfem_fenicsx"
+    shutil.copytree(Path(warmup.__file__).parent, package,
+                    ignore=shutil.ignore_patterns("__pycache__"))  # fmt: skip
+    copy = package / "warmup.py"
+    spec = importlib.util.spec_from_file_location("warmup_copy", copy)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert not Path(importlib.util.cache_from_source(str(copy))).exists()
+    assert module.write_bytecode()
+    for source in package.rglob("*.py"):
+        assert Path(importlib.util.cache_from_source(str(source))).is_file(), source
