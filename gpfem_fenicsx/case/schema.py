@@ -1254,6 +1254,12 @@ class RemeshingSpec:
             layer of neighbours; the other cells keep their history untouched (false: the
             whole cloud is re-triangulated and every cell mapped).
         quality_angle: cells with a smaller angle (degrees) are rebuilt by every remesh.
+        fan_splits: a cell whose one change is a boundary side split at points on its chord
+            (none of its particles touching a body) is fanned from its opposite vertex, and
+            its children keep its history: the transfer is exact there, where
+            re-triangulating and mapping lose accuracy in steep stress gradients (a cavity's
+            bore).  Only with ``local``; a fan whose children would fall below
+            ``quality_angle`` is re-triangulated instead.
         relaxation_steps: the out-of-balance force the transfer leaves is released over the
             load interval of this many nominal steps, in proportion to the load applied
             (1: over one nominal step).
@@ -1277,6 +1283,7 @@ class RemeshingSpec:
     sliver_angle: float = 10.0
     local: bool = True
     quality_angle: float = 20.0
+    fan_splits: bool = False
     relaxation_steps: int = 4
 
     def validate(self, prefix: str = "remeshing") -> None:

@@ -529,8 +529,9 @@ def fan_cells(cells, n, chord_chains, touched, split_sides) -> dict:
     (the new particles interpolate the side linearly), so the children keep their parent's
     Gauss-point state exactly and the discrete equilibrium is unchanged; a re-triangulation
     maps the state instead, which loses accuracy where it varies steeply (a cavity's bore).
-    Excluded: cells touched otherwise (``touched``: a removed vertex, a centroid insertion)
-    and cells with two split sides.
+    Excluded: cells touched otherwise (``touched``: a removed vertex, a centroid insertion,
+    a particle touching a body, whose nodal contact force at the new particle is not its
+    parent's) and cells with two split sides.  Used with ``remeshing.fan_splits``.
     """
     if not chord_chains:
         return {}
@@ -583,7 +584,8 @@ def adapt(points, cells, boundary, boundary_tags, target, indicator, in_contact,
     work.set_budget()
     split_boundary(work, forbidden, project, wrap)
     touched = insert_in_yielded_cells(work, indicator, forbidden)
-    fans = fan_cells(cells, n, work.chord_chains, touched, work.split_sides)
+    fans = fan_cells(cells, n, work.chord_chains, touched | np.any(in_contact[cells], axis=1),
+                     work.split_sides)  # fmt: skip
     if work.split_sides:  # the old cells on a split boundary edge (merged edges: removed node)
         side_cell, _ = directed_side_lookup(cells, np.array(work.split_sides, dtype=np.int64), n)
         touched[side_cell[side_cell >= 0]] = True

@@ -59,6 +59,7 @@ class RemeshSettings:
     mapping: str
     local: bool
     quality_angle: float
+    fan_splits: bool
     adapt: AdaptSettings
     #: load factor of one nominal step (``refinement_indicator``; 0: no scaling)
     nominal_step: float = 0.0
@@ -277,7 +278,8 @@ class ParticleManager:
             boundary = renumber[plan.boundary]
             if np.any(boundary < 0):
                 raise RemeshError("a boundary edge lost a particle")
-            fans = _fans(plan, cells, new_points, renumber, quality, s) if s.local else {}
+            fans = (_fans(plan, cells, new_points, renumber, quality, s)
+                    if s.local and s.fan_splits else {})  # fmt: skip
             fanned = np.zeros(cells.shape[0], dtype=bool)
             fanned[list(fans)] = True
             touched = (plan.touched & ~fanned) | (quality < s.quality_angle)

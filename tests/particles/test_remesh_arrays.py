@@ -857,11 +857,12 @@ def test_clearance_from_a_stretched_contour_is_measured_against_the_target():
 
 
 def test_a_boundary_edge_split_on_its_chord_fans_its_cell_and_keeps_its_state():
-    """A remesh whose only change is a split of boundary edges at points on their chords
-    replaces each split edge's cell by the fan from its opposite vertex: every other cell is
-    kept as it was, and the children carry their parent's Gauss-point values exactly (the
-    P1 field is unchanged, so the split keeps the discrete equilibrium; re-triangulating the
-    cells around the split mapped their state and lost 5 % of a cavity's bore pressure)."""
+    """With ``fan_splits``, a remesh whose only change is a split of boundary edges at points
+    on their chords replaces each split edge's cell by the fan from its opposite vertex:
+    every other cell is kept as it was, and the children carry their parent's Gauss-point
+    values exactly (the P1 field is unchanged, so the split keeps the discrete equilibrium;
+    re-triangulating the cells around the split maps their state: 5 % of a cavity's bore
+    pressure)."""
     pts, cells = structured(4, 4)
     value = np.arange(cells.shape[0], dtype=float).reshape(-1, 1, 1)
     cloud = cloud_of(pts, cells, initial_size=0.25, state=value)
@@ -871,7 +872,8 @@ def test_a_boundary_edge_split_on_its_chord_fans_its_cell_and_keeps_its_state():
     cloud.state = replace(cloud.state, initial_size=sizes)
     # the children of these right-angled cells have angles below the default quality_angle
     # (20 degrees), under which a remesh rebuilds a cell and so refuses the fan
-    settings = remesh_settings(remove_fraction=0.0, boundary_clearance=0.0, quality_angle=10.0)
+    settings = remesh_settings(remove_fraction=0.0, boundary_clearance=0.0, quality_angle=10.0,
+                               fan_splits=True)  # fmt: skip
     new, report = ParticleManager(settings).remesh(
         cloud, CENTROID, np.zeros(cells.shape[0]), np.zeros(pts.shape[0], bool)
     )

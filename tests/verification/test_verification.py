@@ -276,13 +276,15 @@ def test_cavity_remesh_that_splits_bore_edges_keeps_the_held_pressure(tmp_path):
     """The cavity expanded to a = 1.75 a0 and held, remeshed every 3 steps: the remesh at the
     end of loading splits 6 stretched bore edges, and the held bore reaction must stay within
     0.5 % of its value before it until the next remesh (without remeshing it stays within
-    0.1 %).  The split cells are fanned with their state (``adapt.fan_cells``); before, they
-    and their neighbours were re-triangulated and mapped: -5.2 % on the first held step.
+    0.1 %).  With ``fan_splits`` the split cells are fanned with their state
+    (``adapt.fan_cells``); without, they and their neighbours are re-triangulated and
+    mapped: -5.2 % on the first held step.
     ``quality_angle`` = 10 degrees keeps the bore's 16-17 degree cells out of the quality
     rebuild, so that this remesh only splits.  The next remesh removes a crowded particle
     near the bore and re-triangulates: its mapping error (a few %) is the transfer's, open."""
     rows = run_case("verification/cavity_remesh", tmp_path,
-                    [*HOLD_CAVITY, "remeshing.quality_angle=10"]).history  # fmt: skip
+                    [*HOLD_CAVITY, "remeshing.quality_angle=10",
+                     "remeshing.fan_splits=true"]).history  # fmt: skip
     start = next(k for k, r in enumerate(rows) if abs(r["load_factor"] - 0.75) < 1e-9)
     assert rows[start]["remeshed"] and rows[start]["nodes"] > rows[start - 1]["nodes"]
     held = []
