@@ -245,6 +245,9 @@ class Driver:
         self.step, self.iterations, self.solve_time = 0, 0, 0.0
         self.status, self.exit_code, self.message = "completed", EXIT_OK, ""
         self.cuts_before, self.remeshes, self.remesh_time = 0, 0, 0.0
+        #: the step whose converged state was remeshed after a failed step (once per state),
+        #: and whether the next history row is the first after such a remesh
+        self._failure_remeshed_at, self._remeshed_before = -1, 0
         self.imbalances: list[float] = []
         self.step_size_warnings: list[str] = []
         self.written_at = 0
@@ -383,7 +386,11 @@ class Driver:
                 f"cutting the step to {dt / 2:.3g}"
             )
             self.cuts_before += 1
-            self.stepping.reject()
+            try:
+                self.stepping.reject()
+            except GaveUp:
+                if not self.remesh_after_failure():
+                    raise
             return None
         contact_report = None if contact is None else contact.report(scene.solution.x.array)
         reactions = epoch.recorder.reactions(solver, contact_report)
@@ -391,6 +398,31 @@ class Driver:
             _check_step_size(case, self.comm, bridge, self.step + 1, t_new,
                              self.step_size_warnings)  # fmt: skip
         return _Solved(report, dt, elapsed, reactions, contact_report)
+
+    def remesh_after_failure(self) -> bool:
+        """Remesh the last converged state once when its step fails at the smallest size.
+
+        A cell the step must squash (a sliver beside a footing's corner) can leave Newton no
+        descent at any step size while the distortion triggers have not fired; the new mesh
+        of the same state is tried again from the nominal step.  False (the run gives up)
+        without remeshing, when this state was remeshed already, or when the remesh fails.
+        """
+        if self.manager is None or self._failure_remeshed_at == self.step:
+            return False
+        self._failure_remeshed_at = self.step
+        epoch, t = self.epoch, self.stepping.t
+        epoch.predictor.guess(0.0, extrapolate=False)  # the converged state, not the failed one
+        epoch.set_load_step(t, t)
+        if epoch.contact is not None:
+            epoch.contact.begin_step(t)
+        self.log.info(f"  step {self.step + 1} failed at the smallest step: remeshing the "
+                      f"state of t = {t:.5g} and trying again")  # fmt: skip
+        _, remeshed = self.remesh("failed step", minimum_angle(epoch.scene.mesh))
+        if not remeshed:
+            return False
+        self._remeshed_before = 1
+        self.stepping.restart()
+        return True
 
     def accept(self, solved: _Solved) -> tuple[float, int]:
         """Commit the converged step, move the particles, remesh if due: (min angle, remeshed)."""
@@ -465,12 +497,12 @@ class Driver:
             "step_wall_time": solved.elapsed,
             "nodes": scene.num_nodes(),
             "cells": scene.num_global_cells(),
-            "remeshed": remeshed,
-            "remesh_imbalance": self.imbalances[-1] if remeshed else 0.0,
+            "remeshed": remeshed or self._remeshed_before,
+            "remesh_imbalance": self.imbalances[-1] if remeshed or self._remeshed_before else 0.0,
             "min_angle": angle,
         }  # fmt: skip
         row.update(self.columns(row))
-        self.cuts_before = 0
+        self.cuts_before = self._remeshed_before = 0
         with timing.timed("output"):
             self.history.write(row)
         every, checkpoint_every = case.output.fields_every, case.output.checkpoint_every

@@ -61,6 +61,15 @@ class StepController:
         for name in self._STATE:
             setattr(self, name, state[name])
 
+    def restart(self) -> None:
+        """Try the step again at its nominal size, the cut-backs forgotten.
+
+        For a step whose starting state has changed (a remesh of the last converged step).
+        """
+        self.dt = self.nominal
+        self.consecutive_cuts = 0
+        self._streak = 0
+
     def reject(self) -> None:
         """Record a failed step: halve, or raise :class:`GaveUp`."""
         self._streak = 0
