@@ -2,10 +2,10 @@
 
 A remesh builds a new mesh, new spaces and new Functions, but the UFL structure of every
 form is the same: it is built by the same code from the same case.  FFCx's JIT (the
-signature hash and the load of the cached module, about 4 ms per form) therefore runs for
-the first epoch only.  A later epoch binds the compiled kernels to its own coefficients,
-constants and integration entities, which is what ``dolfinx.fem.form`` and
-``dolfinx.fem.Expression`` do after their JIT call.
+signature hash and the load of the cached module) therefore runs for the first epoch only.
+A later epoch binds the compiled kernels to its own coefficients, constants and
+integration entities, which is what ``dolfinx.fem.form`` and ``dolfinx.fem.Expression`` do
+after their JIT call.
 
 A kernel is reused only for a form (or expression) of the same name and the same layout:
 the same arguments, the coefficients' elements in order, the constants' shapes, the
@@ -14,7 +14,7 @@ layout compiles again.  With ``GPFEM_VERIFY_FORMS=1`` every reuse also compares 
 integrands' structure (``structural_digest``) and raises on a difference (the test suite
 sets it).  FFCx's own signature cannot serve: UFL orders the operands of a sum or product of
 two Constants by their repr, which holds their creation count, so the same form built later
-(counts 8 and 13 instead of 1 and 6) orders them the other way and gets another signature.
+can order them the other way and get another signature.
 """
 
 from __future__ import annotations
