@@ -159,22 +159,60 @@ def file_mesh(geometry, mesh_spec, comm):
 
 def polygon_mesh(geometry, mesh_spec, comm):
     """A ``Polygon`` geometry through gmsh OCC: its sides and circular holes named."""
+    return _occ_mesh("polygon", _polygon_model, geometry, mesh_spec, comm)
+
+
+def disk_mesh(geometry, mesh_spec, comm):
+    """A ``Disk`` geometry (a circular sector or the whole disk) through gmsh OCC."""
+    return _occ_mesh("disk", _disk_model, geometry, mesh_spec, comm)
+
+
+def _occ_mesh(name: str, model, geometry, mesh_spec, comm):
+    """Mesh the OCC model ``model(occ, geometry)`` on rank 0 and distribute it.
+
+    ``model`` adds the geometry and returns (surface, curves of each boundary name, curves
+    the ``size_near`` grading is measured from, its default ``near_radius``).  The mesh is
+    ``mesh.size``, graded to ``mesh.size_near`` within ``near_radius`` of those curves.
+    """
     import meshio
 
     def build():
         with gmsh_session() as gmsh:
             try:
-                return _polygon(gmsh, meshio, geometry, mesh_spec)
+                gmsh.model.add(name)
+                surface, groups, graded, default_near = model(gmsh.model.occ, geometry)
+                gmsh.model.occ.synchronize()
+                gmsh.model.addPhysicalGroup(2, [surface], 1)
+                for tag, boundary in enumerate(geometry.boundaries, start=1):
+                    group = gmsh.model.addPhysicalGroup(1, groups[boundary], tag)
+                    gmsh.model.setPhysicalName(1, group, boundary)
+                gmsh.option.setNumber("Mesh.MeshSizeMax", mesh_spec.size)
+                if mesh_spec.size_near > 0:
+                    _grade(gmsh, graded, mesh_spec, mesh_spec.near_radius or default_near)
+                return _triangles_and_lines(_write_and_read(gmsh, meshio), f"the {name}")
             finally:
                 gmsh.clear()
 
-    return _distribute(build, geometry.boundaries, comm, "the polygon")
+    return _distribute(build, geometry.boundaries, comm, f"the {name}")
 
 
-def _polygon(gmsh, meshio, geometry, mesh_spec):
-    """The OCC model of a ``Polygon``, meshed and read back (``polygon_mesh``)."""
-    gmsh.model.add("polygon")
-    occ = gmsh.model.occ
+def _grade(gmsh, curves, mesh_spec, near: float) -> None:
+    """``size_near`` within ``near`` of ``curves``, growing to ``size`` at twice that."""
+    field = gmsh.model.mesh.field
+    distance = field.add("Distance")
+    field.setNumbers(distance, "CurvesList", curves)
+    threshold = field.add("Threshold")
+    field.setNumber(threshold, "InField", distance)
+    field.setNumber(threshold, "SizeMin", mesh_spec.size_near)
+    field.setNumber(threshold, "SizeMax", mesh_spec.size)
+    field.setNumber(threshold, "DistMin", near)
+    field.setNumber(threshold, "DistMax", 2.0 * near)
+    field.setAsBackgroundMesh(threshold)
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+
+
+def _polygon_model(occ, geometry):
+    """A ``Polygon``'s outline and holes (``_occ_mesh``); graded from the holes, or the sides."""
     xy = np.reshape(geometry.vertices, (-1, 2))
     points = [occ.addPoint(x, y, 0.0) for x, y in xy]
     sides = [occ.addLine(points[k], points[(k + 1) % len(points)])
@@ -182,61 +220,26 @@ def _polygon(gmsh, meshio, geometry, mesh_spec):
     loops = [occ.addCurveLoop(sides)]
     holes = []
     for x, y, r in np.reshape(geometry.holes, (-1, 3)):
-        circle = occ.addCircle(x, y, 0.0, r)
-        holes.append(circle)
-        loops.append(occ.addCurveLoop([circle]))
+        holes.append(occ.addCircle(x, y, 0.0, r))
+        loops.append(occ.addCurveLoop([holes[-1]]))
     surface = occ.addPlaneSurface(loops)
-    occ.synchronize()
-    gmsh.model.addPhysicalGroup(2, [surface], 1)
-    for tag, (name, curve) in enumerate(zip(geometry.boundaries, sides + holes),
-                                        start=1):  # fmt: skip
-        gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, [curve], tag), name)
-    gmsh.option.setNumber("Mesh.MeshSizeMax", mesh_spec.size)
-    if mesh_spec.size_near > 0:
-        field = gmsh.model.mesh.field
-        distance = field.add("Distance")
-        field.setNumbers(distance, "CurvesList", holes or sides)
-        threshold = field.add("Threshold")
-        field.setNumber(threshold, "InField", distance)
-        field.setNumber(threshold, "SizeMin", mesh_spec.size_near)
-        field.setNumber(threshold, "SizeMax", mesh_spec.size)
-        near = mesh_spec.near_radius or 0.1 * math.hypot(*np.ptp(xy, axis=0))
-        field.setNumber(threshold, "DistMin", near)
-        field.setNumber(threshold, "DistMax", 2.0 * near)
-        field.setAsBackgroundMesh(threshold)
-        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-    return _triangles_and_lines(_write_and_read(gmsh, meshio), "the polygon")
+    groups = {name: [curve] for name, curve in zip(geometry.boundaries, sides + holes)}
+    return surface, groups, holes or sides, 0.1 * math.hypot(*np.ptp(xy, axis=0))
 
 
-def disk_mesh(geometry, mesh_spec, comm):
-    """A ``Disk`` geometry (a circular sector or the whole disk) through gmsh OCC."""
-    import meshio
-
-    def build():
-        with gmsh_session() as gmsh:
-            try:
-                return _disk(gmsh, meshio, geometry, mesh_spec)
-            finally:
-                gmsh.clear()
-
-    return _distribute(build, geometry.boundaries, comm, "the disk")
-
-
-def _disk(gmsh, meshio, geometry, mesh_spec):
-    """The OCC model of a ``Disk``, meshed and read back (``disk_mesh``).
+def _disk_model(occ, geometry):
+    """A ``Disk``'s arc and, for a sector, its two rays (``_occ_mesh``); graded from the arc.
 
     The arc is drawn in pieces of at most 120 degrees (gmsh's arcs are below 180).
     """
-    gmsh.model.add("disk")
-    occ = gmsh.model.occ
     R, angle = geometry.radius, geometry.angle
     pieces = math.ceil(angle / 120.0)
     phis = np.radians(np.linspace(0.0, angle, pieces + 1))
-    centre = occ.addPoint(0.0, 0.0, 0.0)
-    rim = [occ.addPoint(R * math.cos(p), R * math.sin(p), 0.0) for p in phis[:-1]]
     whole = angle == 360.0
-    last = rim[0] if whole else occ.addPoint(R * math.cos(phis[-1]), R * math.sin(phis[-1]), 0.0)
-    rim.append(last)
+    centre = occ.addPoint(0.0, 0.0, 0.0)
+    rim = [occ.addPoint(R * math.cos(p), R * math.sin(p), 0.0) for p in phis[: pieces]]
+    rim.append(rim[0] if whole else occ.addPoint(R * math.cos(phis[-1]),
+                                                 R * math.sin(phis[-1]), 0.0))  # fmt: skip
     arcs = [occ.addCircleArc(rim[k], centre, rim[k + 1]) for k in range(pieces)]
     groups = {"arc": arcs}
     if whole:
@@ -244,27 +247,9 @@ def _disk(gmsh, meshio, geometry, mesh_spec):
     else:
         groups["start"] = [occ.addLine(centre, rim[0])]
         groups["end"] = [occ.addLine(rim[-1], centre)]
-        loop = [groups["start"][0], *arcs, groups["end"][0]]
+        loop = [*groups["start"], *arcs, *groups["end"]]
     surface = occ.addPlaneSurface([occ.addCurveLoop(loop)])
-    occ.synchronize()
-    if whole:
-        gmsh.model.occ.remove([(0, centre)])
+    if whole:  # the centre only placed the arcs
         occ.synchronize()
-    gmsh.model.addPhysicalGroup(2, [surface], 1)
-    for tag, name in enumerate(geometry.boundaries, start=1):
-        gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, groups[name], tag), name)
-    gmsh.option.setNumber("Mesh.MeshSizeMax", mesh_spec.size)
-    if mesh_spec.size_near > 0:
-        field = gmsh.model.mesh.field
-        distance = field.add("Distance")
-        field.setNumbers(distance, "CurvesList", arcs)
-        threshold = field.add("Threshold")
-        field.setNumber(threshold, "InField", distance)
-        field.setNumber(threshold, "SizeMin", mesh_spec.size_near)
-        field.setNumber(threshold, "SizeMax", mesh_spec.size)
-        near = mesh_spec.near_radius or 0.25 * R
-        field.setNumber(threshold, "DistMin", near)
-        field.setNumber(threshold, "DistMax", 2.0 * near)
-        field.setAsBackgroundMesh(threshold)
-        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-    return _triangles_and_lines(_write_and_read(gmsh, meshio), "the disk")
+        occ.remove([(0, centre)])
+    return surface, groups, arcs, 0.25 * R
